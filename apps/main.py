@@ -1,0 +1,47 @@
+"""drake-synergy: synergy-based control of robot hands in Drake.
+
+Subcommands:
+  models    print the shipped hand models and write an HTML replay of them
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from drake_synergy.apps import models_app
+
+_COMMANDS = {
+    "models": (models_app, "print the hand models; --html writes a replay"),
+}
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="drake-synergy",
+        description=__doc__.splitlines()[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (module, help_text) in _COMMANDS.items():
+        sub = commands.add_parser(name, help=help_text, description=module.__doc__)
+        module.add_arguments(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = make_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    module = _COMMANDS[args.command][0]
+    try:
+        return module.run(args)
+    except ValueError as error:
+        print(f"drake-synergy {args.command}: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

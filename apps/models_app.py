@@ -1,0 +1,115 @@
+"""Prints the shipped hand models (joints, actuators, fingertip frames) and
+writes an HTML replay of the three hands sweeping through their joint ranges."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.framework import DiagramBuilder
+
+from drake_synergy import kinematics, models, replay
+
+# Palm poses that put the three hands side by side, 0.3 m apart, fingers
+# along +y (the DLR Hand II's fingers point along its palm's z).
+_LAYOUT = {
+    "paradigmatic_hand": RigidTransform([-0.3, 0.0, 0.0]),
+    "dlr_hand_ii": RigidTransform(RotationMatrix.MakeXRotation(-np.pi / 2), [0, 0, 0]),
+    "schunk_s5fh": RigidTransform([0.3, 0.0, 0.0]),
+}
+
+
+def describe(spec: models.HandSpec) -> str:
+    lines = [f"{spec.name}  ({spec.url})"]
+    lines.append(f"  fingers: {', '.join(spec.fingers)}")
+    lines.append(f"  tip frames: {', '.join(spec.tip_frames)}")
+    lines.append(f"  joints ({len(spec.joint_names)}): {', '.join(spec.joint_names)}")
+    lines.append(
+        f"  actuated ({len(spec.actuated_joint_names)}): "
+        f"{', '.join(spec.actuated_joint_names)}"
+    )
+    for m in spec.mimics:
+        lines.append(f"  coupled: {m.follower} = {m.multiplier:g} * {m.leader}")
+    if spec.motor_names:
+        pairs = zip(spec.motor_names, spec.motor_joint_names, strict=True)
+        lines.append("  motors: " + ", ".join(f"{m} -> {j}" for m, j in pairs))
+    return "\n".join(lines)
+
+
+def record_models_replay(html_path: str, duration: float = 3.0, fps: int = 30) -> None:
+    """Records the three hands closing and opening, written to ``html_path``."""
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
+    instances = {
+        name: models.add_hand(plant, name, X_WP) for name, X_WP in _LAYOUT.items()
+    }
+    plant.Finalize()
+    meshcat = replay.make_meshcat()
+    MeshcatVisualizer.AddToBuilder(
+        builder,
+        scene_graph,
+        meshcat,
+        MeshcatVisualizerParams(role=Role.kIllustration),
+    )
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyContextFromRoot(context)
+    ranges = {}
+    for name, instance in instances.items():
+        spec = models.hand_spec(name)
+        lower, upper = [], []
+        for joint in spec.independent_joint_names:
+            j = plant.GetJointByName(joint, instance)
+            lower.append(max(j.position_lower_limits()[0], 0.0))
+            upper.append(min(j.position_upper_limits()[0], 1.2))
+        ranges[name] = (np.array(lower), np.array(upper))
+    visualizer = diagram.GetSystems()[-1]
+    visualizer.StartRecording()
+    tips = []
+    for k in range(int(duration * fps) + 1):
+        t = k / fps
+        s = 0.5 - 0.5 * np.cos(2 * np.pi * t / duration)  # open -> closed -> open
+        context.SetTime(t)
+        for name, instance in instances.items():
+            lower, upper = ranges[name]
+            spec = models.hand_spec(name)
+            kinematics.set_hand_positions(
+                plant, plant_context, spec, instance, lower + s * (upper - lower)
+            )
+            tips.append(
+                kinematics.fingertip_positions(plant, plant_context, spec, instance)
+            )
+        diagram.ForcedPublish(context)
+    visualizer.StopRecording()
+    visualizer.PublishRecording()
+    corners = [
+        X.translation() + d for X in _LAYOUT.values() for d in ((0, -0.05, -0.05),)
+    ]
+    replay.set_camera_to_fit(
+        meshcat, np.vstack(tips + corners), direction=(0.0, -0.4, 1.0)
+    )
+    replay.export_html(meshcat, html_path)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--html", help="write a replay of the hands to this file")
+    parser.add_argument(
+        "--duration", type=float, default=3.0, help="replay length in s (> 0)"
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.duration <= 0:
+        raise ValueError(f"--duration must be > 0 s, got {args.duration}")
+    if args.html:
+        replay.check_writable(args.html, "--html")
+    for name in models.HAND_NAMES:
+        print(describe(models.hand_spec(name)))
+    print(f"objects: {', '.join(models.OBJECT_NAMES)}")
+    if args.html:
+        record_models_replay(args.html, args.duration)
+        print(f"wrote {args.html}")
+    return 0

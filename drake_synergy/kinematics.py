@@ -1,0 +1,123 @@
+"""Fingertip kinematics and joint coupling of a hand instance in a plant."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Frame, JacobianWrtVariable, ModelInstanceIndex
+from pydrake.systems.framework import Context
+
+from drake_synergy.models import HandSpec
+
+
+def tip_frames(
+    plant: MultibodyPlant, spec: HandSpec, instance: ModelInstanceIndex
+) -> list[Frame]:
+    return [plant.GetFrameByName(name, instance) for name in spec.tip_frames]
+
+
+def fingertip_positions(
+    plant: MultibodyPlant,
+    context: Context,
+    spec: HandSpec,
+    instance: ModelInstanceIndex,
+    expressed_in: Frame | None = None,
+) -> np.ndarray:
+    """Positions (n_fingers, 3) of the ``<finger>_tip`` frames, in world or
+    in ``expressed_in`` (e.g. the palm frame)."""
+    frame_E = expressed_in if expressed_in is not None else plant.world_frame()
+    return np.array(
+        [
+            plant.CalcPointsPositions(context, frame, np.zeros(3), frame_E).ravel()
+            for frame in tip_frames(plant, spec, instance)
+        ]
+    )
+
+
+def hand_velocity_columns(
+    plant: MultibodyPlant, spec: HandSpec, instance: ModelInstanceIndex
+) -> np.ndarray:
+    """Indices in the plant's v of the hand's joints, in ``spec.joint_names``
+    order."""
+    return np.array(
+        [
+            plant.GetJointByName(name, instance).velocity_start()
+            for name in spec.joint_names
+        ]
+    )
+
+
+def fingertip_jacobian(
+    plant: MultibodyPlant,
+    context: Context,
+    spec: HandSpec,
+    instance: ModelInstanceIndex,
+    expressed_in: Frame | None = None,
+) -> np.ndarray:
+    """Stacked translational Jacobian (3 n_fingers x n_joints) of the tips
+    w.r.t. the hand's joint velocities (columns in ``spec.joint_names``
+    order), expressed in world or ``expressed_in``."""
+    frame_E = expressed_in if expressed_in is not None else plant.world_frame()
+    columns = hand_velocity_columns(plant, spec, instance)
+    blocks = [
+        plant.CalcJacobianTranslationalVelocity(
+            context,
+            JacobianWrtVariable.kV,
+            frame,
+            np.zeros(3),
+            plant.world_frame(),
+            frame_E,
+        )[:, columns]
+        for frame in tip_frames(plant, spec, instance)
+    ]
+    return np.vstack(blocks)
+
+
+def coupling_matrix(spec: HandSpec) -> np.ndarray:
+    """C with q = C q_ind (n_joints x n_independent), from the coupler
+    constraints of the model (its ``<mimic>`` elements, which the parser turns
+    into the plant's coupler constraints)."""
+    independent = spec.independent_joint_names
+    C = np.zeros((len(spec.joint_names), len(independent)))
+    for j, name in enumerate(spec.joint_names):
+        if name in independent:
+            C[j, independent.index(name)] = 1.0
+    for mimic in spec.mimics:
+        C[spec.joint_names.index(mimic.follower), independent.index(mimic.leader)] = (
+            mimic.multiplier
+        )
+    return C
+
+
+def set_hand_positions(
+    plant: MultibodyPlant,
+    context: Context,
+    spec: HandSpec,
+    instance: ModelInstanceIndex,
+    q_independent: np.ndarray,
+) -> np.ndarray:
+    """Sets every joint of the hand from its independent joints (q = C q_ind),
+    so that coupled joints start consistent; returns the full q."""
+    q_ind = np.asarray(q_independent, dtype=float)
+    C = coupling_matrix(spec)
+    if q_ind.shape != (C.shape[1],):
+        raise ValueError(
+            f"q_independent must have shape ({C.shape[1]},) for {spec.name}, "
+            f"got {q_ind.shape}"
+        )
+    q = C @ q_ind
+    for name, value in zip(spec.joint_names, q, strict=True):
+        plant.GetJointByName(name, instance).set_angle(context, value)
+    return q
+
+
+def set_default_hand_positions(
+    plant: MultibodyPlant,
+    spec: HandSpec,
+    instance: ModelInstanceIndex,
+    q_independent: np.ndarray,
+) -> None:
+    """Like set_hand_positions, for the plant's default context."""
+    q = coupling_matrix(spec) @ np.asarray(q_independent, dtype=float)
+    for name, value in zip(spec.joint_names, q, strict=True):
+        plant.GetJointByName(name, instance).set_default_angle(value)

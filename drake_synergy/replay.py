@@ -1,0 +1,81 @@
+"""Meshcat recording and standalone HTML replays (Drake's own Meshcat)."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import warnings
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Meshcat, MeshcatParams
+
+
+def make_meshcat(host: str = "localhost", port: int | None = None) -> Meshcat:
+    """A fresh Meshcat bound to ``host`` (localhost unless asked otherwise).
+
+    Drake's default binds every interface; a replay server has no reason to.
+    """
+    if host not in ("localhost", "127.0.0.1", "::1"):
+        warnings.warn(
+            f"Meshcat binds to {host}: anyone who reaches this machine can open "
+            "the scene",
+            stacklevel=2,
+        )
+    params = MeshcatParams(host=host)
+    if port is not None:
+        params.port = port
+    return Meshcat(params)
+
+
+def check_writable(path: str | os.PathLike, field: str = "path") -> Path:
+    """The output path, after checking its folder exists and is writable."""
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise ValueError(f"{field} must be a file path, got the folder {path}")
+    if not folder.is_dir():
+        raise ValueError(f"{field}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise ValueError(f"{field}: folder {folder} is not writable")
+    return path
+
+
+def write_atomically(path: str | os.PathLike, data: str | bytes) -> Path:
+    """Writes to a temporary file beside ``path``, then renames it over."""
+    path = Path(path)
+    mode = "wb" if isinstance(data, bytes) else "w"
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent or ".")
+    try:
+        with os.fdopen(fd, mode) as f:
+            f.write(data)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def set_camera_to_fit(
+    meshcat: Meshcat, points: np.ndarray, direction=(1.0, -1.0, 0.8)
+) -> None:
+    """Points the camera at the bounding box of ``points`` (k, 3) from
+    ``direction``, far enough that the box fills most of the view."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    center = 0.5 * (points.min(axis=0) + points.max(axis=0))
+    radius = max(
+        0.5 * float(np.linalg.norm(points.max(axis=0) - points.min(axis=0))), 0.05
+    )
+    unit = np.asarray(direction, dtype=float)
+    unit /= np.linalg.norm(unit)
+    # Meshcat's default vertical field of view is 75 deg.
+    distance = 1.1 * radius / np.tan(np.radians(75.0) / 2)
+    meshcat.SetCameraPose(center + distance * unit, center)
+
+
+def export_html(meshcat: Meshcat, path: str | os.PathLike) -> Path:
+    """Writes Meshcat's standalone HTML (with its published recording)."""
+    return write_atomically(path, meshcat.StaticHtml())

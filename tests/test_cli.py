@@ -1,0 +1,61 @@
+"""The drake-synergy command as a user runs it."""
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from drake_synergy.apps import main as cli
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def test_help_lists_the_commands(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main(["--help"])
+    assert exit_info.value.code == 0
+    assert "models" in capsys.readouterr().out
+
+
+def test_console_script_is_installed():
+    script = Path(sys.executable).parent / "drake-synergy"
+    if not script.exists():
+        pytest.skip("not an installed environment")
+    result = subprocess.run([script, "--help"], capture_output=True, text=True)
+    assert result.returncode == 0 and "models" in result.stdout
+
+
+def test_models_prints_joints_and_writes_a_replay(tmp_path, capsys):
+    html = tmp_path / "models.html"
+    assert cli.main(["models", "--html", str(html), "--duration", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "schunk_s5fh" in out and "index_dist = 1 * index_med" in out
+    assert "little_dip = 1.46154 * little_mcp" in out  # 0.38 / 0.26
+    text = html.read_text()
+    assert len(text) > 1_000_000  # the replay carries meshcat's viewer
+    # The recording holds an animation of the recorded duration (30 fps).
+    assert "animation" in text
+    assert not list(tmp_path.glob(".models.html.*"))  # no temporary left
+
+
+def test_models_rejects_bad_output_before_work(tmp_path, capsys):
+    missing = tmp_path / "no_such_dir" / "models.html"
+    assert cli.main(["models", "--html", str(missing)]) == 2
+    assert "--html" in capsys.readouterr().err
+    assert not missing.parent.exists()
+    assert cli.main(["models", "--duration", "0"]) == 2
+    assert "--duration must be > 0" in capsys.readouterr().err
+
+
+def test_readme_test_command_is_what_ci_runs():
+    readme, ci = REPO / "README.md", REPO / ".ci" / "run"
+    if not (readme.exists() and ci.exists()):
+        pytest.skip("not a source checkout")
+    commands = re.findall(r"^python3\.11 .*$", readme.read_text(), re.MULTILINE)
+    assert len(commands) == 2, "README: two set-up commands"
+    test_command = commands[1].replace(
+        'pip install ".[test]"', 'pip install -q ".[test]"'
+    )
+    assert test_command in ci.read_text()
