@@ -73,6 +73,53 @@ def fingertip_jacobian(
     return np.vstack(blocks)
 
 
+class FingertipKinematics:
+    """Fingertip positions and Jacobians of one hand, with the frames and
+    the hand's velocity columns looked up once (for per-step use)."""
+
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        spec: HandSpec,
+        instance: ModelInstanceIndex,
+        expressed_in: Frame | None = None,
+    ):
+        self._plant = plant
+        self._frames = tip_frames(plant, spec, instance)
+        self._world = plant.world_frame()
+        self._frame_E = expressed_in if expressed_in is not None else self._world
+        columns = hand_velocity_columns(plant, spec, instance)
+        # None: the hand's joints are all of the plant's, in order.
+        same = np.array_equal(columns, np.arange(plant.num_velocities()))
+        self._columns = None if same else columns
+        self._n_joints = len(columns)
+        self._origin = np.zeros(3)
+
+    def positions(self, context: Context) -> np.ndarray:
+        """(n_fingers, 3) tip positions."""
+        out = np.empty((len(self._frames), 3))
+        for i, frame in enumerate(self._frames):
+            out[i] = self._plant.CalcPointsPositions(
+                context, frame, self._origin, self._frame_E
+            )[:, 0]
+        return out
+
+    def jacobian(self, context: Context) -> np.ndarray:
+        """(3 n_fingers, n_joints) stacked translational Jacobian."""
+        out = np.empty((3 * len(self._frames), self._n_joints))
+        for i, frame in enumerate(self._frames):
+            J = self._plant.CalcJacobianTranslationalVelocity(
+                context,
+                JacobianWrtVariable.kV,
+                frame,
+                self._origin,
+                self._world,
+                self._frame_E,
+            )
+            out[3 * i : 3 * i + 3] = J if self._columns is None else J[:, self._columns]
+        return out
+
+
 def coupling_matrix(spec: HandSpec) -> np.ndarray:
     """C with q = C q_ind (n_joints x n_independent), from the coupler
     constraints of the model (its ``<mimic>`` elements, which the parser turns

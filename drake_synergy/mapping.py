@@ -259,6 +259,39 @@ def damped_pinv(A, damping=1e-6):
     return (Vt.T * gain) @ U.T
 
 
+# Cholesky pivots of the Gram matrix above this fraction of the largest mean
+# a condition number far below 1 / damping^2: the normal equations are then
+# as accurate as the SVD, at a fraction of its cost.
+_FAST_PIVOT_RATIO = 1e-4
+
+
+def pinv_solve(A, b, damping=1e-6):
+    """Returns A^# b with A^# = damped_pinv(A, damping), without forming A^#.
+
+    Well-conditioned A (the usual case on a control step) is solved by
+    Cholesky on the normal equations: (AᵀA) x = Aᵀb for a tall or square A,
+    x = Aᵀ (AAᵀ)⁻¹ b (minimum norm) for a wide one. Otherwise it falls back
+    to `damped_pinv`, so the result is always the damped pseudo-inverse's.
+    """
+    A = np.asarray(A, dtype=float)
+    b = np.asarray(b, dtype=float)
+    tall = A.shape[0] >= A.shape[1]
+    gram = A.T @ A if tall else A @ A.T
+    try:
+        L = np.linalg.cholesky(gram)
+    except np.linalg.LinAlgError:
+        L = None
+    if L is not None:
+        pivots = np.diag(L)
+        if (
+            pivots.min() > _FAST_PIVOT_RATIO * pivots.max()
+            and np.isfinite(pivots).all()
+        ):
+            x = np.linalg.solve(gram, A.T @ b if tall else b)
+            return x if tall else A.T @ x
+    return damped_pinv(A, damping) @ b
+
+
 def _check_matrix(value, name, rows=None, cols=None):
     value = np.asarray(value, dtype=float)
     if (
@@ -303,7 +336,7 @@ def sphere_twist(A_h, J_h, S_h, zdot, damping=1e-6):
     J_h = _check_matrix(J_h, "J_h", rows=A_h.shape[0])
     S_h = _check_matrix(S_h, "S_h", rows=J_h.shape[1])
     zdot = _check_vector(zdot, "zdot", S_h.shape[1])
-    return damped_pinv(A_h, damping) @ (J_h @ (S_h @ zdot))
+    return pinv_solve(A_h, J_h @ (S_h @ zdot), damping)
 
 
 def scale_factor(r_robot, r_human):
@@ -359,4 +392,4 @@ def robot_joint_velocities(J_r, A_r, K_c, twist_h, damping=1e-6):
     J_r = _check_matrix(J_r, "J_r", rows=A_r.shape[0])
     K_c = _check_matrix(K_c, "K_c", rows=7, cols=7)
     twist_h = _check_vector(twist_h, "twist_h", 7)
-    return damped_pinv(J_r, damping) @ (A_r @ (K_c @ twist_h))
+    return pinv_solve(J_r, A_r @ (K_c @ twist_h), damping)
