@@ -1,6 +1,8 @@
 """drake-synergy: synergy-based control of robot hands in Drake.
 
 Subcommands:
+  list      the named scenarios
+  run       simulate a scenario; write its replay, plots and metrics
   models    print the shipped hand models and write an HTML replay of them
 """
 
@@ -9,9 +11,19 @@ from __future__ import annotations
 import argparse
 import sys
 
-from drake_synergy.apps import models_app
+from drake_synergy.apps import models_app, run_app
+
+
+class _ListCommand:
+    """Lists the named scenarios."""
+
+    add_arguments = staticmethod(run_app.add_list_arguments)
+    run = staticmethod(run_app.run_list)
+
 
 _COMMANDS = {
+    "list": (_ListCommand, "list the named scenarios"),
+    "run": (run_app, "simulate a scenario (default: the grasp-then-manipulate run)"),
     "models": (models_app, "print the hand models; --html writes a replay"),
 }
 

@@ -79,3 +79,16 @@ def set_camera_to_fit(
 def export_html(meshcat: Meshcat, path: str | os.PathLike) -> Path:
     """Writes Meshcat's standalone HTML (with its published recording)."""
     return write_atomically(path, meshcat.StaticHtml())
+
+
+def set_camera_for_scene(meshcat: Meshcat, built, scenario) -> None:
+    """Frames both hands and the object: the robot palm, the object's start
+    and the paradigmatic hand beside it, seen from the robot's palm side."""
+    X_WP = built.X_WP
+    offset = np.asarray(scenario.visualization.human_offset, dtype=float)
+    object_start = np.asarray(scenario.object.position_in_palm, dtype=float)
+    corners = [np.zeros(3), object_start, offset, offset + [0, 0, 0.18]]
+    corners += [np.array([0, 0, 0.17]), np.array([0, 0.1, -0.05])]
+    points = np.array([X_WP @ c for c in corners])
+    direction = X_WP.rotation() @ np.array([0.35, 1.0, 0.45])
+    set_camera_to_fit(meshcat, points, direction=direction)

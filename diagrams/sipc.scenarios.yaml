@@ -1,0 +1,60 @@
+# Seed 000 §V: synergies of the paradigmatic hand → virtual sphere → the
+# DLR Hand II grasping and manipulating a 35 mm ball (world = palm frame:
+# fingers up, gravity along them). Fields: drake_synergy.scenarios.Scenario.
+
+# The grasp of Fig. 6: only synergy 1 is activated; the ball rests on a
+# support (its gravity cancelled) until the grasp has closed, then it is
+# released and must stay held.
+sipc_ball_grasp: &sipc_ball_grasp
+  hand: dlr_hand_ii
+  # abd, prox, med of thumb, index, middle, ring: every fingertip 8 mm
+  # from the ball, their centroid at the ball centre.
+  initial_positions: [0.0, 0.061, 0.567, 0.138, 0.231, 1.094, 0.0, -0.048, 0.679, -0.138, 0.231, 1.094]
+  object:
+    name: ball
+    position_in_palm: [0.0, 0.0924, 0.074]
+  profile: !Ramp
+    start_time: 0.2
+    duration: 1.0
+    start: [0.0, 0.0]
+    end: [1.0, 0.0]
+  controller: !Sipc
+    alpha: 0.2
+    preload: 0.015
+  support_release_time: 1.5
+  duration: 3.0
+
+# Fig. 7: synergy 1 closes the grasp and is then held constant while
+# synergy 2 swings; the ball follows the s-IPC object frame. The default
+# scenario (grasp, then manipulate).
+sipc_ball_manipulation: &sipc_ball_manipulation
+  <<: *sipc_ball_grasp
+  profile: !Knots
+    times: [0.0, 0.2, 1.2, 2.0, 2.75, 3.5, 4.25, 5.0]
+    values: [[0, 0], [0, 0], [1, 0], [1, 0], [1, 1], [1, -1], [1, 1], [1, 0]]
+    interpolation: cubic
+  duration: 5.5
+
+# The paper's baseline on the same task: eq. (5) joint-space mapping with a
+# joint impedance controller.
+joint_mapping_ball_grasp: &joint_mapping_ball_grasp
+  <<: *sipc_ball_grasp
+  controller: !JointMapping
+    kp: 3.0
+    kd: 0.05
+    preload: 0.15
+
+# The grasp, with the index finger losing its actuation at t = 2 s.
+sipc_ball_grasp_contact_loss:
+  <<: *sipc_ball_grasp
+  contact_loss:
+    finger: index
+    time: 2.0
+  duration: 3.5
+
+joint_mapping_ball_grasp_contact_loss:
+  <<: *joint_mapping_ball_grasp
+  contact_loss:
+    finger: index
+    time: 2.0
+  duration: 3.5

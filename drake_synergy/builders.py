@@ -1,0 +1,373 @@
+"""make_diagram(scenario, meshcat): the seed 000 pipeline as one Diagram.
+
+Synergy source → virtual-sphere mapper → (s-IPC references → s-IPC, or
+eq. (5) joint references → joint impedance) → robot hand in a SAP plant with
+the object; the paradigmatic hand is drawn beside it by a kinematic plant in
+the same SceneGraph.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import (
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    Role,
+)
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import VectorLogSink
+from pydrake.systems.rendering import MultibodyPositionToGeometryPose
+
+from drake_synergy import kinematics, models, synergies
+from drake_synergy.scenarios import Scenario, Sipc, validate
+from drake_synergy.systems.actuation_cut import ActuationCut
+from drake_synergy.systems.joint_impedance import (
+    JointImpedanceController,
+    JointReferenceIntegrator,
+)
+from drake_synergy.systems.monitors import FingerContactForces, PoseToVector
+from drake_synergy.systems.object_support import ObjectSupport
+from drake_synergy.systems.replay_overlay import ReplayOverlay
+from drake_synergy.systems.sipc_controller import SipcController
+from drake_synergy.systems.sphere_to_sipc_reference import SphereToSipcReference
+from drake_synergy.systems.synergy_source import SynergySource
+from drake_synergy.systems.virtual_sphere_mapper import VirtualSphereMapper
+
+# The paradigmatic hand's fingers point along its palm's +y and flex towards
+# −z; the robot palms' fingers point along +z and flex towards +y (DLR Hand
+# II). This rotation (human palm in robot palm) aligns the two hands.
+R_ROBOT_HUMAN = {
+    "dlr_hand_ii": RotationMatrix.MakeXRotation(np.pi / 2),
+    # S5FH: fingers along +y, flexing towards +z: a half turn about y.
+    "schunk_s5fh": RotationMatrix.MakeYRotation(np.pi),
+}
+
+
+@dataclasses.dataclass
+class BuiltDiagram:
+    """What make_diagram returns: the diagram, its parts, and its loggers."""
+
+    diagram: object
+    plant: MultibodyPlant
+    scene_graph: object
+    hand_instance: object
+    object_body: object
+    spec: models.HandSpec
+    X_WP: RigidTransform
+    # Named VectorLogSinks: object_state, hand_state, z, sphere, finger_forces,
+    # and for the s-IPC: X_WO, X_WO_desired, rest_lengths, connection_forces,
+    # object_wrench, potential_energy.
+    loggers: dict
+    visualizer: object | None = None
+    meshcat: object | None = None
+
+
+def load_basis(scenario: Scenario) -> synergies.SynergyBasis:
+    """The scenario's paradigmatic synergy basis."""
+    if scenario.synergies == "default":
+        return synergies.default_paradigmatic(scenario.num_synergies)
+    path = Path(scenario.synergies)
+    if not path.is_file():
+        raise ValueError(
+            f'scenario field synergies must be "default" or a CSV file, got {path}'
+        )
+    return synergies.load_synergies(path, n=scenario.num_synergies)
+
+
+def flexion_offset(spec: models.HandSpec, angle: float) -> np.ndarray:
+    """``angle`` on every flexion joint of the independent joints, else 0."""
+    flexing = ("_prox", "_med", "_mcp", "_pip", "_cmc", "_flexion")
+    return np.array(
+        [
+            angle if name.endswith(flexing) else 0.0
+            for name in spec.independent_joint_names
+        ]
+    )
+
+
+def _log(builder, port, name, loggers, period):
+    logger = builder.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), period))
+    builder.Connect(port, logger.get_input_port())
+    loggers[name] = logger
+
+
+def _log_pose(builder, port, name, loggers, period):
+    converter = builder.AddNamedSystem(f"{name}_to_vector", PoseToVector())
+    builder.Connect(port, converter.get_input_port())
+    _log(builder, converter.get_output_port(), name, loggers, period)
+
+
+def make_diagram(
+    scenario: Scenario, meshcat=None, log_period: float = 0.01
+) -> BuiltDiagram:
+    """Builds the scenario's diagram (a commented recipe).
+
+    Args:
+        scenario: a validated Scenario.
+        meshcat: a Meshcat for the replay, or None (no visualization).
+        log_period: sampling period of the loggers (s).
+    """
+    validate(scenario)
+    builder = DiagramBuilder()
+    spec = models.hand_spec(scenario.hand)
+    X_WP = scenario.X_WP.GetDeterministicValue()
+
+    # 1. The simulation plant (SAP: coupled joints) and its SceneGraph.
+    plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
+
+    # 2. The robot hand, welded at X_WP, and the object at its start pose.
+    hand = models.add_hand(plant, scenario.hand, X_WP)
+    obj = scenario.object
+    X_WO0 = X_WP @ RigidTransform(np.asarray(obj.position_in_palm, dtype=float))
+    object_instance = models.add_object(
+        plant, obj.name, X_WO0, scale=obj.scale, friction=obj.friction
+    )
+    plant.Finalize()
+    object_body = plant.GetBodyByName(obj.name, object_instance)
+    q0 = np.asarray(
+        scenario.initial_positions or np.zeros(len(spec.independent_joint_names))
+    )
+    kinematics.set_default_hand_positions(plant, spec, hand, q0)
+
+    # 3. The paradigmatic hand: a kinematic plant in the same SceneGraph,
+    #    posed from the mapper's joint positions (no proximity geometry, or
+    #    the simulation plant would meet geometry it does not own).
+    vis = scenario.visualization
+    R_rh = R_ROBOT_HUMAN[scenario.hand]
+    X_WH = X_WP @ RigidTransform(R_rh, np.asarray(vis.human_offset, dtype=float))
+    human_plant = MultibodyPlant(0.0)
+    human_plant.RegisterAsSourceForSceneGraph(scene_graph)
+    models.add_hand(human_plant, "paradigmatic_hand", X_WH)
+    human_plant.Finalize()
+    source_id = human_plant.get_source_id()
+    for body_index in human_plant.GetBodyIndices(
+        human_plant.GetModelInstanceByName("paradigmatic_hand")
+    ):
+        body = human_plant.get_body(body_index)
+        for geometry_id in human_plant.GetCollisionGeometriesForBody(body):
+            scene_graph.RemoveRole(source_id, geometry_id, Role.kProximity)
+    to_pose = builder.AddNamedSystem(
+        "human_hand_pose", MultibodyPositionToGeometryPose(human_plant)
+    )
+    builder.Connect(
+        to_pose.get_output_port(),
+        scene_graph.get_source_pose_port(human_plant.get_source_id()),
+    )
+
+    # 4. Synergy source → virtual-sphere mapper (eqs. (1)-(3)).
+    basis = load_basis(scenario)
+    source = builder.AddNamedSystem(
+        "synergy_source", SynergySource(n_z=basis.n_z, profile=scenario.profile)
+    )
+    is_sipc = isinstance(scenario.controller, Sipc)
+    mapper = builder.AddNamedSystem(
+        "virtual_sphere_mapper",
+        VirtualSphereMapper(
+            synergies=basis,
+            robot=None if is_sipc else spec,
+            R_robot_human=R_rh,
+        ),
+    )
+    builder.Connect(source.GetOutputPort("z"), mapper.GetInputPort("z"))
+    builder.Connect(source.GetOutputPort("zdot"), mapper.GetInputPort("zdot"))
+    builder.Connect(mapper.GetOutputPort("human_positions"), to_pose.get_input_port())
+    hand_state = plant.get_state_output_port(hand)
+
+    # 5. The hand controller.
+    loggers = {}
+    control = scenario.controller
+    if is_sipc:
+        # The sphere's motion → s-IPC references (eqs. (4), (11)) → s-IPC.
+        reference = builder.AddNamedSystem(
+            "sipc_reference",
+            SphereToSipcReference(
+                hand=spec,
+                X_WP=X_WP,
+                alpha=control.alpha,
+                preload=control.preload,
+                period=scenario.plant_config.time_step,
+                R_robot_human=R_rh,
+            ),
+        )
+        builder.Connect(
+            mapper.GetOutputPort("sphere"), reference.GetInputPort("sphere")
+        )
+        builder.Connect(
+            mapper.GetOutputPort("sphere_twist"), reference.GetInputPort("sphere_twist")
+        )
+        builder.Connect(hand_state, reference.GetInputPort("hand_state"))
+        controller = builder.AddNamedSystem(
+            "sipc_controller",
+            SipcController(
+                spec,
+                control.params,
+                X_WP,
+                gravity_vector=plant.gravity_field().gravity_vector(),
+            ),
+        )
+        builder.Connect(hand_state, controller.GetInputPort("hand_state"))
+        builder.Connect(
+            reference.GetOutputPort("X_WO_desired"),
+            controller.GetInputPort("X_WO_desired"),
+        )
+        builder.Connect(
+            reference.GetOutputPort("rest_lengths"),
+            controller.GetInputPort("rest_lengths"),
+        )
+        _log_pose(
+            builder, controller.GetOutputPort("X_WO"), "X_WO", loggers, log_period
+        )
+        _log_pose(
+            builder,
+            reference.GetOutputPort("X_WO_desired"),
+            "X_WO_desired",
+            loggers,
+            log_period,
+        )
+        for name in ("connection_forces", "object_wrench", "potential_energy"):
+            _log(builder, controller.GetOutputPort(name), name, loggers, log_period)
+        _log(
+            builder,
+            reference.GetOutputPort("rest_lengths"),
+            "rest_lengths",
+            loggers,
+            log_period,
+        )
+    else:
+        # Eq. (5) joint velocities → joint references → joint impedance.
+        references = builder.AddNamedSystem(
+            "joint_references",
+            JointReferenceIntegrator(
+                hand=spec,
+                offset=flexion_offset(spec, control.preload),
+                period=scenario.plant_config.time_step,
+            ),
+        )
+        builder.Connect(hand_state, mapper.GetInputPort("robot_state"))
+        builder.Connect(
+            mapper.GetOutputPort("robot_joint_velocities"),
+            references.GetInputPort("joint_velocities"),
+        )
+        builder.Connect(hand_state, references.GetInputPort("hand_state"))
+        controller = builder.AddNamedSystem(
+            "joint_impedance",
+            JointImpedanceController(
+                hand=spec, kp=control.kp, kd=control.kd, X_WP=X_WP
+            ),
+        )
+        builder.Connect(hand_state, controller.GetInputPort("hand_state"))
+        builder.Connect(
+            references.GetOutputPort("joint_references"),
+            controller.GetInputPort("joint_references"),
+        )
+    actuation = controller.GetOutputPort("actuation")
+
+    # 6. An optional one-finger loss of actuation between controller and plant.
+    if scenario.contact_loss is not None:
+        cut = builder.AddNamedSystem(
+            "contact_loss",
+            ActuationCut(
+                hand=spec,
+                finger=scenario.contact_loss.finger,
+                cut_time=scenario.contact_loss.time,
+            ),
+        )
+        builder.Connect(actuation, cut.GetInputPort("actuation_in"))
+        actuation = cut.GetOutputPort("actuation")
+    builder.Connect(actuation, plant.get_actuation_input_port(hand))
+
+    # 7. Support (gravity cancelled until release) and disturbances.
+    support = builder.AddNamedSystem(
+        "object_support",
+        ObjectSupport(
+            plant=plant,
+            body_index=object_body.index(),
+            release_time=scenario.support_release_time,
+            disturbances=[(d.force, d.start, d.end) for d in scenario.disturbances],
+        ),
+    )
+    builder.Connect(
+        support.GetOutputPort("spatial_forces"),
+        plant.get_applied_spatial_force_input_port(),
+    )
+
+    # 8. Loggers.
+    _log(
+        builder,
+        plant.get_state_output_port(object_instance),
+        "object_state",
+        loggers,
+        log_period,
+    )
+    _log(builder, hand_state, "hand_state", loggers, log_period)
+    _log(builder, source.GetOutputPort("z"), "z", loggers, log_period)
+    _log(builder, mapper.GetOutputPort("sphere"), "sphere", loggers, log_period)
+    contacts = builder.AddNamedSystem(
+        "finger_contact_forces",
+        FingerContactForces(
+            plant=plant, hand_instance=hand, spec=spec, object_body=object_body
+        ),
+    )
+    builder.Connect(plant.get_contact_results_output_port(), contacts.get_input_port())
+    _log(builder, contacts.get_output_port(), "finger_forces", loggers, log_period)
+
+    # 9. Visualization: both hands, contact forces and the overlay.
+    visualizer = None
+    if meshcat is not None:
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder,
+            scene_graph,
+            meshcat,
+            MeshcatVisualizerParams(
+                role=Role.kIllustration, publish_period=vis.publish_period
+            ),
+        )
+        ContactVisualizer.AddToBuilder(
+            builder,
+            plant,
+            meshcat,
+            ContactVisualizerParams(
+                publish_period=vis.publish_period, newtons_per_meter=100.0
+            ),
+        )
+        overlay = builder.AddNamedSystem(
+            "replay_overlay",
+            ReplayOverlay(
+                meshcat=meshcat,
+                X_WH=X_WH,
+                hand=spec,
+                X_WP=X_WP,
+                period=vis.publish_period,
+                sipc=is_sipc,
+            ),
+        )
+        builder.Connect(mapper.GetOutputPort("sphere"), overlay.GetInputPort("sphere"))
+        if is_sipc:
+            builder.Connect(
+                controller.GetOutputPort("X_WO"), overlay.GetInputPort("X_WO")
+            )
+            builder.Connect(
+                reference.GetOutputPort("X_WO_desired"),
+                overlay.GetInputPort("X_WO_desired"),
+            )
+            builder.Connect(hand_state, overlay.GetInputPort("hand_state"))
+
+    diagram = builder.Build()
+    return BuiltDiagram(
+        diagram=diagram,
+        plant=plant,
+        scene_graph=scene_graph,
+        hand_instance=hand,
+        object_body=object_body,
+        spec=spec,
+        X_WP=X_WP,
+        loggers=loggers,
+        visualizer=visualizer,
+        meshcat=meshcat,
+    )

@@ -1,0 +1,86 @@
+"""The seed 000 figures from a run's logs (PNG, matplotlib's Agg backend)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from drake_synergy import replay
+
+
+def _figure(rows: int):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(rows, 1, figsize=(7, 2.2 * rows), sharex=True)
+    return plt, figure, np.atleast_1d(axes)
+
+
+def _save(plt, figure, path: Path) -> Path:
+    import io
+
+    figure.tight_layout()
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=110)
+    plt.close(figure)
+    return replay.write_atomically(path, buffer.getvalue())
+
+
+def write_plots(folder: Path, scenario, built, logs: dict) -> list[Path]:
+    """fig6.png (synergies, s-IPC object forces, connection forces, contact
+    forces) and, with an s-IPC, fig7.png (desired vs actual object motion)."""
+    from drake_synergy.runs import object_positions_in_palm
+
+    folder = Path(folder)
+    written = []
+    has_sipc = "object_wrench" in logs
+    plt, figure, axes = _figure(4 if has_sipc else 2)
+    t, z = logs["z"]
+    for k in range(z.shape[1]):
+        axes[0].plot(t, z[:, k], label=f"z{k + 1}")
+    axes[0].set_ylabel("synergy activation (rad)")
+    axes[0].legend(loc="upper right", fontsize=8)
+    row = 1
+    if has_sipc:
+        t, wrench = logs["object_wrench"]
+        for k, axis in enumerate("xyz"):
+            axes[row].plot(t, wrench[:, 3 + k], label=f"f_{axis}")
+        axes[row].set_ylabel("force on s-IPC object (N)")
+        axes[row].legend(loc="upper right", fontsize=8)
+        row += 1
+        t, connection = logs["connection_forces"]
+        for k, finger in enumerate(built.spec.fingers):
+            axes[row].plot(t, connection[:, k], label=finger)
+        axes[row].set_ylabel("connection force (N)")
+        axes[row].legend(loc="upper right", fontsize=8)
+        row += 1
+    t, forces = logs["finger_forces"]
+    for k, finger in enumerate(built.spec.fingers):
+        axes[row].plot(t, forces[:, k], label=finger)
+    axes[row].set_ylabel("contact force (N)")
+    axes[row].set_xlabel("time (s)")
+    axes[row].legend(loc="upper right", fontsize=8)
+    for axis in axes:
+        axis.axvline(scenario.support_release_time, color="0.6", lw=0.8, ls="--")
+        axis.grid(alpha=0.3)
+    written.append(_save(plt, figure, folder / "fig6.png"))
+    if has_sipc:
+        plt, figure, axes = _figure(3)
+        t_obj, p_P = object_positions_in_palm(built, logs)
+        t_des, desired = logs["X_WO_desired"]
+        X_PW = built.X_WP.inverse()
+        d_P = (X_PW.rotation().matrix() @ desired[:, :3].T).T + X_PW.translation()
+        for k, axis in enumerate("xyz"):
+            axes[k].plot(
+                t_des, 1e3 * (d_P[:, k] - d_P[0, k]), label="desired (s-IPC frame)"
+            )
+            axes[k].plot(t_obj, 1e3 * (p_P[:, k] - p_P[0, k]), label="object")
+            axes[k].set_ylabel(f"{axis} motion (mm)")
+            axes[k].grid(alpha=0.3)
+        axes[0].legend(loc="upper right", fontsize=8)
+        axes[-1].set_xlabel("time (s)")
+        written.append(_save(plt, figure, folder / "fig7.png"))
+    return written

@@ -1,0 +1,176 @@
+"""Running a scenario: simulation with an optional replay, metrics, plots.
+
+``run_scenario(scenario, html=..., plots=..., metrics=...)`` is what
+``drake-synergy run`` does; tests and trials call it directly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+from drake_synergy import replay
+from drake_synergy.builders import BuiltDiagram, make_diagram
+from drake_synergy.scenarios import Scenario, Sipc
+
+# Documented fields of the metrics JSON (name: meaning).
+METRIC_FIELDS = {
+    "scenario": "name of the scenario",
+    "object_held": "the object stayed within held_tolerance of where it was at "
+    "release, in the palm frame, until the end (bool)",
+    "max_object_displacement_m": "largest distance of the object centre from its "
+    "release position, in the palm frame, after release (m)",
+    "tracking_rms_m": "RMS distance between the desired s-IPC frame's motion and the "
+    "object's motion after release (m); null without an s-IPC",
+    "min_contacts": "fewest fingers touching the object at once after release",
+    "max_contact_force_n": "largest contact force of one finger on the object (N)",
+    "real_time_factor": "simulated time / wall time of the simulation",
+    "sim_time_s": "simulated duration (s)",
+    "nan_count": "non-finite values in the logged states",
+}
+# A finger counts as touching above this force (N).
+CONTACT_THRESHOLD_N = 0.05
+
+
+@dataclasses.dataclass
+class RunResult:
+    scenario: Scenario
+    built: BuiltDiagram
+    logs: dict  # name -> (times (k,), data (k, n))
+    metrics: dict
+    wall_time_s: float
+
+
+def _logs(built: BuiltDiagram, context) -> dict:
+    out = {}
+    for name, logger in built.loggers.items():
+        log = logger.FindLog(context)
+        out[name] = (log.sample_times().copy(), log.data().T.copy())
+    return out
+
+
+def object_positions_in_palm(built: BuiltDiagram, logs: dict) -> tuple:
+    """(times, object centre positions (k, 3) in the palm frame)."""
+    times, state = logs["object_state"]
+    p_W = state[:, 4:7]
+    X_PW = built.X_WP.inverse()
+    return times, (X_PW.rotation().matrix() @ p_W.T).T + X_PW.translation()
+
+
+def compute_metrics(
+    name: str, scenario: Scenario, built: BuiltDiagram, logs: dict, wall_time: float
+) -> dict:
+    """The metrics of METRIC_FIELDS from a run's logs."""
+    times, p_P = object_positions_in_palm(built, logs)
+    release = max(scenario.support_release_time, 0.0)
+    after = times >= release
+    if not after.any():
+        after = times >= times[-1]
+    i0 = int(np.argmax(after))
+    displacement = np.linalg.norm(p_P[after] - p_P[i0], axis=1)
+    max_displacement = float(displacement.max())
+    tracking = None
+    if isinstance(scenario.controller, Sipc) and "X_WO_desired" in logs:
+        _, desired = logs["X_WO_desired"]
+        X_PW = built.X_WP.inverse()
+        d_P = (X_PW.rotation().matrix() @ desired[:, :3].T).T
+        motion_desired = d_P[after] - d_P[i0]
+        motion_object = p_P[after] - p_P[i0]
+        tracking = float(
+            np.sqrt(np.mean(np.sum((motion_desired - motion_object) ** 2, axis=1)))
+        )
+    _, forces = logs["finger_forces"]
+    touching = (forces[after] > CONTACT_THRESHOLD_N).sum(axis=1)
+    nan_count = int(sum(np.count_nonzero(~np.isfinite(d)) for _, d in logs.values()))
+    return {
+        "scenario": name,
+        "object_held": bool(max_displacement < scenario.held_tolerance)
+        and nan_count == 0,
+        "max_object_displacement_m": max_displacement,
+        "tracking_rms_m": tracking,
+        "min_contacts": int(touching.min()),
+        "max_contact_force_n": float(forces.max()),
+        "real_time_factor": float(scenario.duration / wall_time),
+        "sim_time_s": float(scenario.duration),
+        "nan_count": nan_count,
+    }
+
+
+def _progress(duration: float, enabled: bool):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(
+        total=round(duration, 3),
+        unit="sim s",
+        bar_format=("{l_bar}{bar}| {n:.2f}/{total:.2f} sim s [{elapsed}<{remaining}]"),
+    )
+
+
+def run_scenario(
+    scenario: Scenario,
+    *,
+    name: str = "scenario",
+    html: str | Path | None = None,
+    plots: str | Path | None = None,
+    metrics: str | Path | None = None,
+    progress: bool = False,
+    host: str = "localhost",
+) -> RunResult:
+    """Simulates ``scenario``; writes the requested outputs atomically.
+
+    Output paths are checked before any work: a bad path raises ValueError
+    and nothing is simulated or written.
+    """
+    if html is not None:
+        replay.check_writable(html, "--html")
+    if metrics is not None:
+        replay.check_writable(metrics, "--metrics")
+    if plots is not None:
+        plots = Path(plots)
+        if plots.exists() and not plots.is_dir():
+            raise ValueError(f"--plots must be a folder, got the file {plots}")
+        # An existing folder must be writable; a new one needs its parent.
+        replay.check_writable(
+            plots / "fig6.png" if plots.exists() else plots, "--plots"
+        )
+    meshcat = replay.make_meshcat(host) if html is not None else None
+    built = make_diagram(scenario, meshcat)
+    simulator = Simulator(built.diagram)
+    context = simulator.get_context()
+    if built.visualizer is not None:
+        built.visualizer.StartRecording()
+    simulator.Initialize()
+    bar = _progress(scenario.duration, progress)
+    start = time.perf_counter()
+    step = max(scenario.duration / 100, 0.01)
+    t = 0.0
+    while t < scenario.duration - 1e-12:
+        t = min(t + step, scenario.duration)
+        simulator.AdvanceTo(t)
+        if bar is not None:
+            bar.update(round(t - bar.n, 6))
+    wall = time.perf_counter() - start
+    if bar is not None:
+        bar.close()
+    logs = _logs(built, context)
+    result_metrics = compute_metrics(name, scenario, built, logs, wall)
+    if built.visualizer is not None:
+        built.visualizer.StopRecording()
+        built.visualizer.PublishRecording()
+        replay.set_camera_for_scene(meshcat, built, scenario)
+        replay.export_html(meshcat, html)
+    if plots is not None:
+        from drake_synergy import plots as plotting
+
+        plots.mkdir(parents=True, exist_ok=True)
+        plotting.write_plots(plots, scenario, built, logs)
+    if metrics is not None:
+        replay.write_atomically(metrics, json.dumps(result_metrics, indent=2) + "\n")
+    return RunResult(scenario, built, logs, result_metrics, wall)

@@ -1,0 +1,323 @@
+"""Scenarios of the object-based mapping + s-IPC experiments (seed 000 §V).
+
+A scenario is a dataclass loaded with ``yaml_load_typed`` from
+``diagrams/*.scenarios.yaml``, where several named scenarios share one file
+and reuse each other through YAML anchors. ``load_scenario(name)`` finds a
+named scenario in the shipped files; ``validate`` checks every field before
+any simulation.
+"""
+
+import dataclasses
+import math
+from pathlib import Path
+
+from pydrake.common.schema import Transform
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.multibody.plant import MultibodyPlantConfig
+
+from drake_synergy import models, profiles
+from drake_synergy.profiles import Knots, Ramp, Sinusoid
+from drake_synergy.sipc import SipcParams
+
+
+@dataclasses.dataclass
+class Sipc:
+    """The s-IPC (seed 000 §III) driven by the virtual sphere (§IV)."""
+
+    # Stiffnesses, damping ratio and damping refresh period of the s-IPC.
+    params: SipcParams = dataclasses.field(default_factory=SipcParams)
+    # α of eq. (11): rest-length rate per relative sphere-radius rate.
+    alpha: float = 0.2
+    # Initial rest lengths are the fingertip-centroid distances minus this (m).
+    preload: float = 0.015
+
+
+@dataclasses.dataclass
+class JointMapping:
+    """The baseline: eq. (5) joint-space mapping integrated into joint
+    references, tracked by a joint impedance controller with gravity
+    compensation."""
+
+    # Joint stiffness (N m/rad) and damping (N m s/rad), per independent joint.
+    kp: float = 3.0
+    kd: float = 0.05
+    # Initial joint references are the initial joints plus this closing
+    # offset on every flexion joint (rad), the analogue of the s-IPC preload.
+    preload: float = 0.15
+
+
+@dataclasses.dataclass
+class GraspedObject:
+    """The object and where it starts."""
+
+    # One of models.OBJECT_NAMES.
+    name: str = "ball"
+    # Lengths scaled by this, mass by its cube (> 0).
+    scale: float = 1.0
+    # Position of the object centre in the robot palm frame (m).
+    position_in_palm: list[float] = dataclasses.field(
+        default_factory=lambda: [0.0, 0.0924, 0.074]
+    )
+    # Coulomb friction of the object (>= 0); None keeps the model's.
+    friction: float | None = None
+
+
+@dataclasses.dataclass
+class ContactLoss:
+    """One finger loses its actuation (and so its contact) at a time."""
+
+    # A finger of the robot hand.
+    finger: str = "index"
+    # Simulated time of the loss (s, >= 0).
+    time: float = 2.0
+
+
+@dataclasses.dataclass
+class Disturbance:
+    """A constant force on the object's centre during a time window."""
+
+    # Force in world (N).
+    force: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Window [start, end) in simulated time (s).
+    start: float = 0.0
+    end: float = 0.0
+
+
+@dataclasses.dataclass
+class Visualization:
+    """What the HTML replay shows."""
+
+    # Draw the paradigmatic hand beside the robot, moving along the synergies.
+    show_human_hand: bool = True
+    # Human palm position in the robot palm frame (m), fingers aligned.
+    human_offset: list[float] = dataclasses.field(
+        default_factory=lambda: [0.25, 0.0, 0.0]
+    )
+    # Recording frame period (s, > 0).
+    publish_period: float = 1.0 / 30.0
+
+
+@dataclasses.dataclass
+class Scenario:
+    """One run of the synergy → virtual sphere → hand-controller pipeline."""
+
+    # The robot hand (one of models.HAND_NAMES, not the paradigmatic hand).
+    hand: str = "dlr_hand_ii"
+    # Pose of the robot palm in world.
+    X_WP: Transform = dataclasses.field(default_factory=Transform)
+    # Independent joint positions of the robot hand at t = 0 (rad); empty:
+    # all zero.
+    initial_positions: list[float] = dataclasses.field(default_factory=list)
+    # The simulation plant (SAP with point contact: the hands have coupled
+    # joints, which SAP supports).
+    plant_config: MultibodyPlantConfig = dataclasses.field(
+        default_factory=lambda: MultibodyPlantConfig(
+            time_step=1e-3,
+            discrete_contact_approximation="sap",
+            contact_model="point",
+        )
+    )
+    # The grasped object.
+    object: GraspedObject = dataclasses.field(default_factory=GraspedObject)
+    # Synergy basis: "default" (the project's own) or a CSV path; how many.
+    synergies: str = "default"
+    num_synergies: int = 2
+    # Synergy activations over time.
+    profile: Knots | Ramp | Sinusoid = dataclasses.field(
+        default_factory=lambda: Ramp(
+            start_time=0.2, duration=1.0, start=[0, 0], end=[1, 0]
+        )
+    )
+    # The hand controller: !Sipc {...} or !JointMapping {...}.
+    controller: Sipc | JointMapping = dataclasses.field(default_factory=Sipc)
+    # A support force cancels the object's gravity until this time (s); < 0:
+    # no support.
+    support_release_time: float = 1.5
+    # Optional one-finger contact loss.
+    contact_loss: ContactLoss | None = None
+    # External disturbance forces on the object.
+    disturbances: list[Disturbance] = dataclasses.field(default_factory=list)
+    # Simulated duration (s, > 0).
+    duration: float = 3.0
+    # Object displacement (m) after release above which it counts as dropped.
+    held_tolerance: float = 0.01
+    # What the replay shows.
+    visualization: Visualization = dataclasses.field(default_factory=Visualization)
+
+
+def scenario_files() -> list[Path]:
+    return sorted(models.data_folder("diagrams").glob("*.scenarios.yaml"))
+
+
+def _top_level_keys(path: Path) -> list[str]:
+    """The named scenarios of a file (its top-level keys)."""
+    keys = []
+    for line in path.read_text().splitlines():
+        if line and not line[0].isspace() and not line.startswith("#") and ":" in line:
+            keys.append(line.split(":", 1)[0].strip())
+    return keys
+
+
+def scenario_names() -> list[str]:
+    """Every named scenario in the shipped files, in file order."""
+    return [name for path in scenario_files() for name in _top_level_keys(path)]
+
+
+def _file_of(name: str) -> Path:
+    for path in scenario_files():
+        if name in _top_level_keys(path):
+            return path
+    raise ValueError(
+        f"unknown scenario {name!r}; the scenarios are: {', '.join(scenario_names())}"
+    )
+
+
+def load_scenario(name: str, *, text: str | None = None) -> Scenario:
+    """The named scenario of the shipped files (or of ``text``), validated."""
+    try:
+        if text is not None:
+            scenario = yaml_load_typed(
+                schema=Scenario, data=text, child_name=name, defaults=Scenario()
+            )
+        else:
+            scenario = yaml_load_typed(
+                schema=Scenario,
+                filename=str(_file_of(name)),
+                child_name=name,
+                defaults=Scenario(),
+            )
+    except RuntimeError as error:
+        raise ValueError(f"scenario {name!r}: {error}") from None
+    validate(scenario)
+    return scenario
+
+
+def _fail(field: str, allowed: str, got) -> None:
+    raise ValueError(f"scenario field {field} must be {allowed}, got {got!r}")
+
+
+def _finite(value) -> bool:
+    return isinstance(value, (int, float)) and math.isfinite(value)
+
+
+def validate(scenario: Scenario) -> None:
+    """Raises ValueError naming the first bad field and its allowed range."""
+    robots = [h for h in models.HAND_NAMES if h != "paradigmatic_hand"]
+    if scenario.hand not in robots:
+        _fail("hand", f"one of {robots}", scenario.hand)
+    spec = models.hand_spec(scenario.hand)
+    n_ind = len(spec.independent_joint_names)
+    if scenario.initial_positions and len(scenario.initial_positions) != n_ind:
+        _fail(
+            "initial_positions",
+            f"empty or {n_ind} values (independent joints of {scenario.hand})",
+            scenario.initial_positions,
+        )
+    config = scenario.plant_config
+    if not (_finite(config.time_step) and config.time_step > 0):
+        _fail("plant_config.time_step", "> 0 (a discrete SAP plant)", config.time_step)
+    if config.discrete_contact_approximation != "sap":
+        _fail(
+            "plant_config.discrete_contact_approximation",
+            '"sap" (the hands have coupled joints)',
+            config.discrete_contact_approximation,
+        )
+    obj = scenario.object
+    if obj.name not in models.OBJECT_NAMES:
+        _fail("object.name", f"one of {list(models.OBJECT_NAMES)}", obj.name)
+    if not (_finite(obj.scale) and obj.scale > 0):
+        _fail("object.scale", "> 0", obj.scale)
+    if len(obj.position_in_palm) != 3 or not all(map(_finite, obj.position_in_palm)):
+        _fail("object.position_in_palm", "3 finite values (m)", obj.position_in_palm)
+    if obj.friction is not None and not (_finite(obj.friction) and obj.friction >= 0):
+        _fail("object.friction", ">= 0", obj.friction)
+    if not (isinstance(scenario.num_synergies, int) and scenario.num_synergies >= 1):
+        _fail("num_synergies", "an integer >= 1", scenario.num_synergies)
+    try:
+        profiles.validate(scenario.profile, scenario.num_synergies)
+    except ValueError as error:
+        raise ValueError(f"scenario field profile: {error}") from None
+    controller = scenario.controller
+    if isinstance(controller, Sipc):
+        try:
+            controller.params.validate(spec.num_fingers)
+        except ValueError as error:
+            raise ValueError(f"scenario field controller.params: {error}") from None
+        if not (_finite(controller.alpha) and controller.alpha >= 0):
+            _fail("controller.alpha", ">= 0", controller.alpha)
+        if not (_finite(controller.preload) and controller.preload >= 0):
+            _fail("controller.preload", ">= 0 (m)", controller.preload)
+    else:
+        for field in ("kp", "kd"):
+            value = getattr(controller, field)
+            if not (_finite(value) and value > 0):
+                _fail(f"controller.{field}", "> 0", value)
+        if not _finite(controller.preload):
+            _fail("controller.preload", "finite (rad)", controller.preload)
+    if not (_finite(scenario.support_release_time)):
+        _fail("support_release_time", "finite (s)", scenario.support_release_time)
+    loss = scenario.contact_loss
+    if loss is not None:
+        if loss.finger not in spec.fingers:
+            _fail("contact_loss.finger", f"one of {list(spec.fingers)}", loss.finger)
+        if not (_finite(loss.time) and loss.time >= 0):
+            _fail("contact_loss.time", ">= 0 (s)", loss.time)
+    for k, disturbance in enumerate(scenario.disturbances):
+        if len(disturbance.force) != 3 or not all(map(_finite, disturbance.force)):
+            _fail(f"disturbances[{k}].force", "3 finite values (N)", disturbance.force)
+        if not (disturbance.end >= disturbance.start):
+            _fail(f"disturbances[{k}].end", ">= start", disturbance.end)
+    if not (_finite(scenario.duration) and scenario.duration > 0):
+        _fail("duration", "> 0 (s)", scenario.duration)
+    if not (_finite(scenario.held_tolerance) and scenario.held_tolerance > 0):
+        _fail("held_tolerance", "> 0 (m)", scenario.held_tolerance)
+    vis = scenario.visualization
+    if not (_finite(vis.publish_period) and vis.publish_period > 0):
+        _fail("visualization.publish_period", "> 0 (s)", vis.publish_period)
+    if len(vis.human_offset) != 3:
+        _fail("visualization.human_offset", "3 values (m)", vis.human_offset)
+
+
+def _field_names(obj) -> list[str]:
+    return [f.name for f in dataclasses.fields(obj)]
+
+
+def apply_override(scenario: Scenario, assignment: str) -> None:
+    """Applies ``key.sub=value`` (value in YAML syntax) to ``scenario``.
+
+    Raises ValueError for an unknown key (listing the valid ones) or a value
+    of the wrong type; call ``validate`` afterwards for the ranges.
+    """
+    import yaml
+
+    if "=" not in assignment:
+        raise ValueError(f"--set takes key=value, got {assignment!r}")
+    key, text = assignment.split("=", 1)
+    path = key.strip().split(".")
+    target = scenario
+    for depth, part in enumerate(path):
+        if not dataclasses.is_dataclass(target) or part not in _field_names(target):
+            valid = _field_names(target) if dataclasses.is_dataclass(target) else []
+            where = ".".join(path[:depth]) or "scenario"
+            raise ValueError(
+                f"unknown key {key!r}: {where} has the fields {', '.join(valid)}"
+            )
+        if depth < len(path) - 1:
+            target = getattr(target, part)
+    value = yaml.safe_load(text)
+    current = getattr(target, path[-1])
+    if isinstance(current, bool) != isinstance(value, bool) or (
+        isinstance(current, (int, float))
+        and not isinstance(current, bool)
+        and not isinstance(value, (int, float))
+    ):
+        raise ValueError(
+            f"--set {key}: expected a value like {current!r}, got {text!r}"
+        )
+    if isinstance(current, float) and isinstance(value, int):
+        value = float(value)
+    if isinstance(current, list) and not isinstance(value, list):
+        raise ValueError(f"--set {key}: expected a list like {current!r}, got {text!r}")
+    if isinstance(current, str) and not isinstance(value, str):
+        value = str(value)
+    setattr(target, path[-1], value)

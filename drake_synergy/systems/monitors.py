@@ -1,0 +1,86 @@
+"""Small systems that turn the diagram's signals into loggable vectors."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import ContactResults
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from drake_synergy import models
+
+
+class PoseToVector(LeafSystem):
+    """A RigidTransform as the vector [x, y, z, qw, qx, qy, qz].
+
+    .. pydrake_system::
+
+        name: PoseToVector
+        input_ports:
+        - pose
+        output_ports:
+        - vector
+    """
+
+    def __init__(self):
+        super().__init__()
+        self._input = self.DeclareAbstractInputPort(
+            "pose", AbstractValue.Make(RigidTransform())
+        )
+        self.DeclareVectorOutputPort("vector", BasicVector(7), self._calc)
+
+    def _calc(self, context, output):
+        X = self._input.Eval(context)
+        output.SetFromVector(
+            np.concatenate([X.translation(), X.rotation().ToQuaternion().wxyz()])
+        )
+
+
+def finger_of_body(body_name: str, spec: models.HandSpec) -> int | None:
+    """The finger index of a hand link named ``<finger>_...``, else None."""
+    for k, finger in enumerate(spec.fingers):
+        if body_name.startswith(f"{finger}_"):
+            return k
+    return None
+
+
+class FingerContactForces(LeafSystem):
+    """Per-finger contact force magnitude between the hand and the object.
+
+    .. pydrake_system::
+
+        name: FingerContactForces
+        input_ports:
+        - contact_results
+        output_ports:
+        - finger_forces
+
+    ``finger_forces`` (n_fingers, N) sums |f| of the point contacts between
+    each finger's links and the object body (0 where a finger does not touch).
+    """
+
+    def __init__(self, *, plant, hand_instance, spec: models.HandSpec, object_body):
+        super().__init__()
+        self._finger_of = {}
+        for index in plant.GetBodyIndices(hand_instance):
+            finger = finger_of_body(plant.get_body(index).name(), spec)
+            if finger is not None:
+                self._finger_of[index] = finger
+        self._object = object_body.index()
+        self._n = spec.num_fingers
+        self._input = self.DeclareAbstractInputPort(
+            "contact_results", AbstractValue.Make(ContactResults())
+        )
+        self.DeclareVectorOutputPort("finger_forces", BasicVector(self._n), self._calc)
+
+    def _calc(self, context, output):
+        results = self._input.Eval(context)
+        forces = np.zeros(self._n)
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            a, b = info.bodyA_index(), info.bodyB_index()
+            other = b if a == self._object else a if b == self._object else None
+            if other is not None and other in self._finger_of:
+                forces[self._finger_of[other]] += np.linalg.norm(info.contact_force())
+        output.SetFromVector(forces)

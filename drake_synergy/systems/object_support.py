@@ -1,0 +1,66 @@
+"""External forces on the grasped object: a support that cancels gravity
+until it is released, and disturbance forces."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.systems.framework import LeafSystem
+
+
+class ObjectSupport(LeafSystem):
+    """Applies the support and disturbance forces to one body.
+
+    .. pydrake_system::
+
+        name: ObjectSupport
+        output_ports:
+        - spatial_forces
+
+    The support is the force −m g at the body's centre of mass while
+    t < ``release_time`` (the object floats until released, as if held by a
+    stand); each disturbance (force_W, start, end) adds force_W (N, world) at
+    the centre of mass for start <= t < end. Connect ``spatial_forces`` to
+    ``plant.get_applied_spatial_force_input_port()``.
+
+    Args:
+        plant: the finalized simulation plant.
+        body_index: the object's body.
+        release_time: end of the support (s); < 0: never supported.
+        disturbances: list of (force_W (3,), start, end).
+    """
+
+    def __init__(self, *, plant, body_index, release_time, disturbances=()):
+        super().__init__()
+        body = plant.get_body(body_index)
+        self._body_index = body_index
+        self._p_BoBcm = body.default_spatial_inertia().get_com()
+        self._support = -body.default_mass() * plant.gravity_field().gravity_vector()
+        self._release_time = release_time
+        self._disturbances = [
+            (np.asarray(f, dtype=float), float(start), float(end))
+            for f, start, end in disturbances
+        ]
+        self.DeclareAbstractOutputPort(
+            "spatial_forces",
+            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._calc,
+            {self.time_ticket()},
+        )
+
+    def force_at(self, t: float) -> np.ndarray:
+        """The total force (N, world) on the object's centre of mass at t."""
+        force = self._support.copy() if t < self._release_time else np.zeros(3)
+        for f, start, end in self._disturbances:
+            if start <= t < end:
+                force += f
+        return force
+
+    def _calc(self, context, output):
+        applied = ExternallyAppliedSpatialForce()
+        applied.body_index = self._body_index
+        applied.p_BoBq_B = self._p_BoBcm
+        applied.F_Bq_W = SpatialForce(np.zeros(3), self.force_at(context.get_time()))
+        output.set_value([applied])
