@@ -4,6 +4,7 @@ Subcommands:
   list      the named scenarios
   run       simulate a scenario; write its replay, plots and metrics
   models    print the shipped hand models and write an HTML replay of them
+  synergies regenerate the shipped synergy data (bit-for-bit)
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from drake_synergy.apps import models_app, run_app
+from drake_synergy.apps import models_app, run_app, synergies_app
 
 
 class _ListCommand:
@@ -25,6 +26,7 @@ _COMMANDS = {
     "list": (_ListCommand, "list the named scenarios"),
     "run": (run_app, "simulate a scenario (default: the grasp-then-manipulate run)"),
     "models": (models_app, "print the hand models; --html writes a replay"),
+    "synergies": (synergies_app, "regenerate the shipped synergy data"),
 }
 
 

@@ -1,12 +1,16 @@
 # Seed 000 §V: synergies of the paradigmatic hand → virtual sphere → the
-# DLR Hand II grasping and manipulating a 35 mm ball (world = palm frame:
-# fingers up, gravity along them). Fields: drake_synergy.scenarios.Scenario.
+# DLR Hand II grasping and manipulating a 35 mm ball. The palm faces down
+# (fingers horizontal), so a ball that is not held falls away from the hand.
+# Fields: drake_synergy.scenarios.Scenario.
 
 # The grasp of Fig. 6: only synergy 1 is activated; the ball rests on a
 # support (its gravity cancelled) until the grasp has closed, then it is
 # released and must stay held.
 sipc_ball_grasp: &sipc_ball_grasp
   hand: dlr_hand_ii
+  X_WP:
+    translation: [0.0, 0.0, 0.3]
+    rotation: !Rpy { deg: [-90.0, 0.0, 0.0] }
   # abd, prox, med of thumb, index, middle, ring: every fingertip 8 mm
   # from the ball, their centroid at the ball centre.
   initial_positions: [0.0, 0.061, 0.567, 0.138, 0.231, 1.094, 0.0, -0.048, 0.679, -0.138, 0.231, 1.094]
@@ -19,6 +23,12 @@ sipc_ball_grasp: &sipc_ball_grasp
     start: [0.0, 0.0]
     end: [1.0, 0.0]
   controller: !Sipc
+    # A stiff object-position spring tracks the sphere; a soft rotational
+    # one keeps a finger that loses contact from twisting the grasp.
+    params:
+      K_t: [1000.0, 1000.0, 1000.0]
+      K_r: [0.1, 0.1, 0.1]
+      K_hc: [300.0]
     alpha: 0.2
     preload: 0.015
   support_release_time: 1.5
@@ -31,7 +41,7 @@ sipc_ball_manipulation: &sipc_ball_manipulation
   <<: *sipc_ball_grasp
   profile: !Knots
     times: [0.0, 0.2, 1.2, 2.0, 2.75, 3.5, 4.25, 5.0]
-    values: [[0, 0], [0, 0], [1, 0], [1, 0], [1, 1], [1, -1], [1, 1], [1, 0]]
+    values: [[0, 0], [0, 0], [1, 0], [1, 0], [1, 0.3], [1, -0.3], [1, 0.3], [1, 0]]
     interpolation: cubic
   duration: 5.5
 

@@ -21,8 +21,9 @@ from drake_synergy.scenarios import Scenario, Sipc
 # Documented fields of the metrics JSON (name: meaning).
 METRIC_FIELDS = {
     "scenario": "name of the scenario",
-    "object_held": "the object stayed within held_tolerance of where it was at "
-    "release, in the palm frame, until the end (bool)",
+    "object_held": "after release the object centre stayed within held_tolerance "
+    "of where it was relative to the fingertip centroid at release, and >= 2 "
+    "fingers touch it at the end (bool)",
     "max_object_displacement_m": "largest distance of the object centre from its "
     "release position, in the palm frame, after release (m)",
     "tracking_rms_m": "RMS distance between the desired s-IPC frame's motion and the "
@@ -62,6 +63,21 @@ def object_positions_in_palm(built: BuiltDiagram, logs: dict) -> tuple:
     return times, (X_PW.rotation().matrix() @ p_W.T).T + X_PW.translation()
 
 
+def fingertip_centroids(built: BuiltDiagram, logs: dict) -> tuple:
+    """(times, fingertip centroid (k, 3) in world) from the logged hand state."""
+    from drake_synergy import kinematics
+
+    times, state = logs["hand_state"]
+    plant = built.plant
+    context = plant.CreateDefaultContext()
+    tips = kinematics.FingertipKinematics(plant, built.spec, built.hand_instance)
+    centroids = np.empty((len(times), 3))
+    for k, x in enumerate(state):
+        plant.SetPositionsAndVelocities(context, built.hand_instance, x)
+        centroids[k] = tips.positions(context).mean(axis=0)
+    return times, centroids
+
+
 def compute_metrics(
     name: str, scenario: Scenario, built: BuiltDiagram, logs: dict, wall_time: float
 ) -> dict:
@@ -74,6 +90,12 @@ def compute_metrics(
     i0 = int(np.argmax(after))
     displacement = np.linalg.norm(p_P[after] - p_P[i0], axis=1)
     max_displacement = float(displacement.max())
+    # Held: the object keeps its place in the hand (relative to the fingertip
+    # centroid), which also holds while a manipulation moves both.
+    _, centroid = fingertip_centroids(built, logs)
+    _, state = logs["object_state"]
+    relative = state[:, 4:7] - centroid
+    slip = float(np.linalg.norm(relative[after] - relative[i0], axis=1).max())
     tracking = None
     if isinstance(scenario.controller, Sipc) and "X_WO_desired" in logs:
         _, desired = logs["X_WO_desired"]
@@ -89,7 +111,8 @@ def compute_metrics(
     nan_count = int(sum(np.count_nonzero(~np.isfinite(d)) for _, d in logs.values()))
     return {
         "scenario": name,
-        "object_held": bool(max_displacement < scenario.held_tolerance)
+        "object_held": bool(slip < scenario.held_tolerance)
+        and int(touching[-1]) >= 2
         and nan_count == 0,
         "max_object_displacement_m": max_displacement,
         "tracking_rms_m": tracking,

@@ -139,8 +139,10 @@ class Scenario:
     disturbances: list[Disturbance] = dataclasses.field(default_factory=list)
     # Simulated duration (s, > 0).
     duration: float = 3.0
-    # Object displacement (m) after release above which it counts as dropped.
-    held_tolerance: float = 0.01
+    # The object counts as held when, after release, it stays within this
+    # distance (m) of its place relative to the fingertip centroid at release
+    # and at least two fingers touch it at the end.
+    held_tolerance: float = 0.02
     # What the replay shows.
     visualization: Visualization = dataclasses.field(default_factory=Visualization)
 

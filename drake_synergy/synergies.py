@@ -9,6 +9,7 @@ M. Flanders and J. F. Soechting, "Postural hand synergies for tool use"
 """
 
 import dataclasses
+import importlib.resources
 import math
 from pathlib import Path
 
@@ -38,6 +39,12 @@ PARADIGMATIC_JOINT_NAMES = (
     "little_pip",
     "little_dip",
 )
+
+# The shipped default synergies of the paradigmatic hand (drake_synergy/data,
+# written by drake_synergy.grasp_postures; see data/README.md).
+PARADIGMATIC_SYNERGIES_FILE = "paradigmatic_synergies.csv"
+PARADIGMATIC_MEAN_FILE = "paradigmatic_mean.csv"
+_EXPLAINED_VARIANCE_TAG = "explained_variance,"
 
 # Explained-variance fractions may exceed their bounds by rounding.
 _FRACTION_TOLERANCE = 1e-9
@@ -323,3 +330,50 @@ def _fix_signs(S, flexion_weights):
         else:
             sign = math.copysign(1.0, S[np.argmax(np.abs(S[:, column])), column])
         S[:, column] *= sign
+
+
+def _shipped_data_file(name):
+    installed = Path(str(importlib.resources.files("drake_synergy"))) / "data" / name
+    if installed.is_file():
+        return installed
+    # A source checkout on PYTHONPATH: the same folder beside this module.
+    return Path(__file__).resolve().parent / "data" / name
+
+
+def _comment_lines(path):
+    with open(path) as text:
+        return [
+            line.strip().lstrip("#").strip()
+            for line in text
+            if line.lstrip().startswith("#")
+        ]
+
+
+def default_paradigmatic(n=2):
+    """Returns the package's own postural synergies of the paradigmatic hand.
+
+    They are the principal components of 36 grasp postures of the
+    paradigmatic hand model (spheres, cylinders, pinch, tripod and lateral
+    grips; DIP = 2/3 PIP), solved by `drake_synergy.grasp_postures` and
+    shipped in `drake_synergy/data` (see its README.md). Positive activation
+    of synergy 1 closes the hand.
+
+    Args:
+        n: Number of synergies, 1 <= n <= the number shipped (16).
+
+    Returns:
+        The SynergyBasis of the first n synergies, with their explained
+        variance (fractions of the posture set's total variance).
+    """
+    path = _shipped_data_file(PARADIGMATIC_SYNERGIES_FILE)
+    mean_path = _shipped_data_file(PARADIGMATIC_MEAN_FILE)
+    basis = load_synergies(path, mean_path=mean_path)
+    _check_count(n, "n", basis.n_z)
+    comments = _comment_lines(path)
+    tagged = [c for c in comments if c.startswith(_EXPLAINED_VARIANCE_TAG)]
+    if not tagged:
+        raise ValueError(f"{path} lacks its '# {_EXPLAINED_VARIANCE_TAG}...' line")
+    variance = [float(v) for v in tagged[0][len(_EXPLAINED_VARIANCE_TAG) :].split(",")]
+    return dataclasses.replace(
+        basis, explained_variance=variance, source=comments[0]
+    ).truncated(n)

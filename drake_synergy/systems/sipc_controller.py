@@ -1,0 +1,645 @@
+"""The static Intrinsically Passive Controller (s-IPC) as a Drake system.
+
+Implements the controller of Section III of G. Salvietti, T. Wimböck and D.
+Prattichizzo, "A Static Intrinsically Passive Controller to Enhance Grasp
+Stability of Object-based Mapping between Human and Robotic Hands", on a
+fixed-base hand whose coupled joints are URDF ``<mimic>`` elements. The math
+(virtual object frame, potential, gradient, damping design) lives in
+`drake_synergy.sipc`; this module only evaluates the hand's kinematics and
+dynamics, reduces them to the independent joints and maps the result to the
+hand's actuators.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import (
+    ApplyMultibodyPlantConfig,
+    MultibodyPlant,
+    MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import LeafSystem, ValueProducer
+
+from drake_synergy.kinematics import coupling_matrix
+from drake_synergy.models import HandSpec, make_parser
+from drake_synergy.sipc import (
+    SipcParams,
+    joint_damping_matrix,
+    object_frame,
+    sipc_potential_and_gradient,
+    stiffness_block,
+    task_jacobian_from_tips,
+)
+
+# Tolerance of the palm pose check in AddToBuilder (m and rotation-matrix
+# entries): the weld is the same transform, up to rounding.
+_X_WP_TOLERANCE = 1e-9
+
+
+class _Evaluation:
+    """Everything that depends on the inputs only, computed once per change.
+
+    Attributes:
+        q: Hand positions (n_q,), rad.
+        v_ind: Velocities of the independent joints (n_ind,), rad/s.
+        tips: Fingertip positions in world (n, 3), m.
+        J_tips: Stacked fingertip Jacobians (3n, n_v) w.r.t. all joints.
+        J_ind: Stacked fingertip Jacobians (3n, n_ind) w.r.t. the
+            independent joints, J_tips C.
+        gravity_ind: Gravity compensation C^T (-tau_g) (n_ind,), N·m.
+        spring_ind: -(dV_d/dtheta)^T on the independent joints (n_ind,), N·m.
+        frame: The sipc.ObjectFrame of the tips.
+        R_des: Desired object rotation in world (3, 3).
+        object_wrench: [torque; force] of the spatial spring (6,).
+        connection_forces: (n,), N.
+        potential_energy: V_d, J.
+    """
+
+    __slots__ = (
+        "q",
+        "v_ind",
+        "tips",
+        "J_tips",
+        "J_ind",
+        "gravity_ind",
+        "spring_ind",
+        "frame",
+        "R_des",
+        "object_wrench",
+        "connection_forces",
+        "potential_energy",
+    )
+
+    def __init__(self, n_fingers, n_q, n_v, n_ind):
+        self.q = np.zeros(n_q)
+        self.v_ind = np.zeros(n_ind)
+        self.tips = np.zeros((n_fingers, 3))
+        self.J_tips = np.zeros((3 * n_fingers, n_v))
+        self.J_ind = np.zeros((3 * n_fingers, n_ind))
+        self.gravity_ind = np.zeros(n_ind)
+        self.spring_ind = np.zeros(n_ind)
+        self.frame = None
+        self.R_des = np.eye(3)
+        self.object_wrench = np.zeros(6)
+        self.connection_forces = np.zeros(n_fingers)
+        self.potential_energy = 0.0
+
+
+class _Actuation:
+    """The saturated actuation and its saturation flags (n_u each)."""
+
+    __slots__ = ("u", "saturated")
+
+    def __init__(self, n_u):
+        self.u = np.zeros(n_u)
+        self.saturated = np.zeros(n_u)
+
+
+class SipcController(LeafSystem):
+    """The s-IPC of a fixed-base hand: eq. (8) on the hand's actuators.
+
+    .. pydrake_system::
+
+        name: SipcController
+        input_ports:
+        - hand_state
+        - X_WO_desired
+        - rest_lengths
+        output_ports:
+        - actuation
+        - saturated
+        - X_WO
+        - object_wrench
+        - connection_forces
+        - potential_energy
+        - singular
+
+    The control law, eq. (8), acts on the independent joints theta = q_ind
+    (the joints that are no ``<mimic>`` follower, q = C theta):
+
+        tau = -D(theta) theta_dot - (dV_d/dtheta)^T + g(theta),
+
+    with V_d = V_s + V_hc the spatial spring between the virtual object frame
+    H_ho (eqs. (6)-(7)) and ``X_WO_desired`` plus the connecting springs of
+    rest lengths ``rest_lengths``. Generalised forces are reduced through C:
+    the fingertip Jacobians are J C, the gravity compensation is
+    C^T (-tau_g) and the damping is designed on M_ind = C^T M C. Each entry
+    of tau drives the actuator of its joint (the coupler constraints pass it
+    on to the followers) and is clipped at that actuator's effort limit.
+
+    Ports:
+        hand_state: [q; v] of the hand's model instance, every joint
+            including the followers, in the order of the simulation plant's
+            ``get_state_output_port(instance)``.
+        X_WO_desired: Desired object frame in world (abstract RigidTransform).
+        rest_lengths: Rest lengths l_i,des of the connecting springs, one per
+            finger in the hand's order, m.
+        actuation: The actuators' efforts in the order of the simulation
+            plant's ``get_actuation_input_port(instance)`` (the model order
+            of the hand's actuators, see ``actuator_joint_names``).
+        saturated: 1.0 for each actuator whose effort was clipped, else 0.0.
+        X_WO: The virtual object frame H_ho (abstract RigidTransform).
+        object_wrench: The spatial spring's wrench on the virtual object,
+            [torque (N·m); force (N)] in world, about x_O (Drake's
+            SpatialForce order).
+        connection_forces: K_hc,i (||x_i - x_O|| - l_i,des), N; positive when
+            stretched, i.e. pulling fingertip i towards x_O.
+        potential_energy: V_d = V_s + V_hc, J.
+        singular: 1.0 when the frame rule is singular at the current tips
+            (the rotational spring then exerts no torque), else 0.0.
+
+    The damping matrix D (n_ind x n_ind, double diagonalisation on the task
+    coordinates of eqs. (9)-(10)) is Context state: a discrete state set by an
+    initialization event and refreshed every ``params.damping_period``
+    seconds from the current configuration and ``X_WO_desired``; with
+    ``damping_period = 0`` it is recomputed at every evaluation instead. A
+    held D is still symmetric positive definite, so the dissipation
+    -theta_dot^T D theta_dot <= 0 and hence passivity are unaffected; only
+    the modal damping ratios drift from ``xi`` while the configuration moves
+    within a period (for 5 ms at 1 rad/s the joints move by 5 mrad).
+    Evaluate ``actuation`` only after the initialization events ran (a
+    Simulator does this); before them D holds its value at the model's
+    default configuration.
+
+    Internally the controller owns a MultibodyPlant with only this hand,
+    welded at X_WP (like Drake's InverseDynamicsController), so it composes
+    with any simulation plant that holds the hand. Everything that depends on
+    the inputs is computed once per input change in one cache entry, which
+    every output reads.
+
+    Args:
+        hand: The hand's HandSpec (at least 3 fingers; every independent
+            joint actuated, one actuator each).
+        params: The gains; validated here (ValueError on bad values).
+            Default SipcParams().
+        X_WP: Pose of the hand's palm in world. Default identity.
+        gravity_vector: World gravity (3,), m/s²; default Drake's
+            (0, 0, -9.81). It must match the simulation plant's.
+    """
+
+    def __init__(self, hand, params=None, X_WP=None, *, gravity_vector=None):
+        super().__init__()
+        if not isinstance(hand, HandSpec):
+            raise ValueError(f"hand must be a HandSpec, got {type(hand).__name__}")
+        params = SipcParams() if params is None else params
+        params.validate(hand.num_fingers)
+        X_WP = RigidTransform() if X_WP is None else X_WP
+        self._hand = hand
+        self._params = params
+        self._n = hand.num_fingers
+        self._K_t = params.K_t_matrix()
+        self._K_r = params.K_r_matrix()
+        self._K_hc = params.K_hc_vector(self._n)
+
+        self._build_control_plant(hand, X_WP, gravity_vector)
+        self._index_maps(hand)
+        self._declare_ports()
+        self._declare_damping()
+
+    # ------------------------------------------------------------------ setup
+
+    def _build_control_plant(self, hand, X_WP, gravity_vector):
+        # A plant of the hand alone, used only as a calculator of kinematics,
+        # mass matrix and gravity. Discrete with SAP because the parser turns
+        # <mimic> into coupler constraints, which need it; it is never
+        # stepped.
+        plant = MultibodyPlant(time_step=1e-3)
+        ApplyMultibodyPlantConfig(
+            MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap"),
+            plant,
+        )
+        (instance,) = make_parser(plant).AddModels(url=hand.url)
+        plant.WeldFrames(
+            plant.world_frame(), plant.GetFrameByName("palm", instance), X_WP
+        )
+        if gravity_vector is not None:
+            gravity_vector = np.asarray(gravity_vector, dtype=float)
+            if gravity_vector.shape != (3,) or not np.all(np.isfinite(gravity_vector)):
+                raise ValueError(
+                    "gravity_vector must be a finite (3,) vector, got "
+                    f"{gravity_vector!r}"
+                )
+            plant.mutable_gravity_field().set_gravity_vector(gravity_vector)
+        plant.Finalize()
+        self._plant = plant
+        self._instance = instance
+        self._X_WP = X_WP
+        # Scratch context of the calculator plant. It carries no state of this
+        # system: every use first writes the positions it needs into it.
+        self._plant_context = plant.CreateDefaultContext()
+        self._tip_frames = [plant.GetFrameByName(f, instance) for f in hand.tip_frames]
+        self._world = plant.world_frame()
+        self._origin = np.zeros(3)
+
+    def _index_maps(self, hand):
+        plant = self._plant
+        n_q, n_v = plant.num_positions(), plant.num_velocities()
+        if n_q != n_v or n_q != len(hand.joint_names):
+            raise ValueError(
+                f"hand {hand.name} must have one-DoF joints only: {n_q} positions, "
+                f"{n_v} velocities, {len(hand.joint_names)} joints"
+            )
+        independent = hand.independent_joint_names
+        C_joints = coupling_matrix(hand)  # rows in hand.joint_names order
+        # C_v: the same map with rows in the plant's velocity order.
+        self._C_v = np.zeros((n_v, len(independent)))
+        for j, name in enumerate(hand.joint_names):
+            joint = plant.GetJointByName(name, self._instance)
+            self._C_v[joint.velocity_start()] = C_joints[j]
+        self._independent_v = np.array(
+            [
+                plant.GetJointByName(name, self._instance).velocity_start()
+                for name in independent
+            ]
+        )
+        # Actuators in the instance's model order (the order of the
+        # simulation plant's actuation input port for this hand), each
+        # mapped to the independent joint it drives.
+        actuators = [
+            plant.get_joint_actuator(index)
+            for index in plant.GetJointActuatorIndices(self._instance)
+        ]
+        actuated = [actuator.joint().name() for actuator in actuators]
+        if sorted(actuated) != sorted(independent):
+            raise ValueError(
+                f"hand {hand.name} must have exactly one actuator per independent "
+                f"joint {list(independent)}, its actuators drive {actuated}"
+            )
+        self._actuator_joint_names = tuple(actuated)
+        self._independent_of_actuator = np.array(
+            [independent.index(name) for name in actuated]
+        )
+        self._effort_limits = np.array([a.effort_limit() for a in actuators])
+        self._n_q, self._n_v, self._n_ind = n_q, n_v, len(independent)
+        self._n_u = len(actuators)
+
+    def _declare_ports(self):
+        n, n_u = self._n, self._n_u
+        self._state_port = self.DeclareVectorInputPort(
+            "hand_state", self._n_q + self._n_v
+        )
+        self._X_des_port = self.DeclareAbstractInputPort(
+            "X_WO_desired", AbstractValue.Make(RigidTransform())
+        )
+        self._rest_lengths_port = self.DeclareVectorInputPort("rest_lengths", n)
+
+        sizes = (n, self._n_q, self._n_v, self._n_ind)
+        self._evaluation = self.DeclareCacheEntry(
+            "s-IPC kinematics, potential and gradient",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(_Evaluation(*sizes)),
+                calc=self._calc_evaluation,
+            ),
+            {self.all_input_ports_ticket()},
+        )
+        self._actuation = self.DeclareCacheEntry(
+            "s-IPC saturated actuation",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(_Actuation(n_u)),
+                calc=self._calc_actuation,
+            ),
+            {self._evaluation.ticket(), self.xd_ticket()},
+        )
+        from_actuation = {self._actuation.ticket()}
+        from_evaluation = {self._evaluation.ticket()}
+        self.DeclareVectorOutputPort(
+            "actuation", n_u, self._output_actuation, from_actuation
+        )
+        self.DeclareVectorOutputPort(
+            "saturated", n_u, self._output_saturated, from_actuation
+        )
+        self.DeclareAbstractOutputPort(
+            "X_WO",
+            lambda: AbstractValue.Make(RigidTransform()),
+            self._output_X_WO,
+            from_evaluation,
+        )
+        self.DeclareVectorOutputPort(
+            "object_wrench", 6, self._output_object_wrench, from_evaluation
+        )
+        self.DeclareVectorOutputPort(
+            "connection_forces", n, self._output_connection_forces, from_evaluation
+        )
+        self.DeclareVectorOutputPort(
+            "potential_energy", 1, self._output_potential_energy, from_evaluation
+        )
+        self.DeclareVectorOutputPort(
+            "singular", 1, self._output_singular, from_evaluation
+        )
+
+    def _declare_damping(self):
+        period = self._params.damping_period
+        if period == 0.0:
+            self._damping_state = None
+            return
+        q0 = self._plant.GetPositions(self._plant.CreateDefaultContext())
+        tips0 = self._tip_positions(q0)
+        D0 = self._damping_matrix(q0, tips0, object_frame(tips0).R)
+        self._damping_state = self.DeclareDiscreteState(D0.reshape(-1))
+        self.DeclareInitializationDiscreteUpdateEvent(self._update_damping)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update_damping)
+
+    # ------------------------------------------------------------ calculators
+
+    def _set_positions(self, q):
+        self._plant.SetPositions(self._plant_context, q)
+
+    def _tip_positions(self, q):
+        self._set_positions(q)
+        return np.array(
+            [
+                frame.CalcPoseInWorld(self._plant_context).translation()
+                for frame in self._tip_frames
+            ]
+        )
+
+    def _damping_matrix(self, q, tips, R_des, J_ind=None):
+        """D of eq. (8) at positions q (tips and J_ind at q, if known)."""
+        plant, context = self._plant, self._plant_context
+        self._set_positions(q)
+        if J_ind is None:
+            J_ind = self._fingertip_jacobian() @ self._C_v
+        M = plant.CalcMassMatrix(context)
+        M_ind = self._C_v.T @ M @ self._C_v
+        frame = object_frame(tips)
+        J_tot = task_jacobian_from_tips(frame, tips) @ J_ind
+        K_x = stiffness_block(self._K_t, self._K_r, self._K_hc, R_des)
+        return joint_damping_matrix(
+            J_tot, M_ind, K_x, self._params.xi, self._params.joint_damping
+        )
+
+    def _fingertip_jacobian(self, out=None):
+        if out is None:
+            out = np.empty((3 * self._n, self._n_v))
+        for i, frame in enumerate(self._tip_frames):
+            out[3 * i : 3 * i + 3] = self._plant.CalcJacobianTranslationalVelocity(
+                self._plant_context,
+                JacobianWrtVariable.kV,
+                frame,
+                self._origin,
+                self._world,
+                self._world,
+            )
+        return out
+
+    def _calc_evaluation(self, context, value):
+        ev = value.get_mutable_value()
+        state = self._state_port.Eval(context)
+        X_des = self._X_des_port.Eval(context)
+        rest_lengths = self._rest_lengths_port.Eval(context)
+        n_q = self._n_q
+        ev.q[:] = state[:n_q]
+        ev.v_ind[:] = state[n_q + self._independent_v]
+
+        plant, plant_context = self._plant, self._plant_context
+        self._set_positions(ev.q)
+        for i, frame in enumerate(self._tip_frames):
+            ev.tips[i] = frame.CalcPoseInWorld(plant_context).translation()
+        self._fingertip_jacobian(out=ev.J_tips)
+        np.matmul(ev.J_tips, self._C_v, out=ev.J_ind)
+        tau_g = plant.CalcGravityGeneralizedForces(plant_context)
+        np.matmul(tau_g, self._C_v, out=ev.gravity_ind)
+        ev.gravity_ind *= -1.0
+
+        R_des = X_des.rotation().matrix()
+        V_d, dV_dtips, terms = sipc_potential_and_gradient(
+            ev.tips,
+            (R_des, X_des.translation()),
+            rest_lengths,
+            self._K_t,
+            self._K_r,
+            self._K_hc,
+        )
+        np.matmul(dV_dtips.reshape(-1), ev.J_ind, out=ev.spring_ind)
+        ev.spring_ind *= -1.0
+        ev.frame = terms.frame
+        ev.R_des = R_des
+        ev.object_wrench[:] = terms.object_wrench
+        ev.connection_forces[:] = terms.connection_forces
+        ev.potential_energy = V_d
+
+    def _current_damping(self, context, ev):
+        if self._damping_state is None:
+            return self._damping_matrix(ev.q, ev.tips, ev.R_des, ev.J_ind)
+        flat = context.get_discrete_state(self._damping_state).value()
+        return flat.reshape(self._n_ind, self._n_ind)
+
+    def _calc_actuation(self, context, value):
+        actuation = value.get_mutable_value()
+        ev = self._evaluation.Eval(context)
+        D = self._current_damping(context, ev)
+        tau = ev.spring_ind + ev.gravity_ind
+        tau -= D @ ev.v_ind
+        u = tau[self._independent_of_actuator]
+        limits = self._effort_limits
+        np.greater(np.abs(u), limits, out=actuation.saturated)
+        np.clip(u, -limits, limits, out=actuation.u)
+
+    def _update_damping(self, context, discrete_state):
+        ev = self._evaluation.Eval(context)
+        D = self._damping_matrix(ev.q, ev.tips, ev.R_des, ev.J_ind)
+        discrete_state.get_mutable_vector(self._damping_state).SetFromVector(
+            D.reshape(-1)
+        )
+
+    # ---------------------------------------------------------------- outputs
+
+    def _output_actuation(self, context, output):
+        output.SetFromVector(self._actuation.Eval(context).u)
+
+    def _output_saturated(self, context, output):
+        output.SetFromVector(self._actuation.Eval(context).saturated)
+
+    def _output_X_WO(self, context, output):
+        frame = self._evaluation.Eval(context).frame
+        output.set_value(RigidTransform(RotationMatrix(frame.R), frame.x))
+
+    def _output_object_wrench(self, context, output):
+        output.SetFromVector(self._evaluation.Eval(context).object_wrench)
+
+    def _output_connection_forces(self, context, output):
+        output.SetFromVector(self._evaluation.Eval(context).connection_forces)
+
+    def _output_potential_energy(self, context, output):
+        output.SetAtIndex(0, self._evaluation.Eval(context).potential_energy)
+
+    def _output_singular(self, context, output):
+        frame = self._evaluation.Eval(context).frame
+        output.SetAtIndex(0, 1.0 if frame.singular else 0.0)
+
+    # ------------------------------------------------------------- public API
+
+    @property
+    def hand(self):
+        """The HandSpec this controller was built for."""
+        return self._hand
+
+    @property
+    def params(self):
+        """The (validated) SipcParams."""
+        return self._params
+
+    @property
+    def actuator_joint_names(self):
+        """The joint of each entry of ``actuation``, in port order."""
+        return self._actuator_joint_names
+
+    @property
+    def effort_limits(self):
+        """The actuators' effort limits in ``actuation`` order, N·m."""
+        return self._effort_limits.copy()
+
+    def CalcVirtualObject(self, hand_state):
+        """The virtual object frame and tip-to-centroid distances of a state.
+
+        Use it to set references equal to the current state (then the
+        potential and its gradient are zero).
+
+        Args:
+            hand_state: [q; v] of the hand (as the ``hand_state`` port) or
+                just q.
+
+        Returns:
+            (X_WO, distances): the frame H_ho of eqs. (6)-(7) as a
+            RigidTransform in world and ||x_i - x_O|| per finger (n,), m.
+        """
+        hand_state = np.asarray(hand_state, dtype=float)
+        if hand_state.shape not in ((self._n_q,), (self._n_q + self._n_v,)):
+            raise ValueError(
+                f"hand_state must have shape ({self._n_q + self._n_v},) or "
+                f"({self._n_q},), got {hand_state.shape}"
+            )
+        tips = self._tip_positions(hand_state[: self._n_q])
+        frame = object_frame(tips)
+        distances = np.linalg.norm(tips - frame.x, axis=1)
+        return RigidTransform(RotationMatrix(frame.R), frame.x), distances
+
+    def GetDampingMatrix(self, context):
+        """The damping matrix D (n_ind x n_ind) that ``actuation`` uses now.
+
+        Rows and columns follow ``hand.independent_joint_names``.
+        """
+        return self._current_damping(context, self._evaluation.Eval(context)).copy()
+
+    def CheckPlantCompatible(self, plant, hand_instance):
+        """Raises ValueError unless ``plant``'s instance matches this hand.
+
+        Checks that the instance's joints have the controller's relative
+        position and velocity order (so ``hand_state`` can come from
+        ``plant.get_state_output_port(hand_instance)``), that its actuators
+        drive the same joints in the same order (so ``actuation`` can feed
+        ``plant.get_actuation_input_port(hand_instance)``), that the palm is
+        welded at X_WP and that gravity is the same.
+        """
+        names = self._hand.joint_names
+        for what, start in (
+            ("position", "position_start"),
+            ("velocity", "velocity_start"),
+        ):
+            ours = [
+                getattr(self._plant.GetJointByName(n, self._instance), start)()
+                for n in names
+            ]
+            theirs = [
+                getattr(plant.GetJointByName(n, hand_instance), start)() for n in names
+            ]
+            if np.argsort(ours).tolist() != np.argsort(theirs).tolist():
+                raise ValueError(
+                    f"the {what} order of the hand's joints in plant differs from "
+                    "the controller's"
+                )
+        theirs = tuple(
+            plant.get_joint_actuator(index).joint().name()
+            for index in plant.GetJointActuatorIndices(hand_instance)
+        )
+        if theirs != self._actuator_joint_names:
+            raise ValueError(
+                f"plant's actuators of the hand drive {list(theirs)}, the "
+                f"controller expects {list(self._actuator_joint_names)}"
+            )
+        X_WP = palm_pose_in_world(plant, hand_instance)
+        if not X_WP.IsNearlyEqualTo(self._X_WP, _X_WP_TOLERANCE):
+            raise ValueError(
+                "X_WP must be the pose of the hand's palm in plant, "
+                f"{X_WP.GetAsMatrix34().tolist()}, got "
+                f"{self._X_WP.GetAsMatrix34().tolist()}"
+            )
+        gravity = plant.gravity_field().gravity_vector()
+        ours = self._plant.gravity_field().gravity_vector()
+        if not np.allclose(gravity, ours, rtol=0.0, atol=1e-12):
+            raise ValueError(
+                f"plant's gravity {gravity.tolist()} differs from the controller's "
+                f"{ours.tolist()}"
+            )
+
+    @staticmethod
+    def AddToBuilder(
+        *,
+        builder,
+        plant,
+        hand_instance,
+        hand,
+        params=None,
+        X_WP=None,
+        name="sipc_controller",
+    ):
+        """Adds an SipcController for ``hand_instance`` of ``plant``.
+
+        Connects ``plant.get_state_output_port(hand_instance)`` to
+        ``hand_state`` and ``actuation`` to
+        ``plant.get_actuation_input_port(hand_instance)``; the references
+        ``X_WO_desired`` and ``rest_lengths`` are left to the caller.
+
+        Args:
+            builder: The DiagramBuilder holding ``plant``.
+            plant: The finalized simulation MultibodyPlant.
+            hand_instance: The hand's model instance in ``plant``.
+            hand: The hand's HandSpec.
+            params: SipcParams (default SipcParams()).
+            X_WP: Pose of the palm in world; default: read from ``plant``
+                (the palm must be welded to world), else checked against it.
+            name: Name of the system in the diagram.
+
+        Returns:
+            The SipcController.
+        """
+        if not plant.is_finalized():
+            raise ValueError("plant must be finalized before AddToBuilder")
+        if X_WP is None:
+            X_WP = palm_pose_in_world(plant, hand_instance)
+        controller = SipcController(
+            hand,
+            params,
+            X_WP,
+            gravity_vector=plant.gravity_field().gravity_vector(),
+        )
+        controller.CheckPlantCompatible(plant, hand_instance)
+        builder.AddNamedSystem(name, controller)
+        builder.Connect(
+            plant.get_state_output_port(hand_instance),
+            controller.GetInputPort("hand_state"),
+        )
+        builder.Connect(
+            controller.GetOutputPort("actuation"),
+            plant.get_actuation_input_port(hand_instance),
+        )
+        return controller
+
+
+def palm_pose_in_world(plant, hand_instance):
+    """X_WP of the ``palm`` frame of a hand welded to world in ``plant``.
+
+    Raises:
+        ValueError: if the palm can move relative to world.
+    """
+    palm = plant.GetFrameByName("palm", hand_instance)
+    welded = {body.index() for body in plant.GetBodiesWeldedTo(plant.world_body())}
+    if palm.body().index() not in welded:
+        raise ValueError(
+            "the hand's palm must be welded to world (a fixed-base hand), "
+            f"instance {plant.GetModelInstanceName(hand_instance)!r} is not"
+        )
+    return palm.CalcPoseInWorld(plant.CreateDefaultContext())
