@@ -29,6 +29,8 @@ sipc_ball_grasp: &sipc_ball_grasp
       K_t: [1000.0, 1000.0, 1000.0]
       K_r: [0.1, 0.1, 0.1]
       K_hc: [300.0]
+      # D refreshed at 50 Hz (a held D is still positive definite).
+      damping_period: 0.02
     alpha: 0.2
     preload: 0.015
   support_release_time: 1.5

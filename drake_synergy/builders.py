@@ -191,7 +191,7 @@ def make_diagram(
                 X_WP=X_WP,
                 alpha=control.alpha,
                 preload=control.preload,
-                period=scenario.plant_config.time_step,
+                period=control.reference_period,
                 R_robot_human=R_rh,
             ),
         )

@@ -30,6 +30,10 @@ class Sipc:
     alpha: float = 0.2
     # Initial rest lengths are the fingertip-centroid distances minus this (m).
     preload: float = 0.015
+    # Period (s) at which the sphere twist is integrated into the references
+    # (and so the mapper evaluated): human synergy motion is slow, 100 Hz
+    # loses nothing visible and saves most of the mapper's cost.
+    reference_period: float = 0.01
 
 
 @dataclasses.dataclass
@@ -249,6 +253,10 @@ def validate(scenario: Scenario) -> None:
             _fail("controller.alpha", ">= 0", controller.alpha)
         if not (_finite(controller.preload) and controller.preload >= 0):
             _fail("controller.preload", ">= 0 (m)", controller.preload)
+        if not (
+            _finite(controller.reference_period) and controller.reference_period > 0
+        ):
+            _fail("controller.reference_period", "> 0 (s)", controller.reference_period)
     else:
         for field in ("kp", "kd"):
             value = getattr(controller, field)
