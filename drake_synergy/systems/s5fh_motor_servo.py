@@ -1,0 +1,308 @@
+"""The SCHUNK S5FH's low level: per-motor position servos with current limits
+(the motor model of "Synergy-based Control of Underactuated Anthropomorphic
+Hands", Ficuciello et al., §II and §IV-C)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex
+from pydrake.systems.framework import LeafSystem, ValueProducer
+
+from drake_synergy import models
+from drake_synergy import s5fh_control as control
+
+# Rows of the servo's cached evaluation.
+_POSITIONS, _VELOCITIES, _TORQUES, _CURRENTS, _ACTUATION = range(5)
+
+
+def _per_motor(value, name, size, positive=False):
+    value = np.asarray(value, dtype=float)
+    if value.shape == ():
+        value = np.full(size, float(value))
+    valid = value > 0 if positive else value >= 0
+    if value.shape != (size,) or not np.all(np.isfinite(value) & valid):
+        raise ValueError(
+            f"{name} must be a scalar or shape ({size},) with every entry "
+            f"{'> 0' if positive else '>= 0'}, got "
+            f"{np.array2string(np.asarray(value), precision=4)}"
+        )
+    return value
+
+
+def actuation_joint_order(
+    plant: MultibodyPlant, instance: ModelInstanceIndex
+) -> tuple[str, ...]:
+    """The joint of each entry of the plant's actuation input for
+    ``instance``, in that port's order."""
+    return tuple(
+        plant.get_joint_actuator(index).joint().name()
+        for index in plant.GetJointActuatorIndices(instance)
+    )
+
+
+def state_joint_order(
+    plant: MultibodyPlant, instance: ModelInstanceIndex, spec: models.HandSpec
+) -> tuple[str, ...]:
+    """The joints of ``spec`` in the order of the instance's positions in
+    the plant's state output (one position per revolute joint)."""
+    return tuple(
+        sorted(
+            spec.joint_names,
+            key=lambda n: plant.GetJointByName(n, instance).position_start(),
+        )
+    )
+
+
+class S5fhMotorServo(LeafSystem):
+    """Position servos of the S5FH's 9 motors, torques limited by the
+    motors' current limits.
+
+    .. pydrake_system::
+
+        name: S5fhMotorServo
+        input_ports:
+        - hand_state
+        - motor_references
+        output_ports:
+        - actuation
+        - motor_positions
+        - motor_velocities
+        - motor_currents
+
+    ``hand_state`` is the hand instance's [q; v] (20 + 20, the model's joint
+    order). Motor positions and velocities follow from the leader joints,
+    m_k = q_lk / S_m[l_k, k] (exact under the coupling q = S_m m). Each motor
+    runs the PID law, in motor units,
+
+        tau_m = kp (m_d - m) - kd ṁ + ki ∫ (m_d - m) dt,
+
+    saturated at |tau_m| <= k_t c_max (the current limit). ``actuation`` is
+    the leader joint torque u_k = tau_m,k / S_m[l_k, k] of each motor (the
+    kineto-static dual of q = S_m m), placed at the actuator of its leader
+    joint in the plant's actuation order for the instance.
+    ``motor_currents`` c = tau_m / k_t (A) of the commanded, saturated
+    torque. The integral term (when ki > 0) is discrete state updated every
+    ``integral_period``, with conditional integration (frozen while the
+    motor saturates) against wind-up.
+
+    Args:
+        hand: The S5FH HandSpec.
+        kp: Proportional gains, scalar or (9,), N m/rad (motor units);
+            default control.default_servo_gains (a 5 N m/rad joint
+            stiffness reflected into each motor).
+        kd: Derivative gains, scalar or (9,), N m s/rad; default
+            control.default_servo_gains (critically damped motors).
+        ki: Integral gains, scalar or (9,), N m/(rad s); 0 disables.
+        current_limits: c_max (9,), A; default the real hand's.
+        torque_constants: k_t (9,), N m/A; default
+            control.torque_constants(hand, current_limits).
+        integral_period: Update period of the integral state, s.
+        state_joint_names: Joint of each position of ``hand_state`` (default
+            ``hand.joint_names``, the model's order).
+        actuation_joint_names: Joint of each entry of ``actuation`` (default
+            ``hand.actuated_joint_names``; actuation_joint_order(plant,
+            instance) gives the plant's).
+    """
+
+    def __init__(
+        self,
+        *,
+        hand: models.HandSpec | None = None,
+        kp=None,
+        kd=None,
+        ki=0.0,
+        current_limits=None,
+        torque_constants=None,
+        integral_period: float = 1e-3,
+        state_joint_names: Sequence[str] | None = None,
+        actuation_joint_names: Sequence[str] | None = None,
+    ):
+        super().__init__()
+        hand = hand if hand is not None else models.hand_spec("schunk_s5fh")
+        n_m = len(hand.motor_names)
+        default_kp, default_kd = control.default_servo_gains(hand)
+        self._kp = _per_motor(default_kp if kp is None else kp, "kp", n_m)
+        self._kd = _per_motor(default_kd if kd is None else kd, "kd", n_m)
+        self._ki = _per_motor(ki, "ki", n_m)
+        limits = (
+            control.S5FH_CURRENT_LIMITS if current_limits is None else current_limits
+        )
+        self._current_limits = _per_motor(limits, "current_limits", n_m, positive=True)
+        if torque_constants is None:
+            torque_constants = control.torque_constants(hand, self._current_limits)
+        self._k_t = _per_motor(torque_constants, "torque_constants", n_m, positive=True)
+        self._torque_limits = self._k_t * self._current_limits
+        self._ratios = control.leader_ratios(hand)
+
+        n_q = len(hand.joint_names)
+        state_names = tuple(state_joint_names or hand.joint_names)
+        actuation_names = tuple(actuation_joint_names or hand.actuated_joint_names)
+        if sorted(state_names) != sorted(hand.joint_names):
+            raise ValueError(
+                f"state_joint_names must be a permutation of {list(hand.joint_names)}"
+                f", got {list(state_names)}"
+            )
+        if sorted(actuation_names) != sorted(hand.motor_joint_names):
+            raise ValueError(
+                "actuation_joint_names must be a permutation of the leader "
+                f"joints {list(hand.motor_joint_names)}, got {list(actuation_names)}"
+            )
+        # Index in hand_state of each motor's leader position / velocity, and
+        # of each motor in the actuation vector (mapped by joint name).
+        self._q_index = np.array([state_names.index(n) for n in hand.motor_joint_names])
+        self._v_index = n_q + self._q_index
+        self._actuation_index = np.array(
+            [actuation_names.index(n) for n in hand.motor_joint_names]
+        )
+
+        self._state_port = self.DeclareVectorInputPort("hand_state", 2 * n_q)
+        self._reference_port = self.DeclareVectorInputPort("motor_references", n_m)
+        prerequisites = {self._state_port.ticket(), self._reference_port.ticket()}
+        self._integral_index = None
+        if np.any(self._ki > 0):
+            if not integral_period > 0:
+                raise ValueError(
+                    f"integral_period must be > 0 s, got {integral_period}"
+                )
+            self._integral_index = self.DeclareDiscreteState(n_m)
+            self.DeclarePeriodicDiscreteUpdateEvent(
+                integral_period, 0.0, self._integrate
+            )
+            self._integral_period = integral_period
+            prerequisites.add(self.discrete_state_ticket(self._integral_index))
+        self._cache = self.DeclareCacheEntry(
+            "servo",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(np.zeros((5, n_m))),
+                calc=self._calc_servo,
+            ),
+            prerequisites,
+        )
+        cached = {self._cache.ticket()}
+        self.DeclareVectorOutputPort("actuation", n_m, self._row(_ACTUATION), cached)
+        self.DeclareVectorOutputPort(
+            "motor_positions",
+            n_m,
+            self._row(_POSITIONS),
+            {self._state_port.ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "motor_velocities",
+            n_m,
+            self._row(_VELOCITIES),
+            {self._state_port.ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "motor_currents", n_m, self._row(_CURRENTS), cached
+        )
+
+    # --- the servo law -------------------------------------------------------
+
+    def _motor_state(self, context, out):
+        x = self._state_port.Eval(context)
+        np.divide(x[self._q_index], self._ratios, out=out[_POSITIONS])
+        np.divide(x[self._v_index], self._ratios, out=out[_VELOCITIES])
+
+    def _raw_torques(self, context, rows):
+        """Unsaturated PID torque (9,) from rows holding m and ṁ."""
+        error = self._reference_port.Eval(context) - rows[_POSITIONS]
+        torque = self._kp * error - self._kd * rows[_VELOCITIES]
+        if self._integral_index is not None:
+            torque += (
+                self._ki * context.get_discrete_state(self._integral_index).get_value()
+            )
+        return torque, error
+
+    def _calc_servo(self, context, value):
+        rows = value.get_mutable_value()
+        self._motor_state(context, rows)
+        torque, _ = self._raw_torques(context, rows)
+        np.clip(torque, -self._torque_limits, self._torque_limits, out=rows[_TORQUES])
+        np.divide(rows[_TORQUES], self._k_t, out=rows[_CURRENTS])
+        rows[_ACTUATION, self._actuation_index] = rows[_TORQUES] / self._ratios
+
+    def _integrate(self, context, discrete_state):
+        rows = self._cache.Eval(context)
+        torque, error = self._raw_torques(context, rows)
+        # Conditional integration: no wind-up while the torque saturates in
+        # the direction the error would push it further.
+        saturated = (np.abs(torque) >= self._torque_limits) & (
+            np.sign(error) == np.sign(torque)
+        )
+        integral = context.get_discrete_state(self._integral_index).get_value()
+        discrete_state.set_value(
+            self._integral_index,
+            np.where(saturated, integral, integral + self._integral_period * error),
+        )
+
+    def _row(self, row):
+        if row in (_POSITIONS, _VELOCITIES):
+            scratch = np.zeros((5, len(self._ratios)))
+
+            def calc_motor_state(context, output):
+                self._motor_state(context, scratch)
+                output.SetFromVector(scratch[row])
+
+            return calc_motor_state
+
+        def calc(context, output):
+            output.SetFromVector(self._cache.Eval(context)[row])
+
+        return calc
+
+    # --- accessors -----------------------------------------------------------
+
+    @property
+    def kp(self) -> np.ndarray:
+        return self._kp.copy()
+
+    @property
+    def kd(self) -> np.ndarray:
+        return self._kd.copy()
+
+    @property
+    def torque_constants(self) -> np.ndarray:
+        return self._k_t.copy()
+
+    @property
+    def torque_limits(self) -> np.ndarray:
+        """k_t c_max (N m per motor radian)."""
+        return self._torque_limits.copy()
+
+    @staticmethod
+    def AddToBuilder(
+        *,
+        builder,
+        plant: MultibodyPlant,
+        instance: ModelInstanceIndex,
+        hand: models.HandSpec | None = None,
+        name: str = "s5fh_motor_servo",
+        **kwargs,
+    ) -> S5fhMotorServo:
+        """Adds a servo for the hand ``instance`` of ``plant`` and wires it:
+        plant state of the instance -> hand_state, actuation -> the
+        instance's actuation input. The state and actuation orders are read
+        from the plant by joint name. Other keyword arguments go to the
+        constructor."""
+        hand = hand if hand is not None else models.hand_spec("schunk_s5fh")
+        servo = builder.AddNamedSystem(
+            name,
+            S5fhMotorServo(
+                hand=hand,
+                state_joint_names=state_joint_order(plant, instance, hand),
+                actuation_joint_names=actuation_joint_order(plant, instance),
+                **kwargs,
+            ),
+        )
+        builder.Connect(
+            plant.get_state_output_port(instance), servo.GetInputPort("hand_state")
+        )
+        builder.Connect(
+            servo.GetOutputPort("actuation"),
+            plant.get_actuation_input_port(instance),
+        )
+        return servo

@@ -1,0 +1,398 @@
+"""Synergy CLIK of the SCHUNK S5FH with the centroid and force-closure
+corrections and the current-threshold freeze ("Synergy-based Control of
+Underactuated Anthropomorphic Hands", Ficuciello et al., §IV)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from drake_synergy import models
+from drake_synergy import s5fh_control as control
+
+# Default current thresholds c_d, as a fraction of the current limits.
+DEFAULT_THRESHOLD_FRACTION = 0.5
+
+
+class S5fhSynergyClik(LeafSystem):
+    """Closed-loop inverse kinematics in the synergy subspace, discrete time.
+
+    .. pydrake_system::
+
+        name: S5fhSynergyClik
+        input_ports:
+        - motor_positions
+        - motor_currents
+        output_ports:
+        - motor_references
+        - sigma
+        - fingertip_reference
+        - quality
+        - frozen
+        - force_synergies
+
+    Every ``period`` T the update (§IV):
+
+    * x = the fingertips (15, palm frame) at the measured motors, q = S_m m
+      (a private calculator plant), J_hms = J_h S_m S_s;
+    * x_r = x_d + dx_c + dx_q: dx_c the centroid correction of eq. (3) on
+      the employed fingers, dx_q = -|alpha_q| J_hms ∇V / |J_hms ∇V| of
+      eqs. (7)-(8) (a descent direction of V; alpha_q = 0 disables it);
+    * sigma <- sigma + T J_hms^T k (x_r - x), and m_d = S_s sigma + m̄
+      clipped to the motor range;
+    * current freeze: once |c_k| > c_d,k, the reference of motor k latches
+      at its previous value, for good (until the context is reset).
+
+    Conditional integration against wind-up: when every motor is frozen or
+    its new reference lies outside the motor range, sigma is held (the
+    update would move no reference); sigma then settles at a steady value
+    set by the thresholds, as in the seed's Fig. 7.
+
+    The force-closure gradient ∇_sigma V* (s5fh_control.synergy_quality:
+    the employed fingertips of the posture S_m (S_s sigma + m̄) as contacts,
+    their centroid as object centre) is refreshed every ``quality_period``
+    by central differences. The 2 n_s + 1 evaluations of one refresh are
+    spread over as many consecutive ticks (one a tick, all about the sigma
+    of the refresh's first tick, so the difference quotient is exact), which
+    bounds the cost of any tick: the centre is solved (warm-started from the
+    previous refresh), the 2 n_s perturbed postures are evaluated at its
+    optimal internal forces (the envelope theorem, see
+    s5fh_control.quality_gradient). dx_q uses the latest gradient with the
+    current J_hms. ``quality`` is V* at that sigma (NaN before the first
+    refresh or with alpha_q = 0, when V is never evaluated).
+
+    ``force_synergies`` η = S_s^T tau_m with tau_m = k_t c from the measured
+    currents. ``frozen`` is the freeze mask (0/1), ``fingertip_reference``
+    the last x_r. Outputs other than ``force_synergies`` are discrete state.
+
+    Stability (§IV-D): the constructor bounds delta >= |J_hms(m)|_2 over the
+    motor box (s5fh_control.synergy_jacobian_norm_bound) and requires
+    0 < k < 1 / (T delta^2). The bound concerns the discrete CLIK alone; in
+    closed loop with the servos the reference must also move slowly enough
+    for them: with S5fhMotorServo's defaults, k delta^2 of a few tens 1/s
+    (k ~ 1e3 - 1e4 for delta ~ 0.075 m/rad, far below the bound of ~1.8e5
+    at T = 1 ms) tracks without the motion currents reaching the freeze
+    thresholds.
+
+    Args:
+        synergies_S_s: S_s (9, n_s), motor synergies.
+        motor_mean: m̄ (9,), rad.
+        x_d: Pre-shape fingertip targets (15,), palm frame, m.
+        employed: Fingers taking part in the grasp (5 bools, thumb first).
+        k: CLIK gain (K = k I), 0 < k < 1 / (T delta^2).
+        alpha_c: Length of the centroid correction, >= 0 (m).
+        alpha_q: Length of the quality correction (m); sign ignored (the
+            seed's alpha_q < 0); 0 disables the quality term.
+        period: CLIK sample time T, > 0 (s).
+        quality_period: Refresh period of ∇V, a multiple of T with at least
+            2 n_s + 1 ticks (s); default 20 T (rounded up to that minimum).
+        current_thresholds: c_d (9,), A; default half the current limits.
+        torque_constants: k_t (9,), N m/A (for force_synergies); default
+            s5fh_control.torque_constants.
+        quality_model: Parameters of V* (stiffnesses, friction, weight).
+        object_weight: Shortcut for quality_model's object_weight (3,), N,
+            palm frame.
+        sigma0: Initial sigma (n_s,); default S_s^+ (0 - m̄), the
+            least-squares synergy coordinates of the home posture m = 0 the
+            hand starts from (§IV-A).
+        gradient_step: Central-difference step h of ∇V, > 0 (rad).
+        hand: The S5FH HandSpec.
+        jacobian_safety_factor: Multiplier of the sampled max |J_hms|, >= 1.
+    """
+
+    def __init__(
+        self,
+        *,
+        synergies_S_s,
+        motor_mean,
+        x_d,
+        employed=(True, True, True, True, True),
+        k: float,
+        alpha_c: float = 0.0,
+        alpha_q: float = 0.0,
+        period: float = 1e-3,
+        quality_period: float | None = None,
+        current_thresholds=None,
+        torque_constants=None,
+        quality_model: control.GraspQualityModel | None = None,
+        object_weight=None,
+        sigma0=None,
+        gradient_step: float = 1e-3,
+        hand: models.HandSpec | None = None,
+        jacobian_safety_factor: float = control.DEFAULT_SAFETY_FACTOR,
+    ):
+        super().__init__()
+        hand = hand if hand is not None else models.hand_spec("schunk_s5fh")
+        n_m = len(hand.motor_names)
+        n_f = hand.num_fingers
+        S_s = np.array(synergies_S_s, dtype=float)
+        if S_s.ndim != 2 or S_s.shape[0] != n_m or S_s.shape[1] < 1:
+            raise ValueError(
+                f"synergies_S_s must have shape ({n_m}, n_s), got {S_s.shape}"
+            )
+        n_s = S_s.shape[1]
+        self._S_s = S_s
+        self._m_bar = _vector(motor_mean, "motor_mean", n_m)
+        self._x_d = _vector(x_d, "x_d", 3 * n_f)
+        self._employed = np.asarray(employed, dtype=bool)
+        if self._employed.shape != (n_f,):
+            raise ValueError(
+                f"employed must have shape ({n_f},), got {self._employed.shape}"
+            )
+        if not (math.isfinite(alpha_c) and alpha_c >= 0):
+            raise ValueError(f"alpha_c must be >= 0 m, got {alpha_c}")
+        if not math.isfinite(alpha_q):
+            raise ValueError(f"alpha_q must be finite, got {alpha_q}")
+        if alpha_q != 0 and self._employed.sum() < 2:
+            raise ValueError(
+                "employed must name at least two fingers (the contacts of the "
+                "quality model) when alpha_q != 0"
+            )
+        if not (math.isfinite(period) and period > 0):
+            raise ValueError(f"period must be a sample time > 0 s, got {period}")
+        if not (math.isfinite(gradient_step) and gradient_step > 0):
+            raise ValueError(f"gradient_step must be > 0 rad, got {gradient_step}")
+        self._k = float(k)
+        self._alpha_c = float(alpha_c)
+        self._alpha_q = float(alpha_q)
+        self._T = float(period)
+        self._h = float(gradient_step)
+        self._n_evaluations = 2 * n_s + 1
+        self._quality_ticks = self._check_quality_period(quality_period)
+
+        # A private plant used only as a kinematics calculator: it is posed
+        # afresh from the inputs on every use and holds no state.
+        self._kinematics = control.S5fhKinematics(hand)
+        self._lower = self._kinematics.lower
+        self._upper = self._kinematics.upper
+        self._delta = control.synergy_jacobian_norm_bound(
+            self._kinematics, S_s, safety_factor=jacobian_safety_factor
+        )
+        self._k_max = control.check_clik_gain(self._k, self._T, self._delta)
+
+        limits = control.S5FH_CURRENT_LIMITS
+        if current_thresholds is None:
+            current_thresholds = DEFAULT_THRESHOLD_FRACTION * limits
+        self._c_d = _positive(current_thresholds, "current_thresholds", n_m)
+        if torque_constants is None:
+            torque_constants = control.torque_constants(hand)
+        self._k_t = _positive(torque_constants, "torque_constants", n_m)
+        self._eta_map = S_s.T * self._k_t  # eta = S_s^T (k_t c)
+
+        model = quality_model or control.GraspQualityModel()
+        if object_weight is not None:
+            weight = _vector(object_weight, "object_weight", 3)
+            model = dataclasses.replace(model, object_weight=tuple(weight))
+        self._quality_model = model
+        self._quality_arguments = dict(
+            kinematics=self._kinematics,
+            S_s=S_s,
+            motor_mean=self._m_bar,
+            employed=self._employed,
+            model=model,
+        )
+
+        if sigma0 is None:
+            sigma0 = control.default_sigma0(S_s, self._m_bar)
+        sigma0 = _vector(sigma0, "sigma0", n_s)
+        m_d0 = np.clip(S_s @ sigma0 + self._m_bar, self._lower, self._upper)
+        n_c = int(self._employed.sum())
+
+        # Discrete state (all in the Context).
+        self._sigma = self.DeclareDiscreteState(sigma0)
+        self._m_d = self.DeclareDiscreteState(m_d0)
+        self._frozen = self.DeclareDiscreteState(n_m)
+        self._x_r = self.DeclareDiscreteState(self._x_d.copy())
+        self._dx_q = self.DeclareDiscreteState(3 * n_f)
+        self._quality = self.DeclareDiscreteState(np.array([np.nan]))
+        self._gradient = self.DeclareDiscreteState(n_s)
+        # The refresh in progress: [tick counter, next evaluation (index in
+        # 0 .. 2 n_s; 2 n_s + 1 when idle)], the sigma it differentiates at,
+        # its V* values (centre, then +h / -h per coordinate), and the
+        # internal forces of the last centre (the solver's warm start).
+        self._ticks = self.DeclareDiscreteState(np.array([0.0, self._n_evaluations]))
+        self._sigma_q = self.DeclareDiscreteState(n_s)
+        self._values = self.DeclareDiscreteState(self._n_evaluations)
+        self._warm = self.DeclareDiscreteState(3 * n_c)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._T, 0.0, self._update)
+
+        self._motor_positions = self.DeclareVectorInputPort("motor_positions", n_m)
+        self._motor_currents = self.DeclareVectorInputPort("motor_currents", n_m)
+        for name, index in (
+            ("motor_references", self._m_d),
+            ("sigma", self._sigma),
+            ("fingertip_reference", self._x_r),
+            ("quality", self._quality),
+            ("frozen", self._frozen),
+        ):
+            self.DeclareStateOutputPort(name, index)
+        self.DeclareVectorOutputPort(
+            "force_synergies",
+            n_s,
+            self._calc_force_synergies,
+            {self._motor_currents.ticket()},
+        )
+        # Scratch buffers of the update (no per-step allocation where cheap).
+        self._dx_c = np.zeros(3 * n_f)
+        self._x_r_buffer = np.zeros(3 * n_f)
+
+    def _check_quality_period(self, quality_period):
+        if quality_period is None:
+            return max(20, self._n_evaluations)
+        ticks = quality_period / self._T
+        if not (
+            math.isfinite(ticks)
+            and abs(ticks - round(ticks)) <= 1e-9 * max(1.0, ticks)
+            and round(ticks) >= self._n_evaluations
+        ):
+            raise ValueError(
+                "quality_period must be a multiple of period T with at least "
+                f"2 n_s + 1 = {self._n_evaluations} ticks (>= "
+                f"{self._n_evaluations * self._T:g} s), got {quality_period}"
+            )
+        return int(round(ticks))
+
+    # --- the update ----------------------------------------------------------
+
+    def _update(self, context, discrete_state):
+        state = context.get_discrete_state()
+        m = self._motor_positions.Eval(context)
+        c = self._motor_currents.Eval(context)
+        kinematics = self._kinematics
+        kinematics.set_motors(m)
+        x = kinematics.tips().reshape(-1).copy()
+        J_hms = kinematics.motor_jacobian() @ self._S_s
+        sigma = state.get_vector(self._sigma).get_value()
+
+        if self._alpha_q != 0.0:
+            gradient = self._refresh_quality(state, discrete_state, sigma)
+            dx_q = control.quality_correction(J_hms, gradient, self._alpha_q)
+            discrete_state.set_value(self._dx_q, dx_q)
+        else:
+            dx_q = 0.0
+
+        dx_c = control.centroid_correction(
+            x.reshape(-1, 3), self._employed, self._alpha_c, out=self._dx_c
+        )
+        x_r = self._x_r_buffer
+        np.add(self._x_d, dx_c, out=x_r)
+        x_r += dx_q
+        sigma_new = sigma + self._T * control.clik_sigma_rate(J_hms, self._k, x_r, x)
+
+        m_d_previous = state.get_vector(self._m_d).get_value()
+        frozen = state.get_vector(self._frozen).get_value() > 0.5
+        frozen = frozen | (np.abs(c) > self._c_d)
+        m_free = self._S_s @ sigma_new + self._m_bar
+        blocked = frozen | (m_free < self._lower) | (m_free > self._upper)
+        if blocked.all():
+            sigma_new = sigma
+            m_free = self._S_s @ sigma + self._m_bar
+        np.clip(m_free, self._lower, self._upper, out=m_free)
+        m_d = np.where(frozen, m_d_previous, m_free)
+
+        discrete_state.set_value(self._sigma, sigma_new)
+        discrete_state.set_value(self._m_d, m_d)
+        discrete_state.set_value(self._frozen, frozen.astype(float))
+        discrete_state.set_value(self._x_r, x_r)
+
+    def _refresh_quality(self, state, discrete_state, sigma):
+        """Advances the ∇V refresh by one evaluation; returns the gradient
+        to use this tick."""
+        tick, evaluation = state.get_vector(self._ticks).get_value()
+        tick, evaluation = int(tick), int(evaluation)
+        gradient = state.get_vector(self._gradient).get_value()
+        if tick % self._quality_ticks == 0:
+            evaluation = 0
+            discrete_state.set_value(self._sigma_q, sigma)
+            sigma_q = sigma
+        else:
+            sigma_q = state.get_vector(self._sigma_q).get_value()
+        if evaluation < self._n_evaluations:
+            warm = state.get_vector(self._warm).get_value()
+            point = sigma_q.copy()
+            if evaluation > 0:
+                coordinate, sign = divmod(evaluation - 1, 2)
+                point[coordinate] += self._h if sign == 0 else -self._h
+            # All-zero forces: no centre solved yet, use the solver's start.
+            # The perturbed points are evaluated at the centre's optimal
+            # internal forces, with control.PERTURBED_NEWTON_STEPS solver
+            # steps (the envelope theorem, see control.quality_gradient).
+            result = control.synergy_quality(
+                point,
+                internal_forces0=warm if warm.any() else None,
+                max_iter=50 if evaluation == 0 else control.PERTURBED_NEWTON_STEPS,
+                **self._quality_arguments,
+            )
+            values = discrete_state.get_mutable_vector(self._values).get_mutable_value()
+            values[evaluation] = result.v_star
+            if evaluation == 0:
+                discrete_state.set_value(self._warm, result.internal_forces)
+            evaluation += 1
+            if evaluation == self._n_evaluations:
+                gradient = (values[1::2] - values[2::2]) / (2.0 * self._h)
+                discrete_state.set_value(self._gradient, gradient)
+                discrete_state.set_value(self._quality, values[:1])
+        discrete_state.set_value(self._ticks, [tick + 1, evaluation])
+        return gradient
+
+    def _calc_force_synergies(self, context, output):
+        output.SetFromVector(self._eta_map @ self._motor_currents.Eval(context))
+
+    # --- accessors -----------------------------------------------------------
+
+    @property
+    def jacobian_norm_bound(self) -> float:
+        """delta (m/rad): the bound on |J_hms| over the motor box."""
+        return self._delta
+
+    @property
+    def gain_bound(self) -> float:
+        """1 / (T delta^2): the CLIK gain must stay below it."""
+        return self._k_max
+
+    @property
+    def motor_range(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._lower.copy(), self._upper.copy()
+
+    @staticmethod
+    def AddToBuilder(*, builder, servo, name="s5fh_synergy_clik", **kwargs):
+        """Adds an S5fhSynergyClik (constructor keywords in ``kwargs``) and
+        wires it to an S5fhMotorServo: motor_positions and motor_currents
+        in, motor_references out."""
+        clik = builder.AddNamedSystem(name, S5fhSynergyClik(**kwargs))
+        builder.Connect(
+            servo.GetOutputPort("motor_positions"),
+            clik.GetInputPort("motor_positions"),
+        )
+        builder.Connect(
+            servo.GetOutputPort("motor_currents"),
+            clik.GetInputPort("motor_currents"),
+        )
+        builder.Connect(
+            clik.GetOutputPort("motor_references"),
+            servo.GetInputPort("motor_references"),
+        )
+        return clik
+
+
+def _vector(value, name, size):
+    value = np.asarray(value, dtype=float)
+    if value.shape != (size,) or not np.all(np.isfinite(value)):
+        raise ValueError(
+            f"{name} must be a finite vector of shape ({size},), got {value.shape}"
+        )
+    return value.copy()
+
+
+def _positive(value, name, size):
+    value = np.asarray(value, dtype=float)
+    if value.shape == ():
+        value = np.full(size, float(value))
+    if value.shape != (size,) or not np.all(value > 0):
+        raise ValueError(
+            f"{name} must be a positive scalar or shape ({size},) with entries > 0"
+        )
+    return value.copy()
