@@ -5,6 +5,7 @@ Subcommands:
   run       simulate a scenario; write its replay, plots and metrics
   models    print the shipped hand models and write an HTML replay of them
   synergies regenerate the shipped synergy data (bit-for-bit)
+  table2    reproduce seed 001's Table II on the S5FH
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from drake_synergy.apps import models_app, run_app, synergies_app
+from drake_synergy.apps import models_app, run_app, synergies_app, table2_app
 
 
 class _ListCommand:
@@ -27,6 +28,7 @@ _COMMANDS = {
     "run": (run_app, "simulate a scenario (default: the grasp-then-manipulate run)"),
     "models": (models_app, "print the hand models; --html writes a replay"),
     "synergies": (synergies_app, "regenerate the shipped synergy data"),
+    "table2": (table2_app, "the S5FH grasps of seed 001's Table II"),
 }
 
 

@@ -1,7 +1,14 @@
-"""Derives the package's default postural synergies of the paradigmatic hand:
-solves the grasp catalogue of drake_synergy.grasp_postures, runs the PCA and
-writes paradigmatic_postures.csv, paradigmatic_synergies.csv and
-paradigmatic_mean.csv (by default into the installed package's data folder)."""
+"""Derives the package's shipped synergy data (by default into the installed
+package's data folder).
+
+paradigmatic: solves the grasp catalogue of drake_synergy.grasp_postures, runs
+the PCA and writes paradigmatic_postures.csv, paradigmatic_synergies.csv and
+paradigmatic_mean.csv.
+
+s5fh: maps the catalogue's human grasps onto the SCHUNK S5FH by their
+fingertips (drake_synergy.s5fh_synergies), runs the PCA of the motor vectors
+and writes s5fh_motor_grasps.csv, s5fh_synergies.csv and
+s5fh_grasp_library.json."""
 
 from __future__ import annotations
 
@@ -11,9 +18,11 @@ import os
 import time
 from pathlib import Path
 
-from drake_synergy import grasp_postures
+import numpy as np
 
-WHICH = ("paradigmatic",)
+from drake_synergy import grasp_postures, s5fh_synergies
+
+WHICH = ("paradigmatic", "s5fh")
 
 
 def package_data_folder() -> Path:
@@ -37,19 +46,56 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--output-dir: folder {folder} does not exist")
     if not os.access(folder, os.W_OK):
         raise ValueError(f"--output-dir: folder {folder} is not writable")
-    start = time.perf_counter()
-    result = grasp_postures.write_default_synergies(folder)
-    elapsed = time.perf_counter() - start
-    variance = result.basis.explained_variance
-    print(
-        f"solved {len(result.tasks)} grasp postures in {elapsed:.1f} s; "
-        f"max contact residual {1e3 * result.residuals.max():.2e} mm"
-    )
+    if args.which == "s5fh":
+        return _run_s5fh(folder)
+    return _run_paradigmatic(folder)
+
+
+def _print_variance(variance) -> None:
     print(
         f"explained variance: synergies 1-2 {100 * variance[:2].sum():.1f} %, "
         f"1-3 {100 * variance[:3].sum():.1f} % "
         f"(each: {', '.join(f'{100 * v:.1f}' for v in variance[:3])} %)"
     )
+
+
+def _run_paradigmatic(folder: Path) -> int:
+    start = time.perf_counter()
+    result = grasp_postures.write_default_synergies(folder)
+    elapsed = time.perf_counter() - start
+    print(
+        f"solved {len(result.tasks)} grasp postures in {elapsed:.1f} s; "
+        f"max contact residual {1e3 * result.residuals.max():.2e} mm"
+    )
+    _print_variance(result.basis.explained_variance)
+    for path in result.paths:
+        print(f"wrote {path}")
+    return 0
+
+
+def _run_s5fh(folder: Path) -> int:
+    result = s5fh_synergies.write_s5fh_synergies(folder)
+    transform = result.transform
+    print(
+        f"mapped {len(result.library)} grasps onto the S5FH in "
+        f"{result.elapsed:.1f} s (scale {transform.scale:.4f}, "
+        f"c_h {np.round(1e3 * transform.c_h, 3).tolist()} mm, "
+        f"c_r {np.round(1e3 * transform.c_r, 3).tolist()} mm)"
+    )
+    print("fingertip residuals of the employed fingers (mm):")
+    for grasp_type in grasp_postures.GRASP_TYPES:
+        residuals = np.concatenate(
+            [
+                e.fingertip_residuals
+                for e in result.library
+                if e.grasp_type == grasp_type
+            ]
+        )
+        print(
+            f"  {grasp_type:21s} median {1e3 * np.median(residuals):5.1f}, "
+            f"max {1e3 * residuals.max():5.1f}"
+        )
+    _print_variance(result.basis.explained_variance)
     for path in result.paths:
         print(f"wrote {path}")
     return 0

@@ -27,6 +27,7 @@ from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 from drake_synergy import kinematics, models, synergies
 from drake_synergy.scenarios import Scenario, Sipc, validate
 from drake_synergy.systems.actuation_cut import ActuationCut
+from drake_synergy.systems.finite_guard import FiniteGuard
 from drake_synergy.systems.joint_impedance import (
     JointImpedanceController,
     JointReferenceIntegrator,
@@ -266,7 +267,12 @@ def make_diagram(
             references.GetOutputPort("joint_references"),
             controller.GetInputPort("joint_references"),
         )
-    actuation = controller.GetOutputPort("actuation")
+    # NaN/Inf never reaches the plant: the run stops naming the controller.
+    actuation = FiniteGuard.Insert(
+        builder,
+        controller.GetOutputPort("actuation"),
+        f"{controller.get_name()}.actuation",
+    )
 
     # 6. An optional one-finger loss of actuation between controller and plant.
     if scenario.contact_loss is not None:

@@ -20,9 +20,13 @@ class ObjectSupport(LeafSystem):
         - spatial_forces
 
     The support is the force −m g at the body's centre of mass while
-    t < ``release_time`` (the object floats until released, as if held by a
-    stand); each disturbance (force_W, start, end) adds force_W (N, world) at
-    the centre of mass for start <= t < end. Connect ``spatial_forces`` to
+    t < ``release_time`` (the object floats until released); with
+    ``hold_stiffness`` > 0 it also holds the body's start position with a
+    critically damped spring (a stand the fingers can push against, for hands
+    that close one finger at a time), which needs the ``object_state`` input
+    (the body's free-body state [quaternion; p_WO; ω; v]). Each disturbance
+    (force_W, start, end) adds force_W (N, world) at the centre of mass for
+    start <= t < end. Connect ``spatial_forces`` to
     ``plant.get_applied_spatial_force_input_port()``.
 
     Args:
@@ -30,11 +34,31 @@ class ObjectSupport(LeafSystem):
         body_index: the object's body.
         release_time: end of the support (s); < 0: never supported.
         disturbances: list of (force_W (3,), start, end).
+        hold_stiffness: stand stiffness (N/m), 0 for none.
+        p_WO: the position the stand holds (default: the body's default pose).
     """
 
-    def __init__(self, *, plant, body_index, release_time, disturbances=()):
+    def __init__(
+        self,
+        *,
+        plant,
+        body_index,
+        release_time,
+        disturbances=(),
+        hold_stiffness=0.0,
+        p_WO=None,
+    ):
         super().__init__()
         body = plant.get_body(body_index)
+        mass = body.default_mass()
+        self._hold_stiffness = hold_stiffness
+        self._hold_damping = 2.0 * np.sqrt(hold_stiffness * mass)
+        self._state = None
+        if hold_stiffness > 0:
+            if p_WO is None:
+                p_WO = plant.GetDefaultFloatingBaseBodyPose(body).translation()
+            self._p_hold = np.asarray(p_WO, dtype=float)
+            self._state = self.DeclareVectorInputPort("object_state", 13)
         self._body_index = body_index
         self._p_BoBcm = body.default_spatial_inertia().get_com()
         self._support = -body.default_mass() * plant.gravity_field().gravity_vector()
@@ -47,7 +71,7 @@ class ObjectSupport(LeafSystem):
             "spatial_forces",
             lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
             self._calc,
-            {self.time_ticket()},
+            {self.all_sources_ticket()},
         )
 
     def force_at(self, t: float) -> np.ndarray:
@@ -59,8 +83,16 @@ class ObjectSupport(LeafSystem):
         return force
 
     def _calc(self, context, output):
+        t = context.get_time()
+        force = self.force_at(t)
+        torque = np.zeros(3)
+        if self._state is not None and t < self._release_time:
+            x = self._state.Eval(context)
+            force += self._hold_stiffness * (self._p_hold - x[4:7])
+            force -= self._hold_damping * x[10:13]
+            torque = -0.01 * x[7:10]  # a little rotational damping
         applied = ExternallyAppliedSpatialForce()
         applied.body_index = self._body_index
         applied.p_BoBq_B = self._p_BoBcm
-        applied.F_Bq_W = SpatialForce(np.zeros(3), self.force_at(context.get_time()))
+        applied.F_Bq_W = SpatialForce(torque, force)
         output.set_value([applied])
