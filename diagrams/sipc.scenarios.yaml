@@ -27,7 +27,7 @@ sipc_ball_grasp: &sipc_ball_grasp
     # one keeps a finger that loses contact from twisting the grasp.
     params:
       K_t: [1000.0, 1000.0, 1000.0]
-      K_r: [0.1, 0.1, 0.1]
+      K_r: [0.05, 0.05, 0.05]
       K_hc: [300.0]
       # D refreshed at 50 Hz (a held D is still positive definite).
       damping_period: 0.02

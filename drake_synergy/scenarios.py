@@ -151,8 +151,14 @@ class Scenario:
     visualization: Visualization = dataclasses.field(default_factory=Visualization)
 
 
+# The S5FH grasps of seed 001 have their own schema (s5fh_experiment).
+_OTHER_SCHEMAS = ("s5fh.scenarios.yaml",)
+
+
 def scenario_files() -> list[Path]:
-    return sorted(models.data_folder("diagrams").glob("*.scenarios.yaml"))
+    """The shipped files of Scenario-schema scenarios."""
+    paths = models.data_folder("diagrams").glob("*.scenarios.yaml")
+    return sorted(p for p in paths if p.name not in _OTHER_SCHEMAS)
 
 
 def _top_level_keys(path: Path) -> list[str]:

@@ -738,19 +738,25 @@ class SipcParams:
 
     For example, in a scenario file::
 
-        K_t: [300, 300, 300]
-        K_r: [1.0, 1.0, 1.0]
+        K_t: [1000, 1000, 1000]
+        K_r: [0.05, 0.05, 0.05]
         K_hc: [250, 300, 300, 300]
         xi: 0.7
     """
 
     # Diagonal of the translational object stiffness K_t in the desired
     # object frame, 3 entries, N/m.
-    K_t: list[float] = dataclasses.field(default_factory=lambda: [300.0] * 3)
+    # The default is stiff relative to K_hc: the virtual object is the tip
+    # centroid, so when a finger loses contact its tip drags the centroid;
+    # the other fingers keep the object still when K_t is about
+    # (1 + (n-1)^2)/(n-1) K_hc (3.3 K_hc for 4 fingers).
+    K_t: list[float] = dataclasses.field(default_factory=lambda: [1000.0] * 3)
 
     # Diagonal of the rotational object stiffness K_r in the desired object
     # frame, 3 entries, N·m/rad (per radian of small rotations).
-    K_r: list[float] = dataclasses.field(default_factory=lambda: [1.0] * 3)
+    # Soft by default: a finger that loses contact rotates the frame of
+    # eq. (7), and a stiff K_r then twists the object out of the grasp.
+    K_r: list[float] = dataclasses.field(default_factory=lambda: [0.05] * 3)
 
     # Connecting stiffness K_hc,i per finger in the hand's order, N/m; a
     # single entry is used for every finger (the default, so it fits any

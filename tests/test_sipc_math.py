@@ -651,7 +651,8 @@ def test_params_load_from_yaml_and_broadcast():
     )
     dut.validate(4)
     np.testing.assert_array_equal(dut.K_t_matrix(), np.diag([100.0, 200.0, 300.0]))
-    np.testing.assert_array_equal(dut.K_r_matrix(), np.eye(3))
+    # K_r keeps its default (not given in the YAML).
+    np.testing.assert_array_equal(dut.K_r_matrix(), np.diag(SipcParams().K_r))
     np.testing.assert_array_equal(dut.K_hc_vector(4), np.full(4, 250.0))
     np.testing.assert_array_equal(dut.K_hc_vector(3), np.full(3, 250.0))
     assert dut.xi == 0.9

@@ -164,6 +164,14 @@ class SipcController(LeafSystem):
     Simulator does this); before them D holds its value at the model's
     default configuration.
 
+    A finger that loses its actuation (see ActuationCut) still moves x_O and
+    R_O with its limp tip. Linearising the balance of the spatial spring
+    against the connecting springs, the remaining fingers keep the object in
+    place whatever the limp tip does when K_t ~ (1 + (n - 1)^2) / (n - 1)
+    K_hc (3.3 K_hc for n = 4), and a soft K_r (~0.05 N·m/rad for the DLR
+    Hand II) keeps the turn of the frame from wringing the object; with
+    K_t = K_hc the object follows the limp tip by about 40 % of its motion.
+
     Internally the controller owns a MultibodyPlant with only this hand,
     welded at X_WP (like Drake's InverseDynamicsController), so it composes
     with any simulation plant that holds the hand. Everything that depends on
@@ -193,6 +201,12 @@ class SipcController(LeafSystem):
         self._K_t = params.K_t_matrix()
         self._K_r = params.K_r_matrix()
         self._K_hc = params.K_hc_vector(self._n)
+        # K_x = blkdiag(R_des K_t R_des^T, R_des K_r R_des^T, diag K_hc) does
+        # not depend on R_des when K_t and K_r are isotropic: build it once.
+        isotropic = len(set(params.K_t)) == 1 and len(set(params.K_r)) == 1
+        self._fixed_K_x = (
+            stiffness_block(self._K_t, self._K_r, self._K_hc) if isotropic else None
+        )
 
         self._build_control_plant(hand, X_WP, gravity_vector)
         self._index_maps(hand)
@@ -337,7 +351,8 @@ class SipcController(LeafSystem):
             return
         q0 = self._plant.GetPositions(self._plant.CreateDefaultContext())
         tips0 = self._tip_positions(q0)
-        D0 = self._damping_matrix(q0, tips0, object_frame(tips0).R)
+        frame0 = object_frame(tips0)
+        D0 = self._damping_matrix(q0, tips0, frame0, frame0.R)
         self._damping_state = self.DeclareDiscreteState(D0.reshape(-1))
         self.DeclareInitializationDiscreteUpdateEvent(self._update_damping)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update_damping)
@@ -356,17 +371,18 @@ class SipcController(LeafSystem):
             ]
         )
 
-    def _damping_matrix(self, q, tips, R_des, J_ind=None):
-        """D of eq. (8) at positions q (tips and J_ind at q, if known)."""
+    def _damping_matrix(self, q, tips, frame, R_des, J_ind=None):
+        """D of eq. (8) at positions q (tips, their frame and J_ind at q)."""
         plant, context = self._plant, self._plant_context
         self._set_positions(q)
         if J_ind is None:
             J_ind = self._fingertip_jacobian() @ self._C_v
         M = plant.CalcMassMatrix(context)
         M_ind = self._C_v.T @ M @ self._C_v
-        frame = object_frame(tips)
         J_tot = task_jacobian_from_tips(frame, tips) @ J_ind
-        K_x = stiffness_block(self._K_t, self._K_r, self._K_hc, R_des)
+        K_x = self._fixed_K_x
+        if K_x is None:
+            K_x = stiffness_block(self._K_t, self._K_r, self._K_hc, R_des)
         return joint_damping_matrix(
             J_tot, M_ind, K_x, self._params.xi, self._params.joint_damping
         )
@@ -423,7 +439,7 @@ class SipcController(LeafSystem):
 
     def _current_damping(self, context, ev):
         if self._damping_state is None:
-            return self._damping_matrix(ev.q, ev.tips, ev.R_des, ev.J_ind)
+            return self._damping_matrix(ev.q, ev.tips, ev.frame, ev.R_des, ev.J_ind)
         flat = context.get_discrete_state(self._damping_state).value()
         return flat.reshape(self._n_ind, self._n_ind)
 
@@ -440,7 +456,7 @@ class SipcController(LeafSystem):
 
     def _update_damping(self, context, discrete_state):
         ev = self._evaluation.Eval(context)
-        D = self._damping_matrix(ev.q, ev.tips, ev.R_des, ev.J_ind)
+        D = self._damping_matrix(ev.q, ev.tips, ev.frame, ev.R_des, ev.J_ind)
         discrete_state.get_mutable_vector(self._damping_state).SetFromVector(
             D.reshape(-1)
         )

@@ -1,0 +1,84 @@
+"""Cost of one s-IPC control step on the DLR Hand II.
+
+Evaluates the ``actuation`` output of an SipcController (the static
+Intrinsically Passive Controller of Salvietti, Wimböck and Prattichizzo) on
+hand states around the ball grasp of the experiments, a new state each call
+so that no cache hides the work. Run as ``python benchmarks/bench_sipc.py``.
+"""
+
+import argparse
+import time
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+
+from drake_synergy import kinematics, models
+from drake_synergy.sipc import SipcParams
+from drake_synergy.systems.sipc_controller import SipcController
+
+# The ball grasp posture (abd, prox, med of thumb, index, middle, ring), rad.
+GRASP_Q = np.radians([0, 10, 29.5, 0, 20, 62, 0, 10, 29.5, 0, 20, 62])
+PRELOAD = 0.01  # m
+
+
+def realistic_states(n, seed=0):
+    """n hand states near the grasp: joints within ±0.05 rad of it, joint
+    speeds of a closing hand (0.3 rad/s standard deviation)."""
+    spec = models.hand_spec("dlr_hand_ii")
+    C = kinematics.coupling_matrix(spec)
+    rng = np.random.default_rng(seed)
+    q_ind = GRASP_Q + rng.uniform(-0.05, 0.05, (n, GRASP_Q.size))
+    v_ind = rng.normal(0.0, 0.3, (n, GRASP_Q.size))
+    return np.hstack((q_ind @ C.T, v_ind @ C.T))
+
+
+def step_cost_us(n_calls=2000, params=None):
+    """Median wall time of one ``actuation`` evaluation, µs.
+
+    Args:
+        n_calls: Number of timed evaluations, each on a new hand state.
+        params: SipcParams (default SipcParams(); with damping_period = 0 the
+            damping design is part of every evaluation).
+    """
+    spec = models.hand_spec("dlr_hand_ii")
+    controller = SipcController(spec, params)
+    context = controller.CreateDefaultContext()
+    # References as a grasp sets them: the initial frame, preloaded lengths.
+    plant = MultibodyPlant(time_step=1e-3)
+    hand = models.add_hand(plant, "dlr_hand_ii")
+    plant.Finalize()
+    plant_context = plant.CreateDefaultContext()
+    kinematics.set_hand_positions(plant, plant_context, spec, hand, GRASP_Q)
+    X_WO, distances = controller.CalcVirtualObject(
+        plant.GetPositions(plant_context, hand)
+    )
+    controller.GetInputPort("X_WO_desired").FixValue(context, X_WO)
+    controller.GetInputPort("rest_lengths").FixValue(context, distances - PRELOAD)
+    state_port = controller.GetInputPort("hand_state")
+    actuation = controller.GetOutputPort("actuation")
+    states = realistic_states(n_calls + 1)
+    state_port.FixValue(context, states[-1])
+    controller.ExecuteInitializationEvents(context)
+    actuation.Eval(context)  # warm-up
+    costs = np.empty(n_calls)
+    for k in range(n_calls):
+        state_port.FixValue(context, states[k])
+        start = time.perf_counter()
+        actuation.Eval(context)
+        costs[k] = time.perf_counter() - start
+    return float(np.median(costs) * 1e6)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--n_calls", type=int, default=2000)
+    args = parser.parse_args()
+    held = step_cost_us(args.n_calls)
+    fresh = step_cost_us(args.n_calls, SipcParams(damping_period=0.0))
+    print(f"s-IPC actuation, DLR Hand II, median of {args.n_calls} calls:")
+    print(f"  damping held (damping_period = 0.005 s): {held:.1f} µs")
+    print(f"  damping redesigned every call (damping_period = 0): {fresh:.1f} µs")
+
+
+if __name__ == "__main__":
+    main()
