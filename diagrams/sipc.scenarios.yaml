@@ -33,6 +33,8 @@ sipc_ball_grasp: &sipc_ball_grasp
       damping_period: 0.02
     alpha: 0.2
     preload: 0.015
+  # The hand's control loop runs at 250 Hz (sample and hold).
+  control_period: 0.004
   support_release_time: 1.5
   duration: 3.0
 

@@ -21,7 +21,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import VectorLogSink
+from pydrake.systems.primitives import VectorLogSink, ZeroOrderHold
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from drake_synergy import kinematics, models, synergies
@@ -138,28 +138,31 @@ def make_diagram(
 
     # 3. The paradigmatic hand: a kinematic plant in the same SceneGraph,
     #    posed from the mapper's joint positions (no proximity geometry, or
-    #    the simulation plant would meet geometry it does not own).
+    #    the simulation plant would meet geometry it does not own). Only
+    #    drawn: without a Meshcat it is left out (it costs a pose update of
+    #    its 20 links at every step).
     vis = scenario.visualization
     R_rh = R_ROBOT_HUMAN[scenario.hand]
     X_WH = X_WP @ RigidTransform(R_rh, np.asarray(vis.human_offset, dtype=float))
-    human_plant = MultibodyPlant(0.0)
-    human_plant.RegisterAsSourceForSceneGraph(scene_graph)
-    models.add_hand(human_plant, "paradigmatic_hand", X_WH)
-    human_plant.Finalize()
-    source_id = human_plant.get_source_id()
-    for body_index in human_plant.GetBodyIndices(
-        human_plant.GetModelInstanceByName("paradigmatic_hand")
-    ):
-        body = human_plant.get_body(body_index)
-        for geometry_id in human_plant.GetCollisionGeometriesForBody(body):
-            scene_graph.RemoveRole(source_id, geometry_id, Role.kProximity)
-    to_pose = builder.AddNamedSystem(
-        "human_hand_pose", MultibodyPositionToGeometryPose(human_plant)
-    )
-    builder.Connect(
-        to_pose.get_output_port(),
-        scene_graph.get_source_pose_port(human_plant.get_source_id()),
-    )
+    to_pose = None
+    if meshcat is not None and vis.show_human_hand:
+        human_plant = MultibodyPlant(0.0)
+        human_plant.RegisterAsSourceForSceneGraph(scene_graph)
+        models.add_hand(human_plant, "paradigmatic_hand", X_WH)
+        human_plant.Finalize()
+        source_id = human_plant.get_source_id()
+        for body_index in human_plant.GetBodyIndices(
+            human_plant.GetModelInstanceByName("paradigmatic_hand")
+        ):
+            body = human_plant.get_body(body_index)
+            for geometry_id in human_plant.GetCollisionGeometriesForBody(body):
+                scene_graph.RemoveRole(source_id, geometry_id, Role.kProximity)
+        to_pose = builder.AddNamedSystem(
+            "human_hand_pose", MultibodyPositionToGeometryPose(human_plant)
+        )
+        builder.Connect(
+            to_pose.get_output_port(), scene_graph.get_source_pose_port(source_id)
+        )
 
     # 4. Synergy source → virtual-sphere mapper (eqs. (1)-(3)).
     basis = load_basis(scenario)
@@ -177,7 +180,10 @@ def make_diagram(
     )
     builder.Connect(source.GetOutputPort("z"), mapper.GetInputPort("z"))
     builder.Connect(source.GetOutputPort("zdot"), mapper.GetInputPort("zdot"))
-    builder.Connect(mapper.GetOutputPort("human_positions"), to_pose.get_input_port())
+    if to_pose is not None:
+        builder.Connect(
+            mapper.GetOutputPort("human_positions"), to_pose.get_input_port()
+        )
     hand_state = plant.get_state_output_port(hand)
 
     # 5. The hand controller.
@@ -247,7 +253,7 @@ def make_diagram(
             JointReferenceIntegrator(
                 hand=spec,
                 offset=flexion_offset(spec, control.preload),
-                period=scenario.plant_config.time_step,
+                period=control.reference_period,
             ),
         )
         builder.Connect(hand_state, mapper.GetInputPort("robot_state"))
@@ -273,6 +279,14 @@ def make_diagram(
         controller.GetOutputPort("actuation"),
         f"{controller.get_name()}.actuation",
     )
+    if scenario.control_period > 0:
+        # The control loop's sample and hold: the controller is evaluated
+        # once per control period, not at every plant step.
+        hold = builder.AddNamedSystem(
+            "control_hold", ZeroOrderHold(scenario.control_period, actuation.size())
+        )
+        builder.Connect(actuation, hold.get_input_port())
+        actuation = hold.get_output_port()
 
     # 6. An optional one-finger loss of actuation between controller and plant.
     if scenario.contact_loss is not None:

@@ -169,11 +169,11 @@ def preshape_for(scenario: S5fhGraspScenario) -> dict:
     shape = {"sphere": "sphere", "cylinder": "cylinder_across", "box": "plate"}[
         spec.shape
     ]
+    # The library's size is the centre-to-surface distance: a sphere's or
+    # cylinder's radius, a box's half smallest edge (a plate's half thickness).
     size = (
-        max(spec.size) * scenario.object.scale
-        if spec.shape != "sphere"
-        else (spec.size[0] * scenario.object.scale)
-    )
+        min(spec.size) / 2 if spec.shape == "box" else spec.size[0]
+    ) * scenario.object.scale
     return s5fh_synergies.select_preshape(scenario.grasp_type, shape, size)
 
 
@@ -183,6 +183,14 @@ class GraspRun:
     metrics: dict
     logs: dict
     wall_time_s: float
+
+
+def home_motors(S_s, m_bar) -> np.ndarray:
+    """The motors of the synergy home posture: S_s sigma_0 + m̄ clipped to the
+    motor range, sigma_0 = S_s^+ (0 - m̄) (the CLIK's default start)."""
+    lower, upper = s5fh_control.motor_range(models.hand_spec("schunk_s5fh"))
+    sigma0 = s5fh_control.default_sigma0(S_s, m_bar)
+    return np.clip(S_s @ sigma0 + m_bar, lower, upper)
 
 
 def _log(builder, port, name, logs, period=0.01):
@@ -203,6 +211,13 @@ def run_grasp(scenario: S5fhGraspScenario, meshcat=None) -> GraspRun:
     plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
     X_WP = scenario.X_WP.GetDeterministicValue()
     hand = models.add_hand(plant, "schunk_s5fh", X_WP)
+    # The hand starts at rest at the CLIK's first reference, the home posture
+    # of the synergy subspace: m = 0 itself lies outside it (m̄ is far from
+    # 0), and a step from m = 0 to that reference would saturate the motors
+    # and trip every current threshold at the first tick.
+    m_start = home_motors(S_s, m_bar)
+    for name, angle in zip(spec.joint_names, spec.S_m @ m_start, strict=True):
+        plant.GetJointByName(name, hand).set_default_angle(angle)
     obj = scenario.object
     p_PO = obj.position_in_palm or list(entry.position_in_palm)
     X_PO = RigidTransform(RollPitchYaw(np.radians(obj.rpy_deg)), np.asarray(p_PO))

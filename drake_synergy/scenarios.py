@@ -48,6 +48,9 @@ class JointMapping:
     # Initial joint references are the initial joints plus this closing
     # offset on every flexion joint (rad), the analogue of the s-IPC preload.
     preload: float = 0.15
+    # Period (s) at which the mapped joint velocities are integrated (and so
+    # the eq. (5) mapping evaluated).
+    reference_period: float = 0.01
 
 
 @dataclasses.dataclass
@@ -134,6 +137,9 @@ class Scenario:
     )
     # The hand controller: !Sipc {...} or !JointMapping {...}.
     controller: Sipc | JointMapping = dataclasses.field(default_factory=Sipc)
+    # The controller's output is sampled and held every control_period (s)
+    # (a real hand's control loop); 0: evaluated at every plant step.
+    control_period: float = 0.0
     # A support force cancels the object's gravity until this time (s); < 0:
     # no support.
     support_release_time: float = 1.5
@@ -270,6 +276,12 @@ def validate(scenario: Scenario) -> None:
                 _fail(f"controller.{field}", "> 0", value)
         if not _finite(controller.preload):
             _fail("controller.preload", "finite (rad)", controller.preload)
+        if not (
+            _finite(controller.reference_period) and controller.reference_period > 0
+        ):
+            _fail("controller.reference_period", "> 0 (s)", controller.reference_period)
+    if not (_finite(scenario.control_period) and scenario.control_period >= 0):
+        _fail("control_period", ">= 0 (s)", scenario.control_period)
     if not (_finite(scenario.support_release_time)):
         _fail("support_release_time", "finite (s)", scenario.support_release_time)
     loss = scenario.contact_loss

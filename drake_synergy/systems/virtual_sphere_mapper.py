@@ -144,11 +144,13 @@ class VirtualSphereMapper(LeafSystem):
             ValueProducer(allocate=_allocate_mapped_sphere, calc=self._calc_mapping),
             prerequisites,
         )
+        # The joint positions alone (cheap; SceneGraph reads them every step
+        # to pose the drawn hand) do not pull the sphere computation.
         self.DeclareVectorOutputPort(
             "human_positions",
             synergies.n_q,
-            self._output("q_h"),
-            {self._cache.ticket()},
+            self._calc_human_positions,
+            {self._z_port.ticket()},
         )
         self.DeclareVectorOutputPort(
             "sphere", 4, self._calc_sphere_output, {self._cache.ticket()}
@@ -225,6 +227,9 @@ class VirtualSphereMapper(LeafSystem):
             output.SetFromVector(getattr(self._cache.Eval(context), field))
 
         return calc
+
+    def _calc_human_positions(self, context, output):
+        output.SetFromVector(self._synergies.positions(self._z_port.Eval(context)))
 
     def _calc_sphere_output(self, context, output):
         result = self._cache.Eval(context)
