@@ -37,14 +37,20 @@ setTimeout(() => {
 </script>"""
 
 
-def _run(args, tmp_path: Path, timeout=90):
-    profile = tmp_path / f"profile{len(list(tmp_path.glob('profile*')))}"
-    return subprocess.run(
-        [CHROMIUM, *FLAGS, f"--user-data-dir={profile}", *args],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-    )
+def _run(args, tmp_path: Path, timeout=60, attempts=2):
+    """Runs headless Chromium; a rare hang at exit is retried once."""
+    for attempt in range(attempts):
+        profile = tmp_path / f"profile{len(list(tmp_path.glob('profile*')))}"
+        try:
+            return subprocess.run(
+                [CHROMIUM, *FLAGS, f"--user-data-dir={profile}", *args],
+                capture_output=True,
+                text=True,
+                timeout=timeout,
+            )
+        except subprocess.TimeoutExpired:
+            if attempt == attempts - 1:
+                raise
 
 
 def probe(page: Path, tmp_path: Path) -> dict:
