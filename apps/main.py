@@ -6,6 +6,7 @@ Subcommands:
   models    print the shipped hand models and write an HTML replay of them
   synergies regenerate the shipped synergy data (bit-for-bit)
   table2    reproduce seed 001's Table II on the S5FH
+  bench     benchmarks: per-step costs, overhead, real-time factor
 """
 
 from __future__ import annotations
@@ -13,7 +14,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from drake_synergy.apps import models_app, run_app, synergies_app, table2_app
+from drake_synergy.apps import (
+    bench_app,
+    models_app,
+    run_app,
+    synergies_app,
+    table2_app,
+)
 
 
 class _ListCommand:
@@ -29,6 +36,7 @@ _COMMANDS = {
     "models": (models_app, "print the hand models; --html writes a replay"),
     "synergies": (synergies_app, "regenerate the shipped synergy data"),
     "table2": (table2_app, "the S5FH grasps of seed 001's Table II"),
+    "bench": (bench_app, "benchmarks (per-step cost, overhead, real-time factor)"),
 }
 
 

@@ -104,6 +104,14 @@ def _log_pose(builder, port, name, loggers, period):
     _log(builder, converter.get_output_port(), name, loggers, period)
 
 
+def object_start_pose(scenario: Scenario) -> RigidTransform:
+    """X_WO of the object at t = 0."""
+    X_WP = scenario.X_WP.GetDeterministicValue()
+    return X_WP @ RigidTransform(
+        np.asarray(scenario.object.position_in_palm, dtype=float)
+    )
+
+
 def make_diagram(
     scenario: Scenario, meshcat=None, log_period: float = 0.01
 ) -> BuiltDiagram:
@@ -125,7 +133,7 @@ def make_diagram(
     # 2. The robot hand, welded at X_WP, and the object at its start pose.
     hand = models.add_hand(plant, scenario.hand, X_WP)
     obj = scenario.object
-    X_WO0 = X_WP @ RigidTransform(np.asarray(obj.position_in_palm, dtype=float))
+    X_WO0 = object_start_pose(scenario)
     object_instance = models.add_object(
         plant, obj.name, X_WO0, scale=obj.scale, friction=obj.friction
     )
@@ -301,6 +309,8 @@ def make_diagram(
         builder.Connect(actuation, cut.GetInputPort("actuation_in"))
         actuation = cut.GetOutputPort("actuation")
     builder.Connect(actuation, plant.get_actuation_input_port(hand))
+    # What the plant receives, every plant step (replayed by the benchmarks).
+    _log(builder, actuation, "actuation", loggers, scenario.plant_config.time_step)
 
     # 7. Support (gravity cancelled until release) and disturbances.
     support = builder.AddNamedSystem(

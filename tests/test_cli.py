@@ -59,3 +59,28 @@ def test_readme_test_command_is_what_ci_runs():
         'pip install ".[test]"', 'pip install -q ".[test]"'
     )
     assert test_command in ci.read_text()
+
+
+def test_bench_quick_writes_the_documented_figures(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    assert cli.main(["bench", "--quick", "--json", str(out)]) == 0
+    import json
+
+    data = json.loads(out.read_text())
+    assert set(data) >= {
+        "step_cost_us",
+        "overhead_ratio",
+        "real_time_factor",
+        "vstar_solve_ms",
+        "machine",
+    }
+    assert set(data["step_cost_us"]) >= {
+        "VirtualSphereMapper",
+        "SphereToSipcReference",
+        "SipcController",
+        "S5fhSynergyClik",
+        "S5fhMotorServo",
+    }
+    assert all(v > 0 for v in data["step_cost_us"].values())
+    assert data["overhead_ratio"]["sipc_ball_manipulation"] > 1.0
+    assert "SipcController" in capsys.readouterr().out
