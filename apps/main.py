@@ -7,6 +7,7 @@ Subcommands:
   synergies regenerate the shipped synergy data (bit-for-bit)
   table2    reproduce seed 001's Table II on the S5FH
   bench     benchmarks: per-step costs, overhead, real-time factor
+  trials    randomized trials of a scenario (local processes or Dask)
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from drake_synergy.apps import (
     run_app,
     synergies_app,
     table2_app,
+    trials_app,
 )
 
 
@@ -37,6 +39,7 @@ _COMMANDS = {
     "synergies": (synergies_app, "regenerate the shipped synergy data"),
     "table2": (table2_app, "the S5FH grasps of seed 001's Table II"),
     "bench": (bench_app, "benchmarks (per-step cost, overhead, real-time factor)"),
+    "trials": (trials_app, "randomized trials of a scenario"),
 }
 
 

@@ -32,7 +32,7 @@ sipc_ball_grasp: &sipc_ball_grasp
       # D refreshed at 50 Hz (a held D is still positive definite).
       damping_period: 0.02
     alpha: 0.2
-    preload: 0.015
+    preload: 0.03
   # The hand's control loop runs at 250 Hz (sample and hold).
   control_period: 0.004
   support_release_time: 1.5

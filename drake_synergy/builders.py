@@ -32,6 +32,7 @@ from drake_synergy.systems.joint_impedance import (
     JointImpedanceController,
     JointReferenceIntegrator,
 )
+from drake_synergy.systems.joint_noise import JointSensorNoise
 from drake_synergy.systems.monitors import FingerContactForces, PoseToVector
 from drake_synergy.systems.object_support import ObjectSupport
 from drake_synergy.systems.replay_overlay import ReplayOverlay
@@ -110,6 +111,26 @@ def object_start_pose(scenario: Scenario) -> RigidTransform:
     return X_WP @ RigidTransform(
         np.asarray(scenario.object.position_in_palm, dtype=float)
     )
+
+
+def _check_object_clear_of_hand(diagram, plant, scene_graph, scenario) -> None:
+    """Raises before any simulation if the object starts inside the hand."""
+    context = diagram.CreateDefaultContext()
+    query = scene_graph.get_query_output_port().Eval(
+        scene_graph.GetMyContextFromRoot(context)
+    )
+    inspector = query.inspector()
+    for pair in query.ComputePointPairPenetration():
+        names = [
+            plant.GetBodyFromFrameId(inspector.GetFrameId(g)).name()
+            for g in (pair.id_A, pair.id_B)
+        ]
+        if scenario.object.name in names and pair.depth > 1e-4:
+            raise ValueError(
+                f"scenario field object.position_in_palm: the {scenario.object.name} "
+                f"starts {1e3 * pair.depth:.1f} mm inside the hand ({names}); "
+                "move it or open the hand (initial_positions)"
+            )
 
 
 def make_diagram(
@@ -193,6 +214,21 @@ def make_diagram(
             mapper.GetOutputPort("human_positions"), to_pose.get_input_port()
         )
     hand_state = plant.get_state_output_port(hand)
+    true_hand_state = hand_state
+    if scenario.joint_noise_std > 0:
+        # The controllers read noisy joint sensors; loggers the true state.
+        noise = builder.AddNamedSystem(
+            "joint_sensor_noise",
+            JointSensorNoise(
+                n_q=len(spec.joint_names),
+                position_std=scenario.joint_noise_std,
+                velocity_std=10 * scenario.joint_noise_std,
+                seed=scenario.noise_seed,
+                period=scenario.plant_config.time_step,
+            ),
+        )
+        builder.Connect(hand_state, noise.get_input_port())
+        hand_state = noise.get_output_port()
 
     # 5. The hand controller.
     loggers = {}
@@ -335,7 +371,7 @@ def make_diagram(
         loggers,
         log_period,
     )
-    _log(builder, hand_state, "hand_state", loggers, log_period)
+    _log(builder, true_hand_state, "hand_state", loggers, log_period)
     _log(builder, source.GetOutputPort("z"), "z", loggers, log_period)
     _log(builder, mapper.GetOutputPort("sphere"), "sphere", loggers, log_period)
     contacts = builder.AddNamedSystem(
@@ -386,9 +422,10 @@ def make_diagram(
                 reference.GetOutputPort("X_WO_desired"),
                 overlay.GetInputPort("X_WO_desired"),
             )
-            builder.Connect(hand_state, overlay.GetInputPort("hand_state"))
+            builder.Connect(true_hand_state, overlay.GetInputPort("hand_state"))
 
     diagram = builder.Build()
+    _check_object_clear_of_hand(diagram, plant, scene_graph, scenario)
     return BuiltDiagram(
         diagram=diagram,
         plant=plant,

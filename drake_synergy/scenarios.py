@@ -145,6 +145,11 @@ class Scenario:
     support_release_time: float = 1.5
     # Optional one-finger contact loss.
     contact_loss: ContactLoss | None = None
+    # Joint-sensor noise seen by the controller: standard deviation (rad)
+    # of the measured joint positions (velocities get 10x that, rad/s), and
+    # its seed.
+    joint_noise_std: float = 0.0
+    noise_seed: int = 0
     # External disturbance forces on the object.
     disturbances: list[Disturbance] = dataclasses.field(default_factory=list)
     # Simulated duration (s, > 0).
@@ -280,6 +285,8 @@ def validate(scenario: Scenario) -> None:
             _finite(controller.reference_period) and controller.reference_period > 0
         ):
             _fail("controller.reference_period", "> 0 (s)", controller.reference_period)
+    if not (_finite(scenario.joint_noise_std) and scenario.joint_noise_std >= 0):
+        _fail("joint_noise_std", ">= 0 (rad)", scenario.joint_noise_std)
     if not (_finite(scenario.control_period) and scenario.control_period >= 0):
         _fail("control_period", ">= 0 (s)", scenario.control_period)
     if not (_finite(scenario.support_release_time)):

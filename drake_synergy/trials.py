@@ -1,0 +1,184 @@
+"""Randomized trials of a scenario: robustness under object, pose, friction,
+sensor-noise and contact-loss variations.
+
+Every trial's variant is drawn from ``numpy.random.default_rng([seed,
+index])``, so the results depend on (seed, index) only: the same for any
+number of workers, local processes or a Dask cluster.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from drake_synergy import kinematics, models, runs, scenarios
+from drake_synergy.passivity import check_passivity
+from drake_synergy.scenarios import Sipc
+
+# The ranges of the variants.
+SCALE_RANGE = (0.8, 1.2)  # object size factor
+OFFSET_RANGE = 0.005  # m, each axis, object start position
+FRICTION_RANGE = (0.6, 1.2)
+NOISE_RANGE = (0.0, 0.002)  # rad, joint position sensor noise std
+LOSS_TIME_RANGE = (1.8, 2.5)  # s, for scenarios with a contact loss
+# The experimenter's rule: start with every fingertip this far (m) from the
+# object's surface, their centroid at the object centre.
+START_GAP = 0.008
+
+
+@dataclasses.dataclass
+class Variant:
+    index: int
+    scale: float
+    offset: list[float]
+    friction: float
+    noise_std: float
+    loss_finger: str | None
+    loss_time: float | None
+
+
+def draw_variant(scenario: scenarios.Scenario, seed: int, index: int) -> Variant:
+    rng = np.random.default_rng([seed, index])
+    scale = float(rng.uniform(*SCALE_RANGE))
+    offset = rng.uniform(-OFFSET_RANGE, OFFSET_RANGE, 3).tolist()
+    friction = float(rng.uniform(*FRICTION_RANGE))
+    noise = float(rng.uniform(*NOISE_RANGE))
+    finger = time = None
+    if scenario.contact_loss is not None:
+        # Any finger but the thumb: without the opposing thumb no hand keeps
+        # a ball between fingers that are all on one side of it.
+        fingers = models.hand_spec(scenario.hand).fingers[1:]
+        finger = str(fingers[int(rng.integers(len(fingers)))])
+        time = float(rng.uniform(*LOSS_TIME_RANGE))
+    return Variant(index, scale, offset, friction, noise, finger, time)
+
+
+def opening_posture(spec, q_start, center_P, radius, gap=START_GAP) -> np.ndarray:
+    """Independent joints near ``q_start`` with every fingertip ``gap`` from
+    a sphere of ``radius`` at ``center_P`` (palm frame) and their centroid
+    at its centre: where an experimenter puts the hand around the object."""
+    from pydrake.multibody.plant import MultibodyPlant
+
+    plant = MultibodyPlant(0.0)
+    instance = models.add_hand(plant, spec.name)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    tips = kinematics.FingertipKinematics(plant, spec, instance)
+    joints = [plant.GetJointByName(n, instance) for n in spec.independent_joint_names]
+    lower = np.array([j.position_lower_limits()[0] for j in joints])
+    upper = np.array([j.position_upper_limits()[0] for j in joints])
+    tip_radius = 0.012
+
+    def residual(q):
+        kinematics.set_hand_positions(plant, context, spec, instance, q)
+        p = tips.positions(context)
+        distance = np.linalg.norm(p - center_P, axis=1) - (radius + tip_radius + gap)
+        return np.concatenate(
+            [distance, 3 * (p.mean(axis=0) - center_P), 0.01 * (q - q_start)]
+        )
+
+    start = np.clip(q_start, lower, upper)
+    return least_squares(residual, start, bounds=(lower, upper)).x
+
+
+def apply_variant(scenario: scenarios.Scenario, variant: Variant) -> scenarios.Scenario:
+    """A copy of ``scenario`` with the variant applied."""
+    varied = dataclasses.replace(scenario)
+    varied.object = dataclasses.replace(scenario.object)
+    varied.object.scale = scenario.object.scale * variant.scale
+    varied.object.position_in_palm = list(
+        np.asarray(scenario.object.position_in_palm) + variant.offset
+    )
+    varied.object.friction = variant.friction
+    varied.joint_noise_std = variant.noise_std
+    varied.noise_seed = variant.index
+    if variant.loss_finger is not None:
+        varied.contact_loss = scenarios.ContactLoss(
+            finger=variant.loss_finger, time=variant.loss_time
+        )
+    if varied.object.name in ("ball", "small_sphere") and scenario.initial_positions:
+        from drake_synergy.object_definitions import scaled_size
+
+        (radius,) = scaled_size(varied.object.name, varied.object.scale)
+        varied.initial_positions = opening_posture(
+            models.hand_spec(scenario.hand),
+            np.asarray(scenario.initial_positions),
+            np.asarray(varied.object.position_in_palm),
+            radius,
+        ).tolist()
+    scenarios.validate(varied)
+    return varied
+
+
+def run_trial(name: str, seed: int, index: int, overrides=()) -> dict:
+    """One randomized trial of a named scenario (a picklable job);
+    ``overrides`` are ``key=value`` assignments applied first."""
+    scenario = scenarios.load_scenario(name)
+    for assignment in overrides:
+        scenarios.apply_override(scenario, assignment)
+    variant = draw_variant(scenario, seed, index)
+    varied = apply_variant(scenario, variant)
+    result = runs.run_scenario(varied, name=name)
+    passive = None
+    if isinstance(scenario.controller, Sipc):
+        passive = check_passivity(
+            int(np.random.default_rng([seed, index, 1]).integers(2**31)),
+            params=scenario.controller.params,
+        ).passive
+    return {
+        "index": index,
+        "variant": dataclasses.asdict(variant),
+        "held": result.metrics["object_held"],
+        "max_displacement_m": result.metrics["max_object_displacement_m"],
+        "nan_count": result.metrics["nan_count"],
+        "passive": passive,
+    }
+
+
+def summarize(name: str, n: int, seed: int, trials: list[dict]) -> dict:
+    trials = sorted(trials, key=lambda t: t["index"])
+    checked = [t["passive"] for t in trials if t["passive"] is not None]
+    return {
+        "scenario": name,
+        "n": n,
+        "seed": seed,
+        "held_rate": float(np.mean([t["held"] for t in trials])),
+        "max_displacement_m": [t["max_displacement_m"] for t in trials],
+        "passivity_violations": int(sum(not p for p in checked)),
+        "passivity_checked": len(checked),
+        "nan_count": int(sum(t["nan_count"] for t in trials)),
+        "trials": trials,
+    }
+
+
+def run_trials(
+    name: str,
+    n: int,
+    seed: int,
+    workers: int = 1,
+    scheduler: str | None = None,
+    overrides: tuple[str, ...] = (),
+) -> dict:
+    """Runs n trials locally (``workers`` processes) or on a Dask cluster
+    (``scheduler`` address); ``overrides`` are ``key=value`` assignments."""
+    scenario = scenarios.load_scenario(name)  # a bad name fails before any work
+    for assignment in overrides:
+        scenarios.apply_override(scenario, assignment)
+    scenarios.validate(scenario)
+    indices = list(range(n))
+    args = ([name] * n, [seed] * n, indices, [tuple(overrides)] * n)
+    if scheduler is not None:
+        from dask.distributed import Client
+
+        with Client(scheduler) as client:
+            trials = client.gather(client.map(run_trial, *args, pure=True))
+    elif workers > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            trials = list(pool.map(run_trial, *args))
+    else:
+        trials = [run_trial(*a) for a in zip(*args, strict=True)]
+    return summarize(name, n, seed, trials)
