@@ -156,7 +156,7 @@ def make_diagram(
     obj = scenario.object
     X_WO0 = object_start_pose(scenario)
     object_instance = models.add_object(
-        plant, obj.name, X_WO0, scale=obj.scale, friction=obj.friction
+        plant, obj.name, X_WO0, scale=obj.scale, friction=obj.friction, mass=obj.mass
     )
     plant.Finalize()
     object_body = plant.GetBodyByName(obj.name, object_instance)

@@ -13,7 +13,23 @@ from drake_synergy.models import HandSpec
 def tip_frames(
     plant: MultibodyPlant, spec: HandSpec, instance: ModelInstanceIndex
 ) -> list[Frame]:
-    return [plant.GetFrameByName(name, instance) for name in spec.tip_frames]
+    """The fingertip frames of ``spec`` in ``instance`` (a clear error when
+    the model has no such frame)."""
+    frames = []
+    for name in spec.tip_frames:
+        if not plant.HasFrameNamed(name, instance):
+            available = sorted(
+                plant.get_frame(i).name()
+                for i in plant.GetFrameIndices(instance)
+                if plant.get_frame(i).name().endswith("_tip")
+            )
+            raise ValueError(
+                f"tip frame {name!r} of {spec.name} is not in the model instance "
+                f"{plant.GetModelInstanceName(instance)!r}; its tip frames are "
+                f"{available}"
+            )
+        frames.append(plant.GetFrameByName(name, instance))
+    return frames
 
 
 def fingertip_positions(

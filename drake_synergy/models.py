@@ -222,6 +222,7 @@ def add_object(
     scale: float = 1.0,
     model_name: str | None = None,
     friction: float | None = None,
+    mass: float | None = None,
 ) -> ModelInstanceIndex:
     """Adds a shipped free object; its body is named like the model.
 
@@ -233,15 +234,18 @@ def add_object(
             shipped file).
         model_name: instance name, when the same object is added twice.
         friction: Coulomb friction of the object (None: the model's).
+        mass: mass of the object (kg; None: the model's times scale³).
     """
     model_path(name)  # validates the name
     parser = make_parser(plant)
-    if scale == 1.0 and model_name is None and friction is None:
+    if scale == 1.0 and model_name is None and friction is None and mass is None:
         (instance,) = parser.AddModels(
             url=f"package://{PACKAGE_NAME}/objects/{name}.sdf"
         )
     else:
-        text = object_sdf(name, scale=scale, model_name=model_name, friction=friction)
+        text = object_sdf(
+            name, scale=scale, model_name=model_name, friction=friction, mass=mass
+        )
         (instance,) = parser.AddModelsFromString(text, "sdf")
     if X_WO is not None:
         plant.SetDefaultFloatingBaseBodyPose(plant.GetBodyByName(name, instance), X_WO)

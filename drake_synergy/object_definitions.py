@@ -69,15 +69,19 @@ def object_sdf(
     scale: float = 1.0,
     model_name: str | None = None,
     friction: float | None = None,
+    mass: float | None = None,
 ) -> str:
     """SDF text of a shipped object, lengths scaled by ``scale`` (> 0), with
-    Coulomb friction ``friction`` (>= 0; None: the object's own)."""
+    Coulomb friction ``friction`` (>= 0; None: the object's own) and mass
+    ``mass`` (> 0, kg; None: the object's own times scale³)."""
     spec = object_def(name)
     if not (scale > 0):
         raise ValueError(f"scale must be > 0, got {scale}")
     if friction is not None and not friction >= 0:
         raise ValueError(f"friction must be >= 0, got {friction}")
-    m = spec.mass * scale**3
+    if mass is not None and not mass > 0:
+        raise ValueError(f"mass must be > 0 kg, got {mass}")
+    m = spec.mass * scale**3 if mass is None else mass
     geometry, (ixx, iyy, izz) = _geometry_and_inertia(
         spec.shape, scaled_size(name, scale), m
     )

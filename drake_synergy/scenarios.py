@@ -67,6 +67,8 @@ class GraspedObject:
     )
     # Coulomb friction of the object (>= 0); None keeps the model's.
     friction: float | None = None
+    # Mass of the object (kg, > 0); None: the model's, scaled with its size.
+    mass: float | None = None
 
 
 @dataclasses.dataclass
@@ -254,8 +256,20 @@ def validate(scenario: Scenario) -> None:
         _fail("object.position_in_palm", "3 finite values (m)", obj.position_in_palm)
     if obj.friction is not None and not (_finite(obj.friction) and obj.friction >= 0):
         _fail("object.friction", ">= 0", obj.friction)
+    if obj.mass is not None and not (_finite(obj.mass) and obj.mass > 0):
+        _fail("object.mass", "> 0 (kg)", obj.mass)
     if not (isinstance(scenario.num_synergies, int) and scenario.num_synergies >= 1):
         _fail("num_synergies", "an integer >= 1", scenario.num_synergies)
+    if scenario.synergies == "default":
+        from drake_synergy.synergies import default_paradigmatic_size
+
+        size = default_paradigmatic_size()
+        if scenario.num_synergies > size:
+            _fail(
+                "num_synergies",
+                f"<= {size} (the size of the default basis)",
+                scenario.num_synergies,
+            )
     try:
         profiles.validate(scenario.profile, scenario.num_synergies)
     except ValueError as error:
@@ -314,7 +328,11 @@ def validate(scenario: Scenario) -> None:
 
 
 def _field_names(obj) -> list[str]:
-    return [f.name for f in dataclasses.fields(obj)]
+    """Field names of a dataclass or of a bound Drake struct (its
+    ``__fields__``, as used by yaml_load_typed); [] for anything else."""
+    if dataclasses.is_dataclass(obj):
+        return [f.name for f in dataclasses.fields(obj)]
+    return [f.name for f in getattr(type(obj), "__fields__", ())]
 
 
 def apply_override(scenario: Scenario, assignment: str) -> None:
@@ -331,8 +349,8 @@ def apply_override(scenario: Scenario, assignment: str) -> None:
     path = key.strip().split(".")
     target = scenario
     for depth, part in enumerate(path):
-        if not dataclasses.is_dataclass(target) or part not in _field_names(target):
-            valid = _field_names(target) if dataclasses.is_dataclass(target) else []
+        if part not in _field_names(target):
+            valid = _field_names(target)
             where = ".".join(path[:depth]) or "scenario"
             raise ValueError(
                 f"unknown key {key!r}: {where} has the fields {', '.join(valid)}"

@@ -377,3 +377,8 @@ def default_paradigmatic(n=2):
     return dataclasses.replace(
         basis, explained_variance=variance, source=comments[0]
     ).truncated(n)
+
+
+def default_paradigmatic_size():
+    """How many synergies the shipped default basis has."""
+    return load_synergies(_shipped_data_file(PARADIGMATIC_SYNERGIES_FILE)).n_z
