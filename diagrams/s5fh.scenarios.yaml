@@ -1,8 +1,3 @@
-# Seed 001 §V, Table II: the S5FH grasps (palm facing down; the object on a
-# stand until support_release_time). The law (centroid / centroid_quality)
-# is chosen per run by `drake-synergy table2`. Fields:
-# drake_synergy.s5fh_experiment.S5fhGraspScenario.
-
 bipodal:
   grasp_type: bipodal
   object: { name: small_sphere, scale: 1.0 }
@@ -21,4 +16,4 @@ cylinder_five_finger:
 
 lateral:
   grasp_type: lateral
-  object: { name: plate, scale: 0.6 }
+  object: { name: plate, scale: 0.6, rpy_deg: [0.0, 90.0, 0.0] }

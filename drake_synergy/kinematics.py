@@ -40,14 +40,9 @@ def fingertip_positions(
     expressed_in: Frame | None = None,
 ) -> np.ndarray:
     """Positions (n_fingers, 3) of the ``<finger>_tip`` frames, in world or
-    in ``expressed_in`` (e.g. the palm frame)."""
-    frame_E = expressed_in if expressed_in is not None else plant.world_frame()
-    return np.array(
-        [
-            plant.CalcPointsPositions(context, frame, np.zeros(3), frame_E).ravel()
-            for frame in tip_frames(plant, spec, instance)
-        ]
-    )
+    in ``expressed_in`` (e.g. the palm frame). For per-step use, keep a
+    FingertipKinematics instead (it looks the frames up once)."""
+    return FingertipKinematics(plant, spec, instance, expressed_in).positions(context)
 
 
 def hand_velocity_columns(
@@ -73,20 +68,7 @@ def fingertip_jacobian(
     """Stacked translational Jacobian (3 n_fingers x n_joints) of the tips
     w.r.t. the hand's joint velocities (columns in ``spec.joint_names``
     order), expressed in world or ``expressed_in``."""
-    frame_E = expressed_in if expressed_in is not None else plant.world_frame()
-    columns = hand_velocity_columns(plant, spec, instance)
-    blocks = [
-        plant.CalcJacobianTranslationalVelocity(
-            context,
-            JacobianWrtVariable.kV,
-            frame,
-            np.zeros(3),
-            plant.world_frame(),
-            frame_E,
-        )[:, columns]
-        for frame in tip_frames(plant, spec, instance)
-    ]
-    return np.vstack(blocks)
+    return FingertipKinematics(plant, spec, instance, expressed_in).jacobian(context)
 
 
 class FingertipKinematics:

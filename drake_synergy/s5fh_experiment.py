@@ -1,11 +1,30 @@
-"""Seed 001 §V: the S5FH grasps of Table II, as scenarios and runs.
+"""The S5FH grasps of Table II of F. Ficuciello, G. Palli, C. Melchiorri and
+B. Siciliano, "Synergy-based Control of Underactuated Anthropomorphic
+Hands" (IEEE Trans. Industrial Informatics), §V, as scenarios and runs.
 
-For each grasp type the object starts on a stand (its gravity cancelled and
-its position held softly), the hand pre-shapes towards the closest grasp of
-the library and closes with (a) the centroid correction only or (b) the
-centroid correction plus the force-closure quality gradient; motor currents
-freeze the references; then the stand is removed and the object must stay
-held for the rest of the run.
+For each grasp type the hand (palm facing down) starts open, m = 0 as in
+§IV-A, and the object waits on a stand (its gravity cancelled and its
+position held by a spring). The synergy CLIK drives the hand towards the
+library pre-shape x_d of the grasp (§IV) with (a) the centroid correction
+of eq. (3) only, law "centroid", or (b) the centroid correction plus the
+force-closure gradient of eqs. (5)-(8), law "centroid_quality"; motor
+currents over their thresholds freeze the references (§IV-C); then the
+stand is removed and the object must stay held.
+
+The stand position follows one rule for every grasp (``stand_position``):
+the object, in its scenario orientation, sits where the pre-shape's thumb
+tip just touches it, on the side of the other employed pre-shape
+fingertips. The thumb is the digit the pre-shape moves least between the
+grasps of the library (its flexion is near its limit in every one), the
+other fingers close onto the object from there: this is where an
+experimenter puts the object for the hand to close on it.
+
+Table II's quality index V* of the final grasp is evaluated at the actual
+contacts (``contact_quality``): the hand-object contact points and normals
+of the simulation, the contact Jacobians of the hand's posture, the
+soft-synergy internal forces through S_m S_s and the object's weight. The
+controller's own model (the employed fingertips as contacts, normals to
+their centroid) is reported beside it (``fingertip_model_quality``).
 """
 
 import dataclasses
@@ -13,21 +32,45 @@ import time
 
 import numpy as np
 from pydrake.common.schema import Transform
+from pydrake.common.value import AbstractValue
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    ExternallyAppliedSpatialForce,
+    MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import VectorLogSink
 
 from drake_synergy import grasp, models, s5fh_control, s5fh_synergies
 from drake_synergy.grasp_postures import GRASP_TYPES
-from drake_synergy.systems.monitors import FingerContactForces
-from drake_synergy.systems.object_support import ObjectSupport
+from drake_synergy.object_definitions import object_def
+from drake_synergy.systems.monitors import FingerContactForces, finger_of_body
 from drake_synergy.systems.s5fh_motor_servo import S5fhMotorServo
 from drake_synergy.systems.s5fh_synergy_clik import S5fhSynergyClik
 
+HAND_NAME = "schunk_s5fh"
 LAWS = ("centroid", "centroid_quality")
+HAND_STARTS = ("open", "synergy_home")
+# The library's shape of each object shape (s5fh_synergies shape names); a
+# cylinder is "cylinder_normal" when its axis is closer to the palm normal
+# than to the palm plane, else "cylinder_across".
+_LIBRARY_SHAPES = {"sphere": "sphere", "box": "plate"}
+# A finger touches the object when its contact force exceeds this (N).
+_TOUCH_FORCE = 0.05
+# Time constant of the stand's rotational damping (s): slow against the
+# plant step, so the explicit damping torque is stable for any inertia.
+_STAND_ROTATION_TIME_CONSTANT = 0.02
+# The stand position keeps the object this far from the hand's start
+# posture (m).
+START_CLEARANCE = 0.005
+# Bisection of the stand position: search length (m) and steps (2^-40 of it).
+_PLACEMENT_RANGE = 0.15
+_PLACEMENT_STEPS = 40
 
 
 @dataclasses.dataclass
@@ -38,27 +81,29 @@ class S5fhObject:
     name: str = "cylinder"
     # Lengths scaled by this, mass by its cube (> 0).
     scale: float = 1.0
-    # Object centre in the palm frame (m); empty: the library entry's.
+    # Object centre in the palm frame (m); empty: stand_position's rule.
     position_in_palm: list[float] = dataclasses.field(default_factory=list)
     # Object orientation in the palm frame, roll-pitch-yaw (deg).
     rpy_deg: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # The rule's gap between the pre-shape's thumb tip and the object (m).
+    thumb_clearance: float = 0.0005
 
 
 @dataclasses.dataclass
 class ClikGains:
-    """Gains of the synergy CLIK (seed 001 §IV)."""
+    """Gains of the synergy CLIK (§IV)."""
 
-    # Proportional gain k of K = k I (1/s); must satisfy 0 < k < 1/(T δ²).
+    # Proportional gain k of K = k I; must satisfy 0 < k < 1/(T δ²).
     k: float = 3000.0
     # Step of the centroid correction, eq. (3) (m).
     alpha_c: float = 0.01
-    # Step of the quality-gradient correction, eq. (8) (m, < 0 as in the
+    # Step of the quality-gradient correction, eq. (8) (m, <= 0 as in the
     # seed); used by the "centroid_quality" law only.
     alpha_q: float = -0.005
     # CLIK sample time T (s) and quality refresh period (s, a multiple of T).
     period: float = 1e-3
     quality_period: float = 0.02
-    # Current thresholds as a fraction of each motor's current limit.
+    # Current thresholds c_d as a fraction of each motor's current limit.
     threshold_fraction: float = 0.5
 
 
@@ -66,7 +111,7 @@ class ClikGains:
 class S5fhGraspScenario:
     """One grasp of Table II."""
 
-    # One of s5fh_synergies grasp types.
+    # One of grasp_postures.GRASP_TYPES.
     grasp_type: str = "cylinder_five_finger"
     # "centroid" or "centroid_quality".
     law: str = "centroid"
@@ -79,7 +124,7 @@ class S5fhGraspScenario:
             RigidTransform(RotationMatrix.MakeYRotation(np.pi), [0.0, 0.0, 0.3])
         )
     )
-    # The simulation plant.
+    # The simulation plant (SAP: the hand's coupled joints need it).
     plant_config: MultibodyPlantConfig = dataclasses.field(
         default_factory=lambda: MultibodyPlantConfig(
             time_step=1e-3, discrete_contact_approximation="sap"
@@ -87,6 +132,12 @@ class S5fhGraspScenario:
     )
     # CLIK gains.
     clik: ClikGains = dataclasses.field(default_factory=ClikGains)
+    # Start posture: "open" (m = 0, §IV-A) or "synergy_home" (the CLIK's
+    # first reference, S_s sigma_0 + m̄ clipped to the motor range).
+    hand_start: str = "open"
+    # Set-point ramp in front of the motor servos (rad/s per motor; 0: the
+    # CLIK's references go straight to the servos).
+    reference_rate: float = 3.0
     # The stand is removed at this time (s).
     support_release_time: float = 1.5
     # Stand stiffness (N/m).
@@ -97,21 +148,27 @@ class S5fhGraspScenario:
     held_tolerance: float = 0.01
 
 
-def scenario_names() -> list[str]:
-    from drake_synergy.scenarios import _top_level_keys
-
-    return _top_level_keys(_scenario_file())
-
-
 def _scenario_file():
     return models.data_folder("diagrams") / "s5fh.scenarios.yaml"
 
 
+def scenario_names() -> list[str]:
+    """The named grasps of diagrams/s5fh.scenarios.yaml, in file order (keys
+    starting with "_" hold shared settings, not scenarios)."""
+    from drake_synergy.scenarios import _top_level_keys
+
+    return [n for n in _top_level_keys(_scenario_file()) if not n.startswith("_")]
+
+
 def load_grasp_scenario(name: str, law: str | None = None) -> S5fhGraspScenario:
-    if name not in scenario_names():
+    """The named scenario, with ``law`` (one of LAWS) if given, validated."""
+    names = scenario_names()
+    if name not in names:
         raise ValueError(
-            f"unknown S5FH scenario {name!r}; they are: {', '.join(scenario_names())}"
+            f"unknown S5FH grasp scenario {name!r}; they are: {', '.join(names)}"
         )
+    if law is not None and law not in LAWS:
+        raise ValueError(f"law must be one of {list(LAWS)}, got {law!r}")
     try:
         scenario = yaml_load_typed(
             schema=S5fhGraspScenario,
@@ -128,146 +185,444 @@ def load_grasp_scenario(name: str, law: str | None = None) -> S5fhGraspScenario:
 
 
 def validate(scenario: S5fhGraspScenario) -> None:
+    """Raises ValueError naming the first field out of its range."""
+
     def fail(field, allowed, got):
         raise ValueError(f"scenario field {field} must be {allowed}, got {got!r}")
 
     if scenario.grasp_type not in GRASP_TYPES:
-        fail(
-            "grasp_type",
-            f"one of {list(GRASP_TYPES)}",
-            scenario.grasp_type,
-        )
+        fail("grasp_type", f"one of {list(GRASP_TYPES)}", scenario.grasp_type)
     if scenario.law not in LAWS:
         fail("law", f"one of {list(LAWS)}", scenario.law)
-    if scenario.object.name not in models.OBJECT_NAMES:
-        fail("object.name", f"one of {list(models.OBJECT_NAMES)}", scenario.object.name)
-    if not scenario.object.scale > 0:
-        fail("object.scale", "> 0", scenario.object.scale)
-    if len(scenario.object.position_in_palm) not in (0, 3):
-        fail(
-            "object.position_in_palm",
-            "empty or 3 values (m)",
-            scenario.object.position_in_palm,
-        )
+    if scenario.hand_start not in HAND_STARTS:
+        fail("hand_start", f"one of {list(HAND_STARTS)}", scenario.hand_start)
+    obj = scenario.object
+    if obj.name not in models.OBJECT_NAMES:
+        fail("object.name", f"one of {list(models.OBJECT_NAMES)}", obj.name)
+    if not obj.scale > 0:
+        fail("object.scale", "> 0", obj.scale)
+    if len(obj.position_in_palm) not in (0, 3):
+        fail("object.position_in_palm", "empty or 3 values (m)", obj.position_in_palm)
+    if len(obj.rpy_deg) != 3:
+        fail("object.rpy_deg", "3 angles (deg)", obj.rpy_deg)
+    if not obj.thumb_clearance >= 0:
+        fail("object.thumb_clearance", ">= 0 (m)", obj.thumb_clearance)
     gains = scenario.clik
     for field in ("k", "alpha_c", "period", "quality_period", "threshold_fraction"):
         if not getattr(gains, field) > 0:
             fail(f"clik.{field}", "> 0", getattr(gains, field))
     if not gains.alpha_q <= 0:
         fail("clik.alpha_q", "<= 0 (the seed's sign: descent of V)", gains.alpha_q)
-    if not scenario.duration > 0:
-        fail("duration", "> 0 (s)", scenario.duration)
+    if not gains.threshold_fraction <= 1:
+        fail("clik.threshold_fraction", "<= 1 (of the current limit)", gains)
+    if not scenario.reference_rate >= 0:
+        fail("reference_rate", ">= 0 (rad/s)", scenario.reference_rate)
+    if not scenario.support_stiffness >= 0:
+        fail("support_stiffness", ">= 0 (N/m)", scenario.support_stiffness)
+    if not 0 <= scenario.support_release_time < scenario.duration:
+        fail(
+            "support_release_time",
+            f"in [0, duration = {scenario.duration}) s",
+            scenario.support_release_time,
+        )
+    if not scenario.held_tolerance > 0:
+        fail("held_tolerance", "> 0 (m)", scenario.held_tolerance)
     if not scenario.plant_config.time_step > 0:
         fail("plant_config.time_step", "> 0", scenario.plant_config.time_step)
 
 
-def preshape_for(scenario: S5fhGraspScenario) -> dict:
-    """The library entry closest to the scenario's grasp and object."""
-    from drake_synergy.object_definitions import object_def
-
+def preshape_for(scenario: S5fhGraspScenario) -> s5fh_synergies.PreshapeEntry:
+    """The library entry closest to the scenario's grasp and object: same
+    grasp type, same shape, nearest centre-to-surface distance (a sphere's or
+    cylinder's radius, a box's half smallest edge: a plate's half
+    thickness)."""
     spec = object_def(scenario.object.name)
-    shape = {"sphere": "sphere", "cylinder": "cylinder_across", "box": "plate"}[
-        spec.shape
-    ]
-    # The library's size is the centre-to-surface distance: a sphere's or
-    # cylinder's radius, a box's half smallest edge (a plate's half thickness).
-    size = (
-        min(spec.size) / 2 if spec.shape == "box" else spec.size[0]
-    ) * scenario.object.scale
-    return s5fh_synergies.select_preshape(scenario.grasp_type, shape, size)
+    size = min(spec.size) / 2 if spec.shape == "box" else spec.size[0]
+    if spec.shape == "cylinder":
+        along_normal = abs(_symmetry_axis(scenario.object)[2]) > np.sqrt(0.5)
+        shape = "cylinder_normal" if along_normal else "cylinder_across"
+    else:
+        shape = _LIBRARY_SHAPES[spec.shape]
+    return s5fh_synergies.select_preshape(
+        scenario.grasp_type, shape, size * scenario.object.scale
+    )
 
 
-@dataclasses.dataclass
-class GraspRun:
-    scenario: S5fhGraspScenario
-    metrics: dict
-    logs: dict
-    wall_time_s: float
+def _symmetry_axis(obj: S5fhObject) -> np.ndarray:
+    """A cylinder's axis (its frame's z) in the palm frame."""
+    return _object_rotation(obj).col(2)
+
+
+def _motor_range():
+    return s5fh_control.motor_range(models.hand_spec(HAND_NAME))
 
 
 def home_motors(S_s, m_bar) -> np.ndarray:
-    """The motors of the synergy home posture: S_s sigma_0 + m̄ clipped to the
-    motor range, sigma_0 = S_s^+ (0 - m̄) (the CLIK's default start)."""
-    lower, upper = s5fh_control.motor_range(models.hand_spec("schunk_s5fh"))
+    """The CLIK's first reference, the home posture of the synergy subspace:
+    S_s sigma_0 + m̄ clipped to the motor range, sigma_0 = S_s^+ (0 - m̄)."""
+    lower, upper = _motor_range()
     sigma0 = s5fh_control.default_sigma0(S_s, m_bar)
     return np.clip(S_s @ sigma0 + m_bar, lower, upper)
 
 
-def _log(builder, port, name, logs, period=0.01):
+def preshape_motors(entry: s5fh_synergies.PreshapeEntry, S_s, m_bar) -> np.ndarray:
+    """The motors of the pre-shape x_d: S_s sigma + m̄ clipped to the range."""
+    lower, upper = _motor_range()
+    return np.clip(S_s @ np.asarray(entry.sigma) + m_bar, lower, upper)
+
+
+def start_motors(scenario: S5fhGraspScenario, S_s, m_bar) -> np.ndarray:
+    """The hand's motors at t = 0 (9,), rad."""
+    if scenario.hand_start == "synergy_home":
+        return home_motors(S_s, m_bar)
+    return np.zeros(S_s.shape[0])
+
+
+def _object_rotation(obj: S5fhObject) -> RotationMatrix:
+    return RotationMatrix(RollPitchYaw(np.radians(obj.rpy_deg)))
+
+
+class HandObjectGeometry:
+    """Signed distances between the S5FH and an object, for posing both.
+
+    A private plant and SceneGraph (palm at the origin, so world = palm
+    frame), used only as a geometry calculator.
+
+    Args:
+        obj: The object (name, scale, orientation).
+    """
+
+    def __init__(self, obj: S5fhObject):
+        builder = DiagramBuilder()
+        plant, scene_graph = AddMultibodyPlant(
+            MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap"),
+            builder,
+        )
+        self._hand = models.add_hand(plant, HAND_NAME)
+        instance = models.add_object(plant, obj.name, scale=obj.scale)
+        plant.Finalize()
+        self._plant = plant
+        self._scene_graph = scene_graph
+        self._body = plant.GetBodyByName(obj.name, instance)
+        self._R_PO = _object_rotation(obj)
+        self._diagram = builder.Build()
+        self._context = self._diagram.CreateDefaultContext()
+        self._plant_context = plant.GetMyMutableContextFromRoot(self._context)
+        self._sg_context = scene_graph.GetMyContextFromRoot(self._context)
+        self._spec = models.hand_spec(HAND_NAME)
+
+    def distances(self, m, p_PO, max_distance=0.2) -> dict[str, float]:
+        """{hand body name: signed distance to the object (m)} with the hand
+        at q = S_m m and the object centre at p_PO (bodies farther than
+        ``max_distance`` are left out)."""
+        plant, context = self._plant, self._plant_context
+        for name, angle in zip(
+            self._spec.joint_names, self._spec.S_m @ m, strict=True
+        ):
+            plant.GetJointByName(name, self._hand).set_angle(context, angle)
+        plant.SetFreeBodyPose(
+            context, self._body, RigidTransform(self._R_PO, np.asarray(p_PO))
+        )
+        query = self._scene_graph.get_query_output_port().Eval(self._sg_context)
+        inspector = query.inspector()
+        distances = {}
+        for pair in query.ComputeSignedDistancePairwiseClosestPoints(max_distance):
+            a, b = (
+                plant.GetBodyFromFrameId(inspector.GetFrameId(i))
+                for i in (pair.id_A, pair.id_B)
+            )
+            if self._body not in (a, b):
+                continue
+            other = (b if a == self._body else a).name()
+            distances[other] = min(distances.get(other, np.inf), pair.distance)
+        return distances
+
+
+def stand_position(scenario: S5fhGraspScenario, entry=None) -> np.ndarray:
+    """Where the stand holds the object centre (palm frame, m): the rule.
+
+    With the hand at the pre-shape (the motors of x_d), the object in its
+    scenario orientation is slid from the thumb tip along the direction u to
+    the centroid of the other employed fingertips of x_d (for a cylinder,
+    u without its component along the axis) until the thumb's distal link
+    is ``object.thumb_clearance`` away from it. An object that would then
+    come closer than ``START_CLEARANCE`` to the hand in its start posture
+    (a long cylinder along the palm normal reaches up to the open fingers)
+    is moved away from the palm, along its normal, to that clearance.
+
+    Args:
+        scenario: The grasp.
+        entry: Its pre-shape (default preshape_for(scenario)).
+
+    Returns:
+        p_PO (3,), m.
+    """
+    entry = entry if entry is not None else preshape_for(scenario)
+    S_s, m_bar, _ = s5fh_synergies.load_s5fh_synergies()
+    spec = models.hand_spec(HAND_NAME)
+    tips = np.asarray(entry.x_d).reshape(-1, 3)
+    others = [spec.finger_index(f) for f in entry.fingers if f != "thumb"]
+    thumb = tips[spec.finger_index("thumb")]
+    direction = tips[others].mean(axis=0) - thumb
+    if object_def(scenario.object.name).shape == "cylinder":
+        axis = _symmetry_axis(scenario.object)
+        direction -= (direction @ axis) * axis
+    direction /= np.linalg.norm(direction)
+    m = preshape_motors(entry, S_s, m_bar)
+    geometry = HandObjectGeometry(scenario.object)
+
+    def bisect(gap, position, target):
+        """The smallest s in [0, _PLACEMENT_RANGE] with gap(position(s)) >=
+        target, gap increasing with s."""
+        near, far = 0.0, _PLACEMENT_RANGE
+        for _ in range(_PLACEMENT_STEPS):
+            middle = 0.5 * (near + far)
+            if gap(position(middle)) < target:
+                near = middle
+            else:
+                far = middle
+        return position(far)
+
+    def body_gap(name):
+        return lambda p: geometry.distances(m, p).get(name, np.inf)
+
+    p = bisect(
+        body_gap("thumb_dip_link"),
+        lambda s: thumb + s * direction,
+        scenario.object.thumb_clearance,
+    )
+    m_start = start_motors(scenario, S_s, m_bar)
+
+    def start_gap(p):
+        return min(geometry.distances(m_start, p).values(), default=np.inf)
+
+    if start_gap(p) < START_CLEARANCE:
+        p = bisect(start_gap, lambda s, p=p: p + [0.0, 0.0, s], START_CLEARANCE)
+    return p
+
+
+def object_start_position(scenario, entry=None) -> np.ndarray:
+    """The object's start centre in the palm frame: the scenario's
+    position_in_palm, else stand_position's rule (m)."""
+    if scenario.object.position_in_palm:
+        return np.asarray(scenario.object.position_in_palm, dtype=float)
+    return stand_position(scenario, entry)
+
+
+class _ReferenceRamp(LeafSystem):
+    """The motor set points: each moves towards its reference at a bounded
+    rate (a hand's low-level trajectory generation) and stops for good once
+    the CLIK freezes that motor (§IV-C: the applied reference is held).
+
+    .. pydrake_system::
+
+        name: ReferenceRamp
+        input_ports:
+        - motor_references
+        - frozen
+        output_ports:
+        - set_points
+    """
+
+    def __init__(self, m0, rate, period):
+        super().__init__()
+        self._max_step = rate * period
+        self._set_points = self.DeclareDiscreteState(np.asarray(m0, dtype=float))
+        self._references = self.DeclareVectorInputPort("motor_references", len(m0))
+        self._frozen = self.DeclareVectorInputPort("frozen", len(m0))
+        self.DeclareStateOutputPort("set_points", self._set_points)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+
+    def _update(self, context, discrete_state):
+        m = context.get_discrete_state(self._set_points).get_value()
+        step = np.clip(
+            self._references.Eval(context) - m, -self._max_step, self._max_step
+        )
+        step[self._frozen.Eval(context) > 0.5] = 0.0
+        discrete_state.set_value(self._set_points, m + step)
+
+
+class _Stand(LeafSystem):
+    """The object's stand until ``release_time``: the force -m g at the
+    centre of mass, a critically damped spring to the start position, and a
+    rotational damper with time constant _STAND_ROTATION_TIME_CONSTANT
+    (torque -I ω / τ, I the rotational inertia about the centre of mass);
+    nothing afterwards.
+
+    .. pydrake_system::
+
+        name: Stand
+        input_ports:
+        - object_state
+        output_ports:
+        - spatial_forces
+    """
+
+    def __init__(self, *, plant, body, release_time, stiffness, p_WO):
+        super().__init__()
+        inertia = body.default_spatial_inertia()
+        mass = body.default_mass()
+        self._body_index = body.index()
+        self._p_BoBcm = inertia.get_com()
+        self._I_Bcm_B = inertia.Shift(inertia.get_com()).CalcRotationalInertia()
+        self._weight = mass * plant.gravity_field().gravity_vector()
+        self._stiffness = stiffness
+        self._damping = 2.0 * np.sqrt(stiffness * mass)
+        self._p_WO = np.asarray(p_WO, dtype=float)
+        self._release_time = release_time
+        self._state = self.DeclareVectorInputPort("object_state", 13)
+        self.DeclareAbstractOutputPort(
+            "spatial_forces",
+            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._calc,
+        )
+
+    def _calc(self, context, output):
+        applied = ExternallyAppliedSpatialForce()
+        applied.body_index = self._body_index
+        applied.p_BoBq_B = self._p_BoBcm
+        if context.get_time() >= self._release_time:
+            applied.F_Bq_W = SpatialForce(np.zeros(3), np.zeros(3))
+            output.set_value([applied])
+            return
+        x = self._state.Eval(context)
+        force = (
+            -self._weight
+            + self._stiffness * (self._p_WO - x[4:7])
+            - self._damping * x[10:13]
+        )
+        R_WB = RotationMatrix(_quaternion(x[:4]))
+        I_W = self._I_Bcm_B.ReExpress(R_WB).CopyToFullMatrix3()
+        torque = -(I_W @ x[7:10]) / _STAND_ROTATION_TIME_CONSTANT
+        applied.F_Bq_W = SpatialForce(torque, force)
+        output.set_value([applied])
+
+
+def _quaternion(wxyz):
+    from pydrake.common.eigen_geometry import Quaternion
+
+    return Quaternion(wxyz / np.linalg.norm(wxyz))
+
+
+@dataclasses.dataclass
+class GraspRun:
+    """A finished run: its scenario, Table II metrics, logs {name: (t, data)}
+    and wall-clock time (s)."""
+
+    scenario: S5fhGraspScenario
+    metrics: dict
+    logs: dict
+    wall_time_s: float
+    # The hand-object contacts at the end.
+    contacts: list = dataclasses.field(default_factory=list)
+
+
+def _log(builder, port, name, logs, period):
     logger = builder.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), period))
     builder.Connect(port, logger.get_input_port())
     logs[name] = logger
 
 
-def run_grasp(scenario: S5fhGraspScenario, meshcat=None) -> GraspRun:
-    """Simulates one grasp of Table II and returns its metrics."""
+def run_grasp(scenario: S5fhGraspScenario, meshcat=None, log_period=0.01) -> GraspRun:
+    """Simulates one grasp of Table II and returns its metrics.
+
+    Args:
+        scenario: The grasp (validated here).
+        meshcat: Optional Meshcat to record the run into.
+        log_period: Sampling period of the logs (s).
+
+    Raises:
+        ValueError: for an invalid scenario, or an object that starts inside
+            the hand.
+    """
     validate(scenario)
     entry = preshape_for(scenario)
     S_s, m_bar, _ = s5fh_synergies.load_s5fh_synergies()
-    spec = models.hand_spec("schunk_s5fh")
+    spec = models.hand_spec(HAND_NAME)
     employed = [finger in entry.fingers for finger in spec.fingers]
+    m_start = start_motors(scenario, S_s, m_bar)
+    p_PO = object_start_position(scenario, entry)
+    _check_start_clearance(scenario, m_start, p_PO)
 
+    # Plant: the hand welded at X_WP, at rest at m_start, and the object.
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
     X_WP = scenario.X_WP.GetDeterministicValue()
-    hand = models.add_hand(plant, "schunk_s5fh", X_WP)
-    # The hand starts at rest at the CLIK's first reference, the home posture
-    # of the synergy subspace: m = 0 itself lies outside it (m̄ is far from
-    # 0), and a step from m = 0 to that reference would saturate the motors
-    # and trip every current threshold at the first tick.
-    m_start = home_motors(S_s, m_bar)
+    hand = models.add_hand(plant, HAND_NAME, X_WP)
     for name, angle in zip(spec.joint_names, spec.S_m @ m_start, strict=True):
         plant.GetJointByName(name, hand).set_default_angle(angle)
     obj = scenario.object
-    p_PO = obj.position_in_palm or list(entry.position_in_palm)
-    X_PO = RigidTransform(RollPitchYaw(np.radians(obj.rpy_deg)), np.asarray(p_PO))
-    X_WO = X_WP @ X_PO
+    X_WO = X_WP @ RigidTransform(_object_rotation(obj), p_PO)
     instance = models.add_object(plant, obj.name, X_WO, scale=obj.scale)
     plant.Finalize()
     body = plant.GetBodyByName(obj.name, instance)
 
+    # The stand.
     stand = builder.AddNamedSystem(
         "stand",
-        ObjectSupport(
+        _Stand(
             plant=plant,
-            body_index=body.index(),
+            body=body,
             release_time=scenario.support_release_time,
-            hold_stiffness=scenario.support_stiffness,
+            stiffness=scenario.support_stiffness,
             p_WO=X_WO.translation(),
         ),
     )
+    builder.Connect(plant.get_state_output_port(instance), stand.get_input_port())
     builder.Connect(
-        plant.get_state_output_port(instance), stand.GetInputPort("object_state")
+        stand.get_output_port(), plant.get_applied_spatial_force_input_port()
     )
-    builder.Connect(
-        stand.GetOutputPort("spatial_forces"),
-        plant.get_applied_spatial_force_input_port(),
-    )
+
+    # Low level (servos, set-point ramp) and the synergy CLIK.
     servo = S5fhMotorServo.AddToBuilder(builder=builder, plant=plant, instance=hand)
     gains = scenario.clik
     weight_P = X_WP.rotation().inverse() @ (
         body.default_mass() * plant.gravity_field().gravity_vector()
     )
-    clik = S5fhSynergyClik.AddToBuilder(
-        builder=builder,
-        servo=servo,
-        synergies_S_s=S_s,
-        motor_mean=m_bar,
-        x_d=np.asarray(entry.x_d),
-        employed=employed,
-        k=gains.k,
-        alpha_c=gains.alpha_c,
-        alpha_q=gains.alpha_q if scenario.law == "centroid_quality" else 0.0,
-        period=gains.period,
-        quality_period=gains.quality_period,
-        current_thresholds=gains.threshold_fraction * s5fh_control.S5FH_CURRENT_LIMITS,
-        object_weight=weight_P,
+    clik = builder.AddNamedSystem(
+        "s5fh_synergy_clik",
+        S5fhSynergyClik(
+            synergies_S_s=S_s,
+            motor_mean=m_bar,
+            x_d=np.asarray(entry.x_d),
+            employed=employed,
+            k=gains.k,
+            alpha_c=gains.alpha_c,
+            alpha_q=gains.alpha_q if scenario.law == "centroid_quality" else 0.0,
+            period=gains.period,
+            quality_period=gains.quality_period,
+            current_thresholds=gains.threshold_fraction
+            * s5fh_control.S5FH_CURRENT_LIMITS,
+            object_weight=weight_P,
+        ),
     )
+    for port in ("motor_positions", "motor_currents"):
+        builder.Connect(servo.GetOutputPort(port), clik.GetInputPort(port))
+    references = clik.GetOutputPort("motor_references")
+    if scenario.reference_rate > 0:
+        ramp = builder.AddNamedSystem(
+            "reference_ramp",
+            _ReferenceRamp(m_start, scenario.reference_rate, gains.period),
+        )
+        builder.Connect(references, ramp.GetInputPort("motor_references"))
+        builder.Connect(clik.GetOutputPort("frozen"), ramp.GetInputPort("frozen"))
+        references = ramp.get_output_port()
+    builder.Connect(references, servo.GetInputPort("motor_references"))
+    set_points = references
+
+    # Logs.
     logs = {}
-    _log(builder, clik.GetOutputPort("sigma"), "sigma", logs)
-    _log(builder, clik.GetOutputPort("frozen"), "frozen", logs)
-    _log(builder, servo.GetOutputPort("motor_positions"), "motor_positions", logs)
-    _log(builder, plant.get_state_output_port(instance), "object_state", logs)
+    for name, port in (
+        ("sigma", clik.GetOutputPort("sigma")),
+        ("frozen", clik.GetOutputPort("frozen")),
+        ("quality", clik.GetOutputPort("quality")),
+        ("motor_references", clik.GetOutputPort("motor_references")),
+        ("motor_set_points", set_points),
+        ("motor_positions", servo.GetOutputPort("motor_positions")),
+        ("motor_currents", servo.GetOutputPort("motor_currents")),
+        ("object_state", plant.get_state_output_port(instance)),
+    ):
+        _log(builder, port, name, logs, log_period)
     contacts = builder.AddNamedSystem(
         "finger_contact_forces",
         FingerContactForces(
@@ -275,7 +630,8 @@ def run_grasp(scenario: S5fhGraspScenario, meshcat=None) -> GraspRun:
         ),
     )
     builder.Connect(plant.get_contact_results_output_port(), contacts.get_input_port())
-    _log(builder, contacts.get_output_port(), "finger_forces", logs)
+    _log(builder, contacts.get_output_port(), "finger_forces", logs, log_period)
+
     visualizer = None
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
@@ -300,85 +656,259 @@ def run_grasp(scenario: S5fhGraspScenario, meshcat=None) -> GraspRun:
     if visualizer is not None:
         visualizer.StopRecording()
         visualizer.PublishRecording()
+
     context = simulator.get_context()
-    plant_context = plant.GetMyContextFromRoot(context)
     data = {}
     for name, logger in logs.items():
         log = logger.FindLog(context)
         data[name] = (log.sample_times().copy(), log.data().T.copy())
-    metrics = grasp_metrics(
-        scenario, plant, plant_context, hand, body, spec, employed, S_s, weight_P, data
+    final = _FinalGrasp(
+        plant=plant,
+        plant_context=plant.GetMyContextFromRoot(context),
+        hand=hand,
+        body=body,
+        X_WP=X_WP,
+        weight_P=weight_P,
     )
+    metrics = grasp_metrics(scenario, final, employed, S_s, m_bar, data)
+    metrics["stand_position_in_palm_m"] = [float(v) for v in p_PO]
     metrics["real_time_factor"] = scenario.duration / wall
-    return GraspRun(scenario, metrics, data, wall)
+    return GraspRun(scenario, metrics, data, wall, hand_object_contacts(final))
 
 
-def _finger_contacts(plant, plant_context, hand, body, spec):
-    """{finger index: mean contact point (world)} of the hand-object contacts."""
-    from drake_synergy.systems.monitors import finger_of_body
+def _check_start_clearance(scenario, m_start, p_PO):
+    distances = HandObjectGeometry(scenario.object).distances(m_start, p_PO)
+    inside = {name: d for name, d in distances.items() if d < 0.0}
+    if inside:
+        name, depth = min(inside.items(), key=lambda item: item[1])
+        raise ValueError(
+            f"object.position_in_palm {np.round(1e3 * p_PO, 1).tolist()} mm puts "
+            f"the {scenario.object.name} {-1e3 * depth:.1f} mm inside the hand's "
+            f"{name} at the start posture; move it out of the hand"
+        )
 
-    results = plant.get_contact_results_output_port().Eval(plant_context)
-    points = {}
+
+@dataclasses.dataclass
+class _FinalGrasp:
+    """The simulation's plant and context at the end of a run."""
+
+    plant: object
+    plant_context: object
+    hand: object
+    body: object
+    X_WP: RigidTransform
+    weight_P: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class GraspContact:
+    """One hand-object contact, palm frame."""
+
+    # The hand body and its finger index (spec.fingers; None for the palm).
+    body: str
+    finger: int | None
+    # Contact point (m), unit normal into the object, and the force the hand
+    # applies to the object (N).
+    point: np.ndarray
+    normal: np.ndarray
+    force: np.ndarray
+    # Translational Jacobian of the hand point at the contact w.r.t. the
+    # hand's joint velocities (3, 20), spec.joint_names order.
+    jacobian: np.ndarray
+
+
+def hand_object_contacts(final: _FinalGrasp) -> list[GraspContact]:
+    """The point contacts between the hand and the object in the final
+    state (each geometry pair in contact is one hard-finger contact)."""
+    plant, context, body = final.plant, final.plant_context, final.body
+    spec = models.hand_spec(HAND_NAME)
+    R_PW = final.X_WP.rotation().inverse()
+    columns = [
+        plant.GetJointByName(n, final.hand).velocity_start() for n in spec.joint_names
+    ]
+    hand_bodies = set(plant.GetBodyIndices(final.hand))
+    results = plant.get_contact_results_output_port().Eval(context)
+    contacts = []
     for i in range(results.num_point_pair_contacts()):
         info = results.point_pair_contact_info(i)
         a, b = info.bodyA_index(), info.bodyB_index()
-        other = b if a == body.index() else a if b == body.index() else None
-        if other is None:
+        if body.index() not in (a, b):
             continue
-        finger = finger_of_body(plant.get_body(other).name(), spec)
-        if finger is not None:
-            points.setdefault(finger, []).append(info.contact_point())
-    return {f: np.mean(p, axis=0) for f, p in points.items()}
+        other = b if a == body.index() else a
+        if other not in hand_bodies:
+            continue
+        # nhat_BA_W points from B into A: into the object when it is A.
+        n_W = info.point_pair().nhat_BA_W * (1.0 if a == body.index() else -1.0)
+        p_WC = info.contact_point()
+        hand_body = plant.get_body(other)
+        p_BC = plant.EvalBodyPoseInWorld(context, hand_body).inverse() @ p_WC
+        J_W = plant.CalcJacobianTranslationalVelocity(
+            context,
+            JacobianWrtVariable.kV,
+            hand_body.body_frame(),
+            p_BC,
+            plant.world_frame(),
+            plant.world_frame(),
+        )
+        # contact_force is the force on B (at the contact point).
+        f_W = info.contact_force() * (1.0 if other == a else -1.0)
+        contacts.append(
+            GraspContact(
+                body=hand_body.name(),
+                finger=finger_of_body(hand_body.name(), spec),
+                point=final.X_WP.inverse() @ p_WC,
+                normal=R_PW @ n_W,
+                force=R_PW @ f_W,
+                jacobian=R_PW.matrix() @ J_W[:, columns],
+            )
+        )
+    return contacts
 
 
-def grasp_metrics(
-    scenario, plant, plant_context, hand, body, spec, employed, S_s, weight_P, data
-) -> dict:
-    """Table II's columns for one finished run (palm frame, SI)."""
-    times, state = data["object_state"]
-    after = times >= scenario.support_release_time
-    p = state[:, 4:7]
-    i0 = int(np.argmax(after)) if after.any() else len(times) - 1
-    displacement = float(np.linalg.norm(p[i0:] - p[i0], axis=1).max())
-    _, forces = data["finger_forces"]
-    touching = int((forces[-1] > 0.05).sum())
-    held = displacement < scenario.held_tolerance and touching >= 2
-    # V* of the final grasp: the quality index of the controller's model
-    # (employed fingertips as contacts) at the measured final motors.
-    _, motors = data["motor_positions"]
-    kin = s5fh_control.S5fhKinematics(spec)
-    sigma = np.linalg.lstsq(
-        S_s, motors[-1] - s5fh_synergies.load_s5fh_synergies()[1], rcond=None
-    )[0]
-    model = s5fh_control.GraspQualityModel(object_weight=tuple(weight_P))
-    quality = s5fh_control.synergy_quality(
-        sigma,
-        kinematics=kin,
-        S_s=S_s,
-        motor_mean=s5fh_synergies.load_s5fh_synergies()[1],
-        employed=employed,
-        model=model,
+def contact_quality(
+    contacts: list[GraspContact], center, weight, S, model=None
+) -> grasp.ForceClosureQuality | None:
+    """V* of eq. (4) at the actual contacts (palm frame).
+
+    G of the contact points about the object centre, E the soft-synergy
+    internal forces of the contact Jacobians through the synergies S
+    (s5fh_control.synergy_internal_force_basis), w = [weight; 0], friction,
+    force bounds and margin of ``model`` (s5fh_control.GraspQualityModel, the
+    controller's).
+
+    Args:
+        contacts: The hand-object contacts (at least two).
+        center: Object centre of mass (3,), m.
+        weight: Object weight (3,), N.
+        S: Joint synergies S_m S_s (20, n_s).
+        model: Quality parameters (default GraspQualityModel()).
+
+    Returns:
+        The ForceClosureQuality, or None with fewer than two contacts.
+    """
+    if len(contacts) < 2:
+        return None
+    model = model if model is not None else s5fh_control.GraspQualityModel()
+    points = np.array([c.point for c in contacts])
+    normals = np.array([c.normal for c in contacts])
+    J = np.vstack([c.jacobian for c in contacts])
+    G = grasp.grasp_matrix(points, center)
+    E = s5fh_control.synergy_internal_force_basis(
+        G, J, S, model.contact_stiffness, model.joint_stiffness
     )
-    contacts = _finger_contacts(plant, plant_context, hand, body, spec)
-    X_WO = plant.EvalBodyPoseInWorld(plant_context, body)
+    return grasp.force_closure_quality(
+        G,
+        E,
+        normals,
+        np.concatenate([np.asarray(weight, dtype=float), np.zeros(3)]),
+        mu=model.mu,
+        f_min=model.f_min,
+        f_max=model.f_max,
+        k=model.margin,
+        tol=model.tol,
+        max_iter=200,
+    )
+
+
+def fingertip_model_quality(m, employed, S_s, weight, model=None):
+    """V* of the controller's model at motors m: the employed fingertips as
+    contacts with normals towards their centroid (s5fh_control.synergy_quality
+    conventions), evaluated at the measured posture q = S_m m."""
+    model = model if model is not None else s5fh_control.GraspQualityModel()
+    employed = np.asarray(employed, dtype=bool)
+    kinematics = s5fh_control.S5fhKinematics(models.hand_spec(HAND_NAME))
+    kinematics.set_motors(m)
+    points = kinematics.tips()[employed].copy()
+    J = kinematics.joint_jacobian()[np.repeat(employed, 3)].copy()
+    center = points.mean(axis=0)
+    G = grasp.grasp_matrix(points, center)
+    E = s5fh_control.synergy_internal_force_basis(
+        G, J, kinematics.S_m @ S_s, model.contact_stiffness, model.joint_stiffness
+    )
+    return grasp.force_closure_quality(
+        G,
+        E,
+        grasp.default_normals(points, center),
+        np.concatenate([np.asarray(weight, dtype=float), np.zeros(3)]),
+        mu=model.mu,
+        f_min=model.f_min,
+        f_max=model.f_max,
+        k=model.margin,
+        tol=model.tol,
+        max_iter=200,
+    )
+
+
+def _finite(value):
+    return float(value) if value is not None and np.isfinite(value) else None
+
+
+def grasp_metrics(scenario, final: _FinalGrasp, employed, S_s, m_bar, data) -> dict:
+    """Table II's columns for one finished run (SI units, palm frame).
+
+    * held: after the release the object moves less than held_tolerance and
+      at least two fingers touch it at the end;
+    * v_star: V* at the actual contacts (contact_quality), None with fewer
+      than two contacts; v_star_model: the controller's fingertip model at
+      the final measured motors;
+    * contact_polygon_area_m2 (tripodal): the triangle of the thumb, index
+      and middle contacts (each finger's mean contact point; 0 if one of
+      them does not touch);
+    * center_to_thumb_index_line_m (bipodal): distance from the object's
+      centre to the line through the thumb and index contacts.
+    """
+    spec = models.hand_spec(HAND_NAME)
+    times, state = data["object_state"]
+    p_WO = state[:, 4:7]
+    release = min(
+        int(np.searchsorted(times, scenario.support_release_time)), len(times) - 1
+    )
+    displacement = float(np.linalg.norm(p_WO[release:] - p_WO[release], axis=1).max())
+    _, forces = data["finger_forces"]
+    touching = int((forces[-1] > _TOUCH_FORCE).sum())
+    held = displacement < scenario.held_tolerance and touching >= 2
+
+    plant, context = final.plant, final.plant_context
+    X_WO = plant.EvalBodyPoseInWorld(context, final.body)
+    p_WBcm = X_WO @ final.body.default_spatial_inertia().get_com()
+    center_P = final.X_WP.inverse() @ p_WBcm
+    contacts = hand_object_contacts(final)
+    quality = contact_quality(contacts, center_P, final.weight_P, spec.S_m @ S_s)
+    _, motors = data["motor_positions"]
+    model_quality = fingertip_model_quality(motors[-1], employed, S_s, final.weight_P)
+
+    finger_points = {}
+    for contact in contacts:
+        if contact.finger is not None:
+            finger_points.setdefault(contact.finger, []).append(contact.point)
+    finger_points = {f: np.mean(p, axis=0) for f, p in finger_points.items()}
     area = None
     if scenario.grasp_type == "tripodal":
-        pts = [contacts[f] for f in (0, 1, 2) if f in contacts]
-        area = grasp.contact_polygon_area(np.array(pts)) if len(pts) == 3 else 0.0
+        triangle = [finger_points[f] for f in (0, 1, 2) if f in finger_points]
+        area = grasp.contact_polygon_area(np.array(triangle)) if len(triangle) == 3 else 0.0
     line_distance = None
-    if scenario.grasp_type == "bipodal" and 0 in contacts and 1 in contacts:
+    if scenario.grasp_type == "bipodal" and 0 in finger_points and 1 in finger_points:
         line_distance = float(
-            grasp.distance_point_to_line(X_WO.translation(), contacts[0], contacts[1])
+            grasp.distance_point_to_line(center_P, finger_points[0], finger_points[1])
         )
+    t_frozen, frozen = data["frozen"]
+    freeze_times = [
+        float(t_frozen[np.argmax(column > 0.5)]) if column.any() else None
+        for column in frozen.T
+    ]
     return {
         "grasp": scenario.grasp_type,
         "law": scenario.law,
-        "v_star": float(quality.v_star) if np.isfinite(quality.v_star) else None,
-        "feasible": bool(quality.feasible),
+        "v_star": _finite(quality.v_star) if quality is not None else None,
+        "feasible": bool(quality.feasible) if quality is not None else False,
+        "v_star_model": _finite(model_quality.v_star),
         "held": bool(held),
         "max_object_displacement_m": displacement,
-        "fingers_in_contact": sorted(spec.fingers[f] for f in contacts),
+        "fingers_in_contact": sorted(spec.fingers[f] for f in finger_points),
+        "num_contacts": len(contacts),
         "contact_polygon_area_m2": area,
         "center_to_thumb_index_line_m": line_distance,
         "final_sigma": data["sigma"][1][-1].tolist(),
+        "freeze_times_s": freeze_times,
+        "preshape": preshape_for(scenario).task,
     }
