@@ -21,9 +21,10 @@ from drake_synergy.scenarios import Scenario, Sipc
 # Documented fields of the metrics JSON (name: meaning).
 METRIC_FIELDS = {
     "scenario": "name of the scenario",
-    "object_held": "after release the object centre stayed within held_tolerance "
-    "of where it was relative to the fingertip centroid at release, and >= 2 "
-    "fingers touch it at the end (bool)",
+    "object_held": "after release the object centre never strayed more than "
+    "held_tolerance from its intended motion (the desired s-IPC frame's; none "
+    "for the other controllers), palm frame, and >= 2 fingers touch it at the "
+    "end (bool)",
     "max_object_displacement_m": "largest distance of the object centre from its "
     "release position, in the palm frame, after release (m)",
     "tracking_rms_m": "RMS distance between the desired s-IPC frame's motion and the "
@@ -63,21 +64,6 @@ def object_positions_in_palm(built: BuiltDiagram, logs: dict) -> tuple:
     return times, (X_PW.rotation().matrix() @ p_W.T).T + X_PW.translation()
 
 
-def fingertip_centroids(built: BuiltDiagram, logs: dict) -> tuple:
-    """(times, fingertip centroid (k, 3) in world) from the logged hand state."""
-    from drake_synergy import kinematics
-
-    times, state = logs["hand_state"]
-    plant = built.plant
-    context = plant.CreateDefaultContext()
-    tips = kinematics.FingertipKinematics(plant, built.spec, built.hand_instance)
-    centroids = np.empty((len(times), 3))
-    for k, x in enumerate(state):
-        plant.SetPositionsAndVelocities(context, built.hand_instance, x)
-        centroids[k] = tips.positions(context).mean(axis=0)
-    return times, centroids
-
-
 def compute_metrics(
     name: str, scenario: Scenario, built: BuiltDiagram, logs: dict, wall_time: float
 ) -> dict:
@@ -90,22 +76,21 @@ def compute_metrics(
     i0 = int(np.argmax(after))
     displacement = np.linalg.norm(p_P[after] - p_P[i0], axis=1)
     max_displacement = float(displacement.max())
-    # Held: the object keeps its place in the hand (relative to the fingertip
-    # centroid), which also holds while a manipulation moves both.
-    _, centroid = fingertip_centroids(built, logs)
-    _, state = logs["object_state"]
-    relative = state[:, 4:7] - centroid
-    slip = float(np.linalg.norm(relative[after] - relative[i0], axis=1).max())
+    # The object's motion the scenario intends after release: the desired
+    # s-IPC frame's (a manipulation), none for the other controllers.
+    intended = np.zeros_like(p_P[after])
     tracking = None
     if isinstance(scenario.controller, Sipc) and "X_WO_desired" in logs:
         _, desired = logs["X_WO_desired"]
         X_PW = built.X_WP.inverse()
         d_P = (X_PW.rotation().matrix() @ desired[:, :3].T).T
-        motion_desired = d_P[after] - d_P[i0]
-        motion_object = p_P[after] - p_P[i0]
-        tracking = float(
-            np.sqrt(np.mean(np.sum((motion_desired - motion_object) ** 2, axis=1)))
-        )
+        intended = d_P[after] - d_P[i0]
+    deviation = np.linalg.norm((p_P[after] - p_P[i0]) - intended, axis=1)
+    if isinstance(scenario.controller, Sipc) and "X_WO_desired" in logs:
+        tracking = float(np.sqrt(np.mean(deviation**2)))
+    # Held: the object never strays from its intended motion by more than
+    # the tolerance.
+    slip = float(deviation.max())
     _, forces = logs["finger_forces"]
     touching = (forces[after] > CONTACT_THRESHOLD_N).sum(axis=1)
     nan_count = int(sum(np.count_nonzero(~np.isfinite(d)) for _, d in logs.values()))

@@ -156,9 +156,9 @@ class Scenario:
     disturbances: list[Disturbance] = dataclasses.field(default_factory=list)
     # Simulated duration (s, > 0).
     duration: float = 3.0
-    # The object counts as held when, after release, it stays within this
-    # distance (m) of its place relative to the fingertip centroid at release
-    # and at least two fingers touch it at the end.
+    # The object counts as held when, after release, it never strays more
+    # than this (m) from its intended motion (the desired s-IPC frame's, none
+    # otherwise) and at least two fingers touch it at the end.
     held_tolerance: float = 0.02
     # What the replay shows.
     visualization: Visualization = dataclasses.field(default_factory=Visualization)
