@@ -72,7 +72,7 @@ def set_camera_to_fit(
     unit = np.asarray(direction, dtype=float)
     unit /= np.linalg.norm(unit)
     # Meshcat's default vertical field of view is 75 deg.
-    distance = 1.1 * radius / np.tan(np.radians(75.0) / 2)
+    distance = 1.15 * radius / np.tan(np.radians(75.0) / 2)
     meshcat.SetCameraPose(center + distance * unit, center)
 
 
@@ -87,8 +87,14 @@ def set_camera_for_scene(meshcat: Meshcat, built, scenario) -> None:
     X_WP = built.X_WP
     offset = np.asarray(scenario.visualization.human_offset, dtype=float)
     object_start = np.asarray(scenario.object.position_in_palm, dtype=float)
-    corners = [np.zeros(3), object_start, offset, offset + [0, 0, 0.18]]
-    corners += [np.array([0, 0, 0.17]), np.array([0, 0.1, -0.05])]
+    # The robot palm box and fingers, the object, the human hand beside it.
+    corners = [object_start, offset, offset + [0, 0, 0.18]]
+    corners += [
+        np.array([x, y, z])
+        for x in (-0.06, 0.06)
+        for y in (-0.02, 0.12)
+        for z in (-0.09, 0.17)
+    ]
     points = np.array([X_WP @ c for c in corners])
     direction = X_WP.rotation() @ np.array([0.35, 1.0, 0.45])
     set_camera_to_fit(meshcat, points, direction=direction)
