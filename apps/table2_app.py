@@ -4,7 +4,11 @@ every grasp scenario of diagrams/s5fh.scenarios.yaml closed with the
 centroid correction alone and with the quality gradient added; prints V* of
 the final grasp, whether it held, and the grasp-shape measures (contact
 triangle area of the tripodal grasp, centre-to-thumb-index-line distance of
-the bipodal one)."""
+the bipodal one).
+
+--json writes {"rows": [...]}, one row per run with the fields of ROW_FIELDS
+and the run's other metrics; --plots the sigma(t) plots of Fig. 7
+(sigma_<scenario>.png); --html one replay per grasp and law."""
 
 from __future__ import annotations
 
@@ -17,21 +21,23 @@ import numpy as np
 
 from drake_synergy import replay, s5fh_experiment
 
-# The JSON rows' fields (each row also carries the run's other metrics).
-ROW_FIELDS = (
-    "scenario",
-    "grasp",
-    "law",
-    "v_star",
-    "held",
-    "contact_polygon_area_m2",
-    "center_to_thumb_index_line_m",
-)
+# The documented fields of every JSON row (with their types); each row
+# also carries the run's other metrics (s5fh_experiment.grasp_metrics).
+ROW_FIELDS = {
+    "scenario": "str: the scenario name",
+    "trial": "int: 0 nominal, > 0 perturbed stand position",
+    "grasp": "str: the grasp type",
+    "law": "str: centroid | centroid_quality",
+    "v_star": "float | null: V* at the final contacts (null: < 2 contacts)",
+    "held": "bool: moved < held_tolerance after the release, >= 2 fingers on",
+    "contact_polygon_area_m2": "float | null: tripodal contact triangle (m^2)",
+    "center_to_thumb_index_line_m": "float | null: bipodal line distance (m)",
+}
 # Where the replay's camera looks from, in the palm frame: the thumb side,
 # towards the fingertips, from the flexion side (below a palm facing down).
 _CAMERA_DIRECTION_P = (1.0, 0.45, 0.7)
 # Palm-frame corners of the box the camera frames (the hand, m).
-_HAND_BOX_P = ((-0.06, -0.01, -0.02), (0.12, 0.21, 0.09))
+_HAND_BOX_P = ((-0.05, 0.03, 0.0), (0.08, 0.2, 0.08))
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -47,6 +53,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="grasp scenarios to run (default: all of diagrams/s5fh.scenarios.yaml)",
     )
     parser.add_argument(
+        "--trials",
+        type=int,
+        default=1,
+        help="runs per grasp and law: the nominal stand position, then "
+        "positions perturbed by up to --jitter along each palm axis (the same "
+        "perturbations for both laws); prints medians when > 1",
+    )
+    parser.add_argument(
+        "--jitter",
+        type=float,
+        default=0.001,
+        help="largest perturbation of the stand position per axis (m)",
+    )
+    parser.add_argument(
         "--laws",
         nargs="+",
         metavar="LAW",
@@ -55,7 +75,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _format(value, fmt):
-    return "-" if value is None else format(value, fmt)
+    """format(value, fmt), or "-" of the same width for None."""
+    if value is None:
+        return "-".rjust(int(fmt.split(".")[0]))
+    return format(value, fmt)
 
 
 def print_table(rows: list[dict]) -> None:
@@ -90,6 +113,43 @@ def _set_camera(meshcat, scenario, result):
     replay.set_camera_to_fit(meshcat, np.array(points), direction=direction)
 
 
+def trial_offsets(trials: int, jitter: float) -> list[np.ndarray]:
+    """Stand-position offsets (m, palm frame): zero for trial 0, then
+    uniform in [-jitter, jitter]^3, seeded by the trial number."""
+    return [
+        np.zeros(3)
+        if trial == 0
+        else np.random.default_rng(trial).uniform(-jitter, jitter, 3)
+        for trial in range(trials)
+    ]
+
+
+def print_summary(rows: list[dict]) -> None:
+    """Per grasp and law over the trials: median V*, runs held, and per
+    grasp the median of the trials' V* ratios centroid / centroid_quality."""
+    print(f"{'grasp':22s} {'law':17s} {'median V*':>10s} {'held':>7s} {'ratio':>9s}")
+    by_key = {}
+    for row in rows:
+        by_key.setdefault((row["scenario"], row["law"]), []).append(row)
+    for (name, law), group in by_key.items():
+        values = [r["v_star"] for r in group if r["v_star"] is not None]
+        median = float(np.median(values)) if values else None
+        held = sum(r["held"] for r in group)
+        ratio = None
+        if law == "centroid_quality" and (name, "centroid") in by_key:
+            pairs = zip(by_key[(name, "centroid")], group, strict=True)
+            ratios = [
+                a["v_star"] / b["v_star"]
+                for a, b in pairs
+                if a["v_star"] and b["v_star"]
+            ]
+            ratio = float(np.median(ratios)) if ratios else None
+        print(
+            f"{name:22s} {law:17s} {_format(median, '10.3g')} "
+            f"{held:>3d}/{len(group):<3d} {_format(ratio, '9.3g')}"
+        )
+
+
 def run(args: argparse.Namespace) -> int:
     names = args.grasps or s5fh_experiment.scenario_names()
     laws = args.laws or list(s5fh_experiment.LAWS)
@@ -101,6 +161,10 @@ def run(args: argparse.Namespace) -> int:
             )
     for name in names:
         s5fh_experiment.load_grasp_scenario(name)
+    if args.trials < 1:
+        raise ValueError(f"--trials must be >= 1, got {args.trials}")
+    if not 0 <= args.jitter <= 0.01:
+        raise ValueError(f"--jitter must be in [0, 0.01] m, got {args.jitter}")
     if args.json:
         replay.check_writable(args.json, "--json")
     _check_folder(args.plots, "--plots")
@@ -109,17 +173,24 @@ def run(args: argparse.Namespace) -> int:
     rows, runs = [], {}
     start = time.perf_counter()
     for name in names:
-        for law in laws:
-            scenario = s5fh_experiment.load_grasp_scenario(name, law)
-            meshcat = replay.make_meshcat() if args.html else None
-            result = s5fh_experiment.run_grasp(scenario, meshcat)
-            rows.append(dict(result.metrics, scenario=name))
-            runs[(name, law)] = result
-            if meshcat is not None:
-                Path(args.html).mkdir(parents=True, exist_ok=True)
-                _set_camera(meshcat, scenario, result)
-                replay.export_html(meshcat, Path(args.html) / f"{name}_{law}.html")
-    print_table(rows)
+        for trial, offset in enumerate(trial_offsets(args.trials, args.jitter)):
+            for law in laws:
+                scenario = s5fh_experiment.load_grasp_scenario(name, law)
+                scenario.object.position_offset = offset.tolist()
+                record = trial == 0 and args.html
+                meshcat = replay.make_meshcat() if record else None
+                result = s5fh_experiment.run_grasp(scenario, meshcat)
+                rows.append(dict(result.metrics, scenario=name, trial=trial))
+                if trial == 0:
+                    runs[(name, law)] = result
+                if meshcat is not None:
+                    Path(args.html).mkdir(parents=True, exist_ok=True)
+                    _set_camera(meshcat, scenario, result)
+                    replay.export_html(meshcat, Path(args.html) / f"{name}_{law}.html")
+    print_table([row for row in rows if row["trial"] == 0])
+    if args.trials > 1:
+        print()
+        print_summary(rows)
     print(f"{len(rows)} runs in {time.perf_counter() - start:.1f} s wall time")
     if args.plots:
         from drake_synergy.plots import write_sigma_plots

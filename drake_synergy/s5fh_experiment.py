@@ -3,53 +3,56 @@ B. Siciliano, "Synergy-based Control of Underactuated Anthropomorphic
 Hands" (IEEE Trans. Industrial Informatics), §V, as scenarios and runs.
 
 For each grasp type the hand (palm facing down) starts open, m = 0 as in
-§IV-A, and the object waits on a stand (its gravity cancelled and its
-position held by a spring). The synergy CLIK drives the hand towards the
-library pre-shape x_d of the grasp (§IV) with (a) the centroid correction
-of eq. (3) only, law "centroid", or (b) the centroid correction plus the
+§IV-A, and the object waits on a stand (its gravity cancelled, its position
+held by a spring). The synergy CLIK drives the hand towards the library
+pre-shape x_d of the grasp (§IV) with (a) the centroid correction of
+eq. (3) only, law "centroid", or (b) the centroid correction plus the
 force-closure gradient of eqs. (5)-(8), law "centroid_quality"; motor
 currents over their thresholds freeze the references (§IV-C); then the
 stand is removed and the object must stay held.
 
-The stand position follows one rule for every grasp (``stand_position``):
-the object, in its scenario orientation, sits where the pre-shape's thumb
-tip just touches it, on the side of the other employed pre-shape
-fingertips. The thumb is the digit the pre-shape moves least between the
-grasps of the library (its flexion is near its limit in every one), the
-other fingers close onto the object from there: this is where an
-experimenter puts the object for the hand to close on it.
+Between the CLIK and the motor servos a set-point ramp (systems.ReferenceRamp)
+moves each motor at a bounded rate: the CLIK's first reference, the home
+posture of the synergy subspace, is 3.1 rad of thumb flexion away from the
+open hand (m̄ is far from m = 0), and a step there would saturate the
+motors and trip every current threshold at the first tick. The ramp holds a
+motor's set point once the CLIK freezes it, so the applied reference is the
+one frozen.
 
-Table II's quality index V* of the final grasp is evaluated at the actual
-contacts (``contact_quality``): the hand-object contact points and normals
-of the simulation, the contact Jacobians of the hand's posture, the
-soft-synergy internal forces through S_m S_s and the object's weight. The
-controller's own model (the employed fingertips as contacts, normals to
-their centroid) is reported beside it (``fingertip_model_quality``).
+The stand position follows one rule for every grasp (``stand_position``):
+the pre-shape's employed fingertips sink a few millimetres into the object,
+its thumb tip touches it. Table II's quality index V* of the final grasp is
+evaluated at the actual contacts (``contact_quality``): the hand-object
+contact points and normals of the simulation, their Jacobians at the final
+posture, the soft-synergy internal forces through S_m S_s and the object's
+weight, with the controller's quality parameters. The controller's own
+model (the employed fingertips as contacts, normals towards their centroid,
+``fingertip_model_quality``) is reported beside it.
 """
 
 import dataclasses
 import time
 
 import numpy as np
+import scipy.optimize
 from pydrake.common.schema import Transform
-from pydrake.common.value import AbstractValue
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
-from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
-    ExternallyAppliedSpatialForce,
     MultibodyPlantConfig,
 )
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
 from drake_synergy import grasp, models, s5fh_control, s5fh_synergies
 from drake_synergy.grasp_postures import GRASP_TYPES
 from drake_synergy.object_definitions import object_def
 from drake_synergy.systems.monitors import FingerContactForces, finger_of_body
+from drake_synergy.systems.object_support import ObjectSupport
+from drake_synergy.systems.reference_ramp import ReferenceRamp
 from drake_synergy.systems.s5fh_motor_servo import S5fhMotorServo
 from drake_synergy.systems.s5fh_synergy_clik import S5fhSynergyClik
 
@@ -62,12 +65,21 @@ HAND_STARTS = ("open", "synergy_home")
 _LIBRARY_SHAPES = {"sphere": "sphere", "box": "plate"}
 # A finger touches the object when its contact force exceeds this (N).
 _TOUCH_FORCE = 0.05
-# Time constant of the stand's rotational damping (s): slow against the
-# plant step, so the explicit damping torque is stable for any inertia.
-_STAND_ROTATION_TIME_CONSTANT = 0.02
 # The stand position keeps the object this far from the hand's start
 # posture (m).
 START_CLEARANCE = 0.005
+# Radius of the S5FH's fingertip spheres (m, urdf/schunk_s5fh), centred at
+# the <finger>_tip frames.
+TIP_RADIUS = 0.009
+# Point pairs of one hand body closer than this (m) are one contact.
+CONTACT_MERGE_DISTANCE = 0.005
+# Weight of the thumb's depth in stand_position, relative to the fingers'.
+THUMB_PLACEMENT_WEIGHT = 10.0
+# Weight of the pull towards the fingertips' centroid in stand_position
+# (per metre of depth error): 1 cm of pull weighs like 0.1 mm of depth.
+PLACEMENT_REGULARISATION = 0.01
+# Newton steps of the final V* solves (converged: ~10-30 are needed).
+_QUALITY_ITERATIONS = 200
 # Bisection of the stand position: search length (m) and steps (2^-40 of it).
 _PLACEMENT_RANGE = 0.15
 _PLACEMENT_STEPS = 40
@@ -83,10 +95,16 @@ class S5fhObject:
     scale: float = 1.0
     # Object centre in the palm frame (m); empty: stand_position's rule.
     position_in_palm: list[float] = dataclasses.field(default_factory=list)
+    # Added to that position (m, palm frame): a perturbed trial.
+    position_offset: list[float] = dataclasses.field(
+        default_factory=lambda: [0.0, 0.0, 0.0]
+    )
     # Object orientation in the palm frame, roll-pitch-yaw (deg).
     rpy_deg: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
-    # The rule's gap between the pre-shape's thumb tip and the object (m).
-    thumb_clearance: float = 0.0005
+    # The placement rule's depths of the pre-shape's fingertips in the
+    # object (m, see stand_position): the fingers' and the thumb's.
+    preshape_depth: float = 0.005
+    thumb_depth: float = 0.0
 
 
 @dataclasses.dataclass
@@ -203,10 +221,14 @@ def validate(scenario: S5fhGraspScenario) -> None:
         fail("object.scale", "> 0", obj.scale)
     if len(obj.position_in_palm) not in (0, 3):
         fail("object.position_in_palm", "empty or 3 values (m)", obj.position_in_palm)
+    if len(obj.position_offset) != 3:
+        fail("object.position_offset", "3 values (m)", obj.position_offset)
     if len(obj.rpy_deg) != 3:
         fail("object.rpy_deg", "3 angles (deg)", obj.rpy_deg)
-    if not obj.thumb_clearance >= 0:
-        fail("object.thumb_clearance", ">= 0 (m)", obj.thumb_clearance)
+    for field in ("preshape_depth", "thumb_depth"):
+        if not -TIP_RADIUS < getattr(obj, field) < TIP_RADIUS:
+            limits = f"in (-{TIP_RADIUS}, {TIP_RADIUS}) m"
+            fail(f"object.{field}", limits, getattr(obj, field))
     gains = scenario.clik
     for field in ("k", "alpha_c", "period", "quality_period", "threshold_fraction"):
         if not getattr(gains, field) > 0:
@@ -214,7 +236,11 @@ def validate(scenario: S5fhGraspScenario) -> None:
     if not gains.alpha_q <= 0:
         fail("clik.alpha_q", "<= 0 (the seed's sign: descent of V)", gains.alpha_q)
     if not gains.threshold_fraction <= 1:
-        fail("clik.threshold_fraction", "<= 1 (of the current limit)", gains)
+        fail(
+            "clik.threshold_fraction",
+            "<= 1 (of the current limit)",
+            gains.threshold_fraction,
+        )
     if not scenario.reference_rate >= 0:
         fail("reference_rate", ">= 0 (rad/s)", scenario.reference_rate)
     if not scenario.support_stiffness >= 0:
@@ -316,9 +342,7 @@ class HandObjectGeometry:
         at q = S_m m and the object centre at p_PO (bodies farther than
         ``max_distance`` are left out)."""
         plant, context = self._plant, self._plant_context
-        for name, angle in zip(
-            self._spec.joint_names, self._spec.S_m @ m, strict=True
-        ):
+        for name, angle in zip(self._spec.joint_names, self._spec.S_m @ m, strict=True):
             plant.GetJointByName(name, self._hand).set_angle(context, angle)
         plant.SetFreeBodyPose(
             context, self._body, RigidTransform(self._R_PO, np.asarray(p_PO))
@@ -338,17 +362,42 @@ class HandObjectGeometry:
         return distances
 
 
+def object_signed_distance(obj: S5fhObject, p_PO, points) -> np.ndarray:
+    """Signed distances (m) from points (n, 3) to the surface of the object
+    with its centre at p_PO (palm frame): > 0 outside, < 0 inside."""
+    spec = object_def(obj.name)
+    size = np.asarray(spec.size) * obj.scale
+    q = (np.asarray(points, dtype=float) - p_PO) @ _object_rotation(obj).matrix()
+    if spec.shape == "sphere":
+        return np.linalg.norm(q, axis=1) - size[0]
+    if spec.shape == "cylinder":
+        excess = np.stack(
+            [np.linalg.norm(q[:, :2], axis=1) - size[0], np.abs(q[:, 2]) - size[1] / 2],
+            axis=1,
+        )
+    else:
+        excess = np.abs(q) - size / 2
+    outside = np.linalg.norm(np.maximum(excess, 0.0), axis=1)
+    return outside + np.minimum(excess.max(axis=1), 0.0)
+
+
 def stand_position(scenario: S5fhGraspScenario, entry=None) -> np.ndarray:
     """Where the stand holds the object centre (palm frame, m): the rule.
 
-    With the hand at the pre-shape (the motors of x_d), the object in its
-    scenario orientation is slid from the thumb tip along the direction u to
-    the centroid of the other employed fingertips of x_d (for a cylinder,
-    u without its component along the axis) until the thumb's distal link
-    is ``object.thumb_clearance`` away from it. An object that would then
-    come closer than ``START_CLEARANCE`` to the hand in its start posture
-    (a long cylinder along the palm normal reaches up to the open fingers)
-    is moved away from the palm, along its normal, to that clearance.
+    The pre-shape should close on the object: the object, in its scenario
+    orientation, is centred at the weighted least-squares point where each
+    employed fingertip of x_d (a sphere of TIP_RADIUS) sinks
+    ``object.preshape_depth`` into it and the thumb's tip
+    ``object.thumb_depth``. The thumb's depth weighs THUMB_PLACEMENT_WEIGHT
+    times a finger's: the synergies barely move the thumb (its flexion is
+    near its limit in every pre-shape of the library) and it is the only
+    digit that opposes the fingers, so the object must meet it. Where the
+    depths leave the centre free (two fingertips on a sphere, along a
+    cylinder's axis, in a plate's plane) it is pulled weakly
+    (PLACEMENT_REGULARISATION) towards the employed fingertips' centroid.
+    An object that then comes closer than START_CLEARANCE to the hand in its
+    start posture is moved away from the palm, along the palm normal, to
+    that clearance.
 
     Args:
         scenario: The grasp.
@@ -358,150 +407,48 @@ def stand_position(scenario: S5fhGraspScenario, entry=None) -> np.ndarray:
         p_PO (3,), m.
     """
     entry = entry if entry is not None else preshape_for(scenario)
-    S_s, m_bar, _ = s5fh_synergies.load_s5fh_synergies()
     spec = models.hand_spec(HAND_NAME)
-    tips = np.asarray(entry.x_d).reshape(-1, 3)
-    others = [spec.finger_index(f) for f in entry.fingers if f != "thumb"]
-    thumb = tips[spec.finger_index("thumb")]
-    direction = tips[others].mean(axis=0) - thumb
-    if object_def(scenario.object.name).shape == "cylinder":
-        axis = _symmetry_axis(scenario.object)
-        direction -= (direction @ axis) * axis
-    direction /= np.linalg.norm(direction)
-    m = preshape_motors(entry, S_s, m_bar)
-    geometry = HandObjectGeometry(scenario.object)
+    obj = scenario.object
+    rows = [spec.finger_index(f) for f in entry.fingers]
+    tips = np.asarray(entry.x_d).reshape(-1, 3)[rows]
+    centroid = tips.mean(axis=0)
+    thumb = np.array([f == "thumb" for f in entry.fingers])
+    target = TIP_RADIUS - np.where(thumb, obj.thumb_depth, obj.preshape_depth)
+    weights = np.where(thumb, THUMB_PLACEMENT_WEIGHT, 1.0)
 
-    def bisect(gap, position, target):
-        """The smallest s in [0, _PLACEMENT_RANGE] with gap(position(s)) >=
-        target, gap increasing with s."""
-        near, far = 0.0, _PLACEMENT_RANGE
-        for _ in range(_PLACEMENT_STEPS):
-            middle = 0.5 * (near + far)
-            if gap(position(middle)) < target:
-                near = middle
-            else:
-                far = middle
-        return position(far)
+    def residuals(p):
+        depth_error = weights * (object_signed_distance(obj, p, tips) - target)
+        return np.concatenate([depth_error, PLACEMENT_REGULARISATION * (p - centroid)])
 
-    def body_gap(name):
-        return lambda p: geometry.distances(m, p).get(name, np.inf)
-
-    p = bisect(
-        body_gap("thumb_dip_link"),
-        lambda s: thumb + s * direction,
-        scenario.object.thumb_clearance,
-    )
+    p = scipy.optimize.least_squares(residuals, centroid, xtol=1e-12).x
+    S_s, m_bar, _ = s5fh_synergies.load_s5fh_synergies()
     m_start = start_motors(scenario, S_s, m_bar)
+    geometry = HandObjectGeometry(obj)
 
     def start_gap(p):
         return min(geometry.distances(m_start, p).values(), default=np.inf)
 
     if start_gap(p) < START_CLEARANCE:
-        p = bisect(start_gap, lambda s, p=p: p + [0.0, 0.0, s], START_CLEARANCE)
+        near, far = 0.0, _PLACEMENT_RANGE
+        for _ in range(_PLACEMENT_STEPS):
+            middle = 0.5 * (near + far)
+            if start_gap(p + [0.0, 0.0, middle]) < START_CLEARANCE:
+                near = middle
+            else:
+                far = middle
+        p = p + [0.0, 0.0, far]
     return p
 
 
 def object_start_position(scenario, entry=None) -> np.ndarray:
-    """The object's start centre in the palm frame: the scenario's
-    position_in_palm, else stand_position's rule (m)."""
-    if scenario.object.position_in_palm:
-        return np.asarray(scenario.object.position_in_palm, dtype=float)
-    return stand_position(scenario, entry)
-
-
-class _ReferenceRamp(LeafSystem):
-    """The motor set points: each moves towards its reference at a bounded
-    rate (a hand's low-level trajectory generation) and stops for good once
-    the CLIK freezes that motor (§IV-C: the applied reference is held).
-
-    .. pydrake_system::
-
-        name: ReferenceRamp
-        input_ports:
-        - motor_references
-        - frozen
-        output_ports:
-        - set_points
-    """
-
-    def __init__(self, m0, rate, period):
-        super().__init__()
-        self._max_step = rate * period
-        self._set_points = self.DeclareDiscreteState(np.asarray(m0, dtype=float))
-        self._references = self.DeclareVectorInputPort("motor_references", len(m0))
-        self._frozen = self.DeclareVectorInputPort("frozen", len(m0))
-        self.DeclareStateOutputPort("set_points", self._set_points)
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-
-    def _update(self, context, discrete_state):
-        m = context.get_discrete_state(self._set_points).get_value()
-        step = np.clip(
-            self._references.Eval(context) - m, -self._max_step, self._max_step
-        )
-        step[self._frozen.Eval(context) > 0.5] = 0.0
-        discrete_state.set_value(self._set_points, m + step)
-
-
-class _Stand(LeafSystem):
-    """The object's stand until ``release_time``: the force -m g at the
-    centre of mass, a critically damped spring to the start position, and a
-    rotational damper with time constant _STAND_ROTATION_TIME_CONSTANT
-    (torque -I ω / τ, I the rotational inertia about the centre of mass);
-    nothing afterwards.
-
-    .. pydrake_system::
-
-        name: Stand
-        input_ports:
-        - object_state
-        output_ports:
-        - spatial_forces
-    """
-
-    def __init__(self, *, plant, body, release_time, stiffness, p_WO):
-        super().__init__()
-        inertia = body.default_spatial_inertia()
-        mass = body.default_mass()
-        self._body_index = body.index()
-        self._p_BoBcm = inertia.get_com()
-        self._I_Bcm_B = inertia.Shift(inertia.get_com()).CalcRotationalInertia()
-        self._weight = mass * plant.gravity_field().gravity_vector()
-        self._stiffness = stiffness
-        self._damping = 2.0 * np.sqrt(stiffness * mass)
-        self._p_WO = np.asarray(p_WO, dtype=float)
-        self._release_time = release_time
-        self._state = self.DeclareVectorInputPort("object_state", 13)
-        self.DeclareAbstractOutputPort(
-            "spatial_forces",
-            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-            self._calc,
-        )
-
-    def _calc(self, context, output):
-        applied = ExternallyAppliedSpatialForce()
-        applied.body_index = self._body_index
-        applied.p_BoBq_B = self._p_BoBcm
-        if context.get_time() >= self._release_time:
-            applied.F_Bq_W = SpatialForce(np.zeros(3), np.zeros(3))
-            output.set_value([applied])
-            return
-        x = self._state.Eval(context)
-        force = (
-            -self._weight
-            + self._stiffness * (self._p_WO - x[4:7])
-            - self._damping * x[10:13]
-        )
-        R_WB = RotationMatrix(_quaternion(x[:4]))
-        I_W = self._I_Bcm_B.ReExpress(R_WB).CopyToFullMatrix3()
-        torque = -(I_W @ x[7:10]) / _STAND_ROTATION_TIME_CONSTANT
-        applied.F_Bq_W = SpatialForce(torque, force)
-        output.set_value([applied])
-
-
-def _quaternion(wxyz):
-    from pydrake.common.eigen_geometry import Quaternion
-
-    return Quaternion(wxyz / np.linalg.norm(wxyz))
+    """The object's start centre in the palm frame (m): the scenario's
+    position_in_palm, else stand_position's rule, plus position_offset."""
+    obj = scenario.object
+    if obj.position_in_palm:
+        p = np.asarray(obj.position_in_palm, dtype=float)
+    else:
+        p = stand_position(scenario, entry)
+    return p + np.asarray(obj.position_offset, dtype=float)
 
 
 @dataclasses.dataclass
@@ -560,11 +507,11 @@ def run_grasp(scenario: S5fhGraspScenario, meshcat=None, log_period=0.01) -> Gra
     # The stand.
     stand = builder.AddNamedSystem(
         "stand",
-        _Stand(
+        ObjectSupport(
             plant=plant,
-            body=body,
+            body_index=body.index(),
             release_time=scenario.support_release_time,
-            stiffness=scenario.support_stiffness,
+            hold_stiffness=scenario.support_stiffness,
             p_WO=X_WO.translation(),
         ),
     )
@@ -602,7 +549,7 @@ def run_grasp(scenario: S5fhGraspScenario, meshcat=None, log_period=0.01) -> Gra
     if scenario.reference_rate > 0:
         ramp = builder.AddNamedSystem(
             "reference_ramp",
-            _ReferenceRamp(m_start, scenario.reference_rate, gains.period),
+            ReferenceRamp(m_start, scenario.reference_rate, gains.period),
         )
         builder.Connect(references, ramp.GetInputPort("motor_references"))
         builder.Connect(clik.GetOutputPort("frozen"), ramp.GetInputPort("frozen"))
@@ -718,17 +665,15 @@ class GraspContact:
 
 
 def hand_object_contacts(final: _FinalGrasp) -> list[GraspContact]:
-    """The point contacts between the hand and the object in the final
-    state (each geometry pair in contact is one hard-finger contact)."""
+    """The hand-object contacts in the final state, one hard-finger contact
+    per patch: the point pairs of one hand body closer than
+    CONTACT_MERGE_DISTANCE (a fingertip's capsule end and tip sphere touch
+    at nearly the same place) merge into one, at their normal-force-weighted
+    mean point and normal, carrying their summed force."""
     plant, context, body = final.plant, final.plant_context, final.body
-    spec = models.hand_spec(HAND_NAME)
-    R_PW = final.X_WP.rotation().inverse()
-    columns = [
-        plant.GetJointByName(n, final.hand).velocity_start() for n in spec.joint_names
-    ]
-    hand_bodies = set(plant.GetBodyIndices(final.hand))
     results = plant.get_contact_results_output_port().Eval(context)
-    contacts = []
+    hand_bodies = set(plant.GetBodyIndices(final.hand))
+    pairs = {}  # hand body index -> [(p_WC, n_W, f_W)]
     for i in range(results.num_point_pair_contacts()):
         info = results.point_pair_contact_info(i)
         a, b = info.bodyA_index(), info.bodyB_index()
@@ -737,32 +682,68 @@ def hand_object_contacts(final: _FinalGrasp) -> list[GraspContact]:
         other = b if a == body.index() else a
         if other not in hand_bodies:
             continue
-        # nhat_BA_W points from B into A: into the object when it is A.
-        n_W = info.point_pair().nhat_BA_W * (1.0 if a == body.index() else -1.0)
-        p_WC = info.contact_point()
-        hand_body = plant.get_body(other)
-        p_BC = plant.EvalBodyPoseInWorld(context, hand_body).inverse() @ p_WC
-        J_W = plant.CalcJacobianTranslationalVelocity(
-            context,
-            JacobianWrtVariable.kV,
-            hand_body.body_frame(),
-            p_BC,
-            plant.world_frame(),
-            plant.world_frame(),
-        )
-        # contact_force is the force on B (at the contact point).
-        f_W = info.contact_force() * (1.0 if other == a else -1.0)
-        contacts.append(
-            GraspContact(
-                body=hand_body.name(),
-                finger=finger_of_body(hand_body.name(), spec),
-                point=final.X_WP.inverse() @ p_WC,
-                normal=R_PW @ n_W,
-                force=R_PW @ f_W,
-                jacobian=R_PW.matrix() @ J_W[:, columns],
+        # nhat_BA_W points from B into A: into the object when it is A;
+        # contact_force is the force on B.
+        sign = 1.0 if a == body.index() else -1.0
+        pairs.setdefault(other, []).append(
+            (
+                info.contact_point(),
+                sign * info.point_pair().nhat_BA_W,
+                -sign * info.contact_force(),
             )
         )
+    contacts = []
+    for index, body_pairs in pairs.items():
+        for patch in _patches(body_pairs):
+            contacts.append(_merged_contact(final, plant.get_body(index), patch))
     return contacts
+
+
+def _patches(pairs):
+    """Greedy clusters of (point, normal, force) closer than
+    CONTACT_MERGE_DISTANCE to their cluster's first point."""
+    patches = []
+    for pair in pairs:
+        for patch in patches:
+            if np.linalg.norm(pair[0] - patch[0][0]) < CONTACT_MERGE_DISTANCE:
+                patch.append(pair)
+                break
+        else:
+            patches.append([pair])
+    return patches
+
+
+def _merged_contact(final, hand_body, patch) -> GraspContact:
+    plant, context = final.plant, final.plant_context
+    spec = models.hand_spec(HAND_NAME)
+    points = np.array([p for p, _, _ in patch])
+    normals = np.array([n for _, n, _ in patch])
+    forces = np.array([f for _, _, f in patch])
+    weights = np.maximum(np.einsum("ij,ij->i", forces, normals), 0.0) + 1e-12
+    p_WC = weights @ points / weights.sum()
+    n_W = weights @ normals
+    n_W /= np.linalg.norm(n_W)
+    p_BC = plant.EvalBodyPoseInWorld(context, hand_body).inverse() @ p_WC
+    J_W = plant.CalcJacobianTranslationalVelocity(
+        context,
+        JacobianWrtVariable.kV,
+        hand_body.body_frame(),
+        p_BC,
+        plant.world_frame(),
+        plant.world_frame(),
+    )
+    columns = [
+        plant.GetJointByName(n, final.hand).velocity_start() for n in spec.joint_names
+    ]
+    R_PW = final.X_WP.rotation().inverse()
+    return GraspContact(
+        body=hand_body.name(),
+        finger=finger_of_body(hand_body.name(), spec),
+        point=final.X_WP.inverse() @ p_WC,
+        normal=R_PW @ n_W,
+        force=R_PW @ forces.sum(axis=0),
+        jacobian=R_PW.matrix() @ J_W[:, columns],
+    )
 
 
 def contact_quality(
@@ -770,14 +751,14 @@ def contact_quality(
 ) -> grasp.ForceClosureQuality | None:
     """V* of eq. (4) at the actual contacts (palm frame).
 
-    G of the contact points about the object centre, E the soft-synergy
-    internal forces of the contact Jacobians through the synergies S
-    (s5fh_control.synergy_internal_force_basis), w = [weight; 0], friction,
-    force bounds and margin of ``model`` (s5fh_control.GraspQualityModel, the
-    controller's).
+    G of the contact points about the object's centre of mass, E the
+    soft-synergy internal forces of the contact Jacobians through the
+    synergies S (s5fh_control.synergy_internal_force_basis), w = [weight; 0],
+    and the friction, force bounds and margin of ``model`` (the controller's
+    s5fh_control.GraspQualityModel).
 
     Args:
-        contacts: The hand-object contacts (at least two).
+        contacts: The hand-object contacts.
         center: Object centre of mass (3,), m.
         weight: Object weight (3,), N.
         S: Joint synergies S_m S_s (20, n_s).
@@ -788,10 +769,29 @@ def contact_quality(
     """
     if len(contacts) < 2:
         return None
-    model = model if model is not None else s5fh_control.GraspQualityModel()
     points = np.array([c.point for c in contacts])
     normals = np.array([c.normal for c in contacts])
     J = np.vstack([c.jacobian for c in contacts])
+    return _quality(points, center, normals, J, S, weight, model)
+
+
+def fingertip_model_quality(m, employed, S_s, weight, model=None):
+    """V* of the controller's model at motors m (the ForceClosureQuality):
+    the employed fingertips as contacts, normals towards their centroid, the
+    object centred there (s5fh_control.synergy_quality's conventions), at
+    the measured posture q = S_m m instead of a synergy posture."""
+    employed = np.asarray(employed, dtype=bool)
+    kinematics = s5fh_control.S5fhKinematics(models.hand_spec(HAND_NAME))
+    kinematics.set_motors(m)
+    points = kinematics.tips()[employed].copy()
+    J = kinematics.joint_jacobian()[np.repeat(employed, 3)].copy()
+    center = points.mean(axis=0)
+    normals = grasp.default_normals(points, center)
+    return _quality(points, center, normals, J, kinematics.S_m @ S_s, weight, model)
+
+
+def _quality(points, center, normals, J, S, weight, model):
+    model = model if model is not None else s5fh_control.GraspQualityModel()
     G = grasp.grasp_matrix(points, center)
     E = s5fh_control.synergy_internal_force_basis(
         G, J, S, model.contact_stiffness, model.joint_stiffness
@@ -806,36 +806,7 @@ def contact_quality(
         f_max=model.f_max,
         k=model.margin,
         tol=model.tol,
-        max_iter=200,
-    )
-
-
-def fingertip_model_quality(m, employed, S_s, weight, model=None):
-    """V* of the controller's model at motors m: the employed fingertips as
-    contacts with normals towards their centroid (s5fh_control.synergy_quality
-    conventions), evaluated at the measured posture q = S_m m."""
-    model = model if model is not None else s5fh_control.GraspQualityModel()
-    employed = np.asarray(employed, dtype=bool)
-    kinematics = s5fh_control.S5fhKinematics(models.hand_spec(HAND_NAME))
-    kinematics.set_motors(m)
-    points = kinematics.tips()[employed].copy()
-    J = kinematics.joint_jacobian()[np.repeat(employed, 3)].copy()
-    center = points.mean(axis=0)
-    G = grasp.grasp_matrix(points, center)
-    E = s5fh_control.synergy_internal_force_basis(
-        G, J, kinematics.S_m @ S_s, model.contact_stiffness, model.joint_stiffness
-    )
-    return grasp.force_closure_quality(
-        G,
-        E,
-        grasp.default_normals(points, center),
-        np.concatenate([np.asarray(weight, dtype=float), np.zeros(3)]),
-        mu=model.mu,
-        f_min=model.f_min,
-        f_max=model.f_max,
-        k=model.margin,
-        tol=model.tol,
-        max_iter=200,
+        max_iter=_QUALITY_ITERATIONS,
     )
 
 
@@ -848,8 +819,9 @@ def grasp_metrics(scenario, final: _FinalGrasp, employed, S_s, m_bar, data) -> d
 
     * held: after the release the object moves less than held_tolerance and
       at least two fingers touch it at the end;
-    * v_star: V* at the actual contacts (contact_quality), None with fewer
-      than two contacts; v_star_model: the controller's fingertip model at
+    * v_star: V* at the actual contacts that press on the object with a
+      normal force over _TOUCH_FORCE (contact_quality), None with fewer than
+      two; v_star_model: the controller's fingertip model at
       the final measured motors;
     * contact_polygon_area_m2 (tripodal): the triangle of the thumb, index
       and middle contacts (each finger's mean contact point; 0 if one of
@@ -872,7 +844,11 @@ def grasp_metrics(scenario, final: _FinalGrasp, employed, S_s, m_bar, data) -> d
     X_WO = plant.EvalBodyPoseInWorld(context, final.body)
     p_WBcm = X_WO @ final.body.default_spatial_inertia().get_com()
     center_P = final.X_WP.inverse() @ p_WBcm
-    contacts = hand_object_contacts(final)
+    # The grasp's contacts: those that press on the object (a grazing pair
+    # with no force is no contact of the grasp).
+    contacts = [
+        c for c in hand_object_contacts(final) if c.force @ c.normal > _TOUCH_FORCE
+    ]
     quality = contact_quality(contacts, center_P, final.weight_P, spec.S_m @ S_s)
     _, motors = data["motor_positions"]
     model_quality = fingertip_model_quality(motors[-1], employed, S_s, final.weight_P)
@@ -885,7 +861,11 @@ def grasp_metrics(scenario, final: _FinalGrasp, employed, S_s, m_bar, data) -> d
     area = None
     if scenario.grasp_type == "tripodal":
         triangle = [finger_points[f] for f in (0, 1, 2) if f in finger_points]
-        area = grasp.contact_polygon_area(np.array(triangle)) if len(triangle) == 3 else 0.0
+        area = (
+            grasp.contact_polygon_area(np.array(triangle))
+            if len(triangle) == 3
+            else 0.0
+        )
     line_distance = None
     if scenario.grasp_type == "bipodal" and 0 in finger_points and 1 in finger_points:
         line_distance = float(

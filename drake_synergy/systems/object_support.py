@@ -4,7 +4,9 @@ until it is released, and disturbance forces."""
 from __future__ import annotations
 
 import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
+from pydrake.math import RotationMatrix
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
@@ -24,7 +26,10 @@ class ObjectSupport(LeafSystem):
     ``hold_stiffness`` > 0 it also holds the body's start position with a
     critically damped spring (a stand the fingers can push against, for hands
     that close one finger at a time), which needs the ``object_state`` input
-    (the body's free-body state [quaternion; p_WO; ω; v]). Each disturbance
+    (the body's free-body state [quaternion; p_WO; ω; v]); the stand also
+    damps the body's rotation with the torque −I ω / τ (I its rotational
+    inertia about the centre of mass, τ = ``rotation_time_constant``: scaled
+    by the inertia, so it stays stable on a light object). Each disturbance
     (force_W, start, end) adds force_W (N, world) at the centre of mass for
     start <= t < end. Connect ``spatial_forces`` to
     ``plant.get_applied_spatial_force_input_port()``.
@@ -36,6 +41,7 @@ class ObjectSupport(LeafSystem):
         disturbances: list of (force_W (3,), start, end).
         hold_stiffness: stand stiffness (N/m), 0 for none.
         p_WO: the position the stand holds (default: the body's default pose).
+        rotation_time_constant: τ of the stand's rotational damping (s).
     """
 
     def __init__(
@@ -47,10 +53,14 @@ class ObjectSupport(LeafSystem):
         disturbances=(),
         hold_stiffness=0.0,
         p_WO=None,
+        rotation_time_constant=0.02,
     ):
         super().__init__()
         body = plant.get_body(body_index)
         mass = body.default_mass()
+        inertia = body.default_spatial_inertia()
+        self._I_Bcm_B = inertia.Shift(inertia.get_com()).CalcRotationalInertia()
+        self._rotation_time_constant = rotation_time_constant
         self._hold_stiffness = hold_stiffness
         self._hold_damping = 2.0 * np.sqrt(hold_stiffness * mass)
         self._state = None
@@ -90,7 +100,9 @@ class ObjectSupport(LeafSystem):
             x = self._state.Eval(context)
             force += self._hold_stiffness * (self._p_hold - x[4:7])
             force -= self._hold_damping * x[10:13]
-            torque = -0.01 * x[7:10]  # a little rotational damping
+            R_WB = RotationMatrix(Quaternion(x[:4] / np.linalg.norm(x[:4])))
+            I_W = self._I_Bcm_B.ReExpress(R_WB).CopyToFullMatrix3()
+            torque = -(I_W @ x[7:10]) / self._rotation_time_constant
         applied = ExternallyAppliedSpatialForce()
         applied.body_index = self._body_index
         applied.p_BoBq_B = self._p_BoBcm

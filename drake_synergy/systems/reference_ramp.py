@@ -1,0 +1,46 @@
+"""Motor set points that follow the CLIK's references at a bounded rate."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+
+class ReferenceRamp(LeafSystem):
+    """The motor set points: each moves towards its reference at a bounded
+    rate (a hand's low-level trajectory generation) and stops for good once
+    the CLIK freezes its motor (§IV-C: the applied reference is held).
+
+    .. pydrake_system::
+
+        name: ReferenceRamp
+        input_ports:
+        - motor_references
+        - frozen
+        output_ports:
+        - set_points
+
+    Args:
+        m0: Initial set points (n,), the motors at rest (rad).
+        rate: Largest set-point speed of any motor, > 0 (rad/s).
+        period: Update period, > 0 (s).
+    """
+
+    def __init__(self, m0, rate, period):
+        super().__init__()
+        if not (rate > 0 and period > 0):
+            raise ValueError(f"rate and period must be > 0, got {rate}, {period}")
+        self._max_step = rate * period
+        self._set_points = self.DeclareDiscreteState(np.asarray(m0, dtype=float))
+        self._references = self.DeclareVectorInputPort("motor_references", len(m0))
+        self._frozen = self.DeclareVectorInputPort("frozen", len(m0))
+        self.DeclareStateOutputPort("set_points", self._set_points)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+
+    def _update(self, context, discrete_state):
+        m = context.get_discrete_state(self._set_points).get_value()
+        step = np.clip(
+            self._references.Eval(context) - m, -self._max_step, self._max_step
+        )
+        step[self._frozen.Eval(context) > 0.5] = 0.0
+        discrete_state.set_value(self._set_points, m + step)

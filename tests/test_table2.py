@@ -1,0 +1,348 @@
+"""Table II on the simulated S5FH: the grasp experiment (s5fh_experiment)
+and the `drake-synergy table2` command."""
+
+import json
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialVelocity
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from drake_synergy import models, s5fh_control, s5fh_synergies
+from drake_synergy import s5fh_experiment as ex
+from drake_synergy.apps import main as cli
+from drake_synergy.apps import table2_app
+from drake_synergy.grasp_postures import GRASP_TYPES
+from drake_synergy.object_definitions import object_def
+from drake_synergy.systems.object_support import ObjectSupport
+from drake_synergy.systems.reference_ramp import ReferenceRamp
+
+SPEC = models.hand_spec("schunk_s5fh")
+# Release at 1.5 s, then 0.5 s of holding.
+SHORT_DURATION = 2.0
+# Log samples (1 ms) between a logged current over its threshold and the
+# logged freeze.
+_FREEZE_LAG_TICKS = 5
+_RUNS = {}
+
+
+def _run(name, law="centroid_quality", log_period=0.01):
+    """One short run per grasp (cached: several tests read the same run)."""
+    key = (name, law, log_period)
+    if key not in _RUNS:
+        scenario = ex.load_grasp_scenario(name, law)
+        scenario.duration = SHORT_DURATION
+        _RUNS[key] = ex.run_grasp(scenario, log_period=log_period)
+    return _RUNS[key]
+
+
+def test_scenarios_cover_every_grasp_type_with_the_same_gains():
+    names = ex.scenario_names()
+    scenarios = [ex.load_grasp_scenario(name) for name in names]
+    assert sorted(s.grasp_type for s in scenarios) == sorted(GRASP_TYPES)
+    gains = {tuple(vars(s.clik).values()) for s in scenarios}
+    assert len(gains) == 1
+    assert not any(name.startswith("_") for name in names)
+
+
+def test_object_signed_distance_closed_forms():
+    sphere = ex.S5fhObject(name="small_sphere", scale=2.0)  # R = 25 mm
+    p = np.array([0.01, 0.02, 0.03])
+    points = p + np.array([[0.04, 0, 0], [0, 0.01, 0]])
+    np.testing.assert_allclose(
+        ex.object_signed_distance(sphere, p, points), [0.015, -0.015], atol=1e-15
+    )
+    # Cylinder R = 30 mm, L = 120 mm, axis along palm x (rotated about y).
+    cylinder = ex.S5fhObject(name="cylinder", rpy_deg=[0.0, 90.0, 0.0])
+    points = np.array(
+        [
+            [0.0, 0.05, 0.0],  # 20 mm off the side
+            [0.07, 0.0, 0.0],  # 10 mm beyond the end face
+            [0.07, 0.0, 0.04],  # off the rim: (10, 10) mm
+            [0.05, 0.0, 0.0],  # inside, 10 mm from the end face
+        ]
+    )
+    np.testing.assert_allclose(
+        ex.object_signed_distance(cylinder, np.zeros(3), points),
+        [0.02, 0.01, np.hypot(0.01, 0.01), -0.01],
+        atol=1e-12,
+    )
+    # Plate 60 x 80 x 4 mm: 1 mm above the face, 2 mm inside the thickness.
+    plate = ex.S5fhObject(name="plate")
+    points = np.array([[0.0, 0.0, 0.003], [0.0, 0.0, 0.0], [0.031, 0.041, 0.0]])
+    np.testing.assert_allclose(
+        ex.object_signed_distance(plate, np.zeros(3), points),
+        [0.001, -0.002, np.hypot(0.001, 0.001)],
+        atol=1e-12,
+    )
+
+
+def test_bipodal_stand_position_by_hand():
+    """Two fingertips on a sphere: the thumb tip touching it, the index 5 mm
+    deep; of that circle of centres the rule takes the one nearest the
+    fingertips' centroid, on the thumb-index line."""
+    scenario = ex.load_grasp_scenario("bipodal")
+    entry = ex.preshape_for(scenario)
+    tips = np.asarray(entry.x_d).reshape(5, 3)
+    thumb, index = tips[0], tips[1]
+    R = object_def("small_sphere").size[0] * scenario.object.scale
+    p = ex.stand_position(scenario, entry)
+    assert np.linalg.norm(p - thumb) == pytest.approx(R + ex.TIP_RADIUS, abs=1e-5)
+    assert np.linalg.norm(p - index) == pytest.approx(
+        R + ex.TIP_RADIUS - scenario.object.preshape_depth, abs=1e-5
+    )
+    u = (index - thumb) / np.linalg.norm(index - thumb)
+    np.testing.assert_allclose(p, thumb + (R + ex.TIP_RADIUS) * u, atol=2e-4)
+    # The open hand (the start posture) is far from it.
+    geometry = ex.HandObjectGeometry(scenario.object)
+    assert min(geometry.distances(np.zeros(9), p).values()) > ex.START_CLEARANCE
+
+
+def test_stand_positions_clear_the_open_hand():
+    for name in ex.scenario_names():
+        scenario = ex.load_grasp_scenario(name)
+        p = ex.object_start_position(scenario)
+        distances = ex.HandObjectGeometry(scenario.object).distances(np.zeros(9), p)
+        assert min(distances.values()) >= ex.START_CLEARANCE - 1e-6, name
+
+
+def test_reference_ramp_rate_and_freeze():
+    builder = DiagramBuilder()
+    ramp = builder.AddSystem(ReferenceRamp(np.zeros(3), rate=2.0, period=1e-3))
+    target = builder.AddSystem(ConstantVectorSource([1.0, -1.0, 1e-3]))
+    frozen = builder.AddSystem(ConstantVectorSource([0.0, 0.0, 0.0]))
+    builder.Connect(target.get_output_port(), ramp.GetInputPort("motor_references"))
+    builder.Connect(frozen.get_output_port(), ramp.GetInputPort("frozen"))
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(0.1)  # 100 ticks of at most 2 mrad
+    context = ramp.GetMyContextFromRoot(simulator.get_context())
+    np.testing.assert_allclose(
+        ramp.get_output_port().Eval(context), [0.2, -0.2, 1e-3], atol=1e-12
+    )
+    # A frozen motor keeps its set point.
+    frozen_context = frozen.GetMyContextFromRoot(simulator.get_context())
+    frozen.get_mutable_source_value(frozen_context).SetFromVector([1.0, 0.0, 0.0])
+    simulator.AdvanceTo(0.2)
+    np.testing.assert_allclose(
+        ramp.get_output_port().Eval(context), [0.2, -0.4, 1e-3], atol=1e-12
+    )
+
+
+def test_object_support_stand_holds_until_the_release():
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3), builder)
+    instance = models.add_object(plant, "small_sphere")
+    plant.Finalize()
+    body = plant.GetBodyByName("small_sphere")
+    p_WO = np.array([0.0, 0.0, 0.1])
+    stand = builder.AddSystem(
+        ObjectSupport(
+            plant=plant,
+            body_index=body.index(),
+            release_time=1.0,
+            hold_stiffness=300.0,
+            p_WO=p_WO,
+            rotation_time_constant=0.02,
+        )
+    )
+    builder.Connect(plant.get_state_output_port(instance), stand.get_input_port())
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    # 1 mm below its place, falling at 0.1 m/s and spinning at 2 rad/s.
+    plant.SetFreeBodyPose(plant_context, body, RigidTransform(p_WO - [0, 0, 1e-3]))
+    plant.SetFreeBodySpatialVelocity(
+        plant_context, body, SpatialVelocity([0.0, 2.0, 0.0], [0.0, 0.0, -0.1])
+    )
+    stand_context = stand.GetMyContextFromRoot(context)
+    (applied,) = stand.get_output_port().Eval(stand_context)
+    mass = body.default_mass()
+    damping = 2.0 * np.sqrt(300.0 * mass)  # critical
+    np.testing.assert_allclose(
+        applied.F_Bq_W.translational(),
+        [0.0, 0.0, mass * 9.81 + 300.0 * 1e-3 + damping * 0.1],
+        rtol=1e-12,
+    )
+    inertia = 0.4 * mass * object_def("small_sphere").size[0] ** 2  # solid sphere
+    np.testing.assert_allclose(
+        applied.F_Bq_W.rotational(),
+        [0.0, -inertia * 2.0 / 0.02, 0.0],
+        rtol=1e-9,
+    )
+    context.SetTime(1.0)
+    (applied,) = stand.get_output_port().Eval(stand_context)
+    assert not applied.F_Bq_W.get_coeffs().any()
+
+
+@pytest.mark.parametrize("name", ex.scenario_names())
+def test_each_grasp_type_is_held(name):
+    """Closed with the quality gradient, each grasp holds its object for
+    0.5 s after the stand is removed."""
+    result = _run(name)
+    scenario = result.scenario
+    t, state = result.logs["object_state"]
+    release = np.searchsorted(t, scenario.support_release_time)
+    assert t[-1] >= scenario.support_release_time + 0.5 - 1e-9
+    motion = np.linalg.norm(state[release:, 4:7] - state[release, 4:7], axis=1)
+    assert motion.max() < 0.01
+    _, forces = result.logs["finger_forces"]
+    assert np.count_nonzero(forces[-1] > 0.05) >= 2
+    metrics = result.metrics
+    assert metrics["held"]
+    # The thumb opposes at least one finger (the precision and lateral
+    # grasps: the index).
+    fingers = set(metrics["fingers_in_contact"])
+    assert "thumb" in fingers and len(fingers) >= 2
+    if scenario.grasp_type in ("bipodal", "tripodal", "lateral"):
+        assert "index" in fingers
+    assert metrics["v_star"] is not None and metrics["v_star"] > 0
+    # The hand closed: some motor reached its current threshold.
+    assert any(f is not None for f in metrics["freeze_times_s"])
+
+
+def test_cylinder_references_stop_once_currents_exceed_thresholds():
+    result = _run("cylinder_five_finger", log_period=1e-3)
+    t, frozen = result.logs["frozen"]
+    _, references = result.logs["motor_references"]
+    _, set_points = result.logs["motor_set_points"]
+    _, currents = result.logs["motor_currents"]
+    thresholds = (
+        result.scenario.clik.threshold_fraction * s5fh_control.S5FH_CURRENT_LIMITS
+    )
+    frozen_motors = np.flatnonzero(frozen[-1] > 0.5)
+    # Thumb flexion (m2) and at least two more motors freeze on the can.
+    assert 1 in frozen_motors and len(frozen_motors) >= 3
+    for k in range(9):
+        if k not in frozen_motors:
+            assert np.all(frozen[:, k] == 0)
+            continue
+        first = int(np.argmax(frozen[:, k] > 0.5))
+        assert t[first] < result.scenario.support_release_time
+        # The current crosses its threshold within the last few ticks before
+        # the freeze (the logged current and the CLIK's reading of it are
+        # sampled a step apart, and the contact current chatters by ~10%
+        # from tick to tick), and not earlier.
+        before = max(first - _FREEZE_LAG_TICKS, 0)
+        assert np.any(np.abs(currents[before : first + 1, k]) > thresholds[k])
+        assert np.all(np.abs(currents[:before, k]) <= thresholds[k])
+        # The reference moved before, and stops from then on: the CLIK's
+        # and, one tick later, the set point applied to the servo.
+        assert np.ptp(references[:first, k]) > 0
+        assert np.ptp(references[first:, k]) == 0
+        assert np.ptp(set_points[first + 1 :, k]) == 0
+
+
+def test_final_contacts_are_one_per_patch():
+    for contact_list in (_run("cylinder_five_finger", log_period=1e-3).contacts,):
+        assert contact_list
+        for i, a in enumerate(contact_list):
+            assert np.linalg.norm(a.normal) == pytest.approx(1.0)
+            assert a.jacobian.shape == (3, len(SPEC.joint_names))
+            for b in contact_list[i + 1 :]:
+                if a.body == b.body:
+                    gap = np.linalg.norm(a.point - b.point)
+                    assert gap >= ex.CONTACT_MERGE_DISTANCE
+
+
+def test_contact_quality_agrees_with_the_controllers_model():
+    """Fingertip contacts with normals towards their centroid give the
+    controller's V* (s5fh_control.synergy_quality), computed independently."""
+    S_s, m_bar, _ = s5fh_synergies.load_s5fh_synergies()
+    entry = ex.preshape_for(ex.load_grasp_scenario("tripodal"))
+    employed = np.array([f in entry.fingers for f in SPEC.fingers])
+    sigma = np.asarray(entry.sigma) + [0.05, -0.02, 0.03]
+    weight = np.array([0.0, 0.0, 0.3])
+    kinematics = s5fh_control.S5fhKinematics(SPEC)
+    expected = s5fh_control.synergy_quality(
+        sigma,
+        kinematics=kinematics,
+        S_s=S_s,
+        motor_mean=m_bar,
+        employed=employed,
+        model=s5fh_control.GraspQualityModel(object_weight=tuple(weight)),
+    ).v_star
+    m = S_s @ sigma + m_bar
+    kinematics.set_motors(m)
+    tips = kinematics.tips()[employed].copy()
+    J = kinematics.joint_jacobian().reshape(5, 3, -1)[employed]
+    center = tips.mean(axis=0)
+    contacts = [
+        ex.GraspContact(
+            body="tip",
+            finger=f,
+            point=tips[i],
+            normal=(center - tips[i]) / np.linalg.norm(center - tips[i]),
+            force=np.zeros(3),
+            jacobian=J[i],
+        )
+        for i, f in enumerate(np.flatnonzero(employed))
+    ]
+    quality = ex.contact_quality(contacts, center, weight, SPEC.S_m @ S_s)
+    assert quality.v_star == pytest.approx(expected, rel=1e-6)
+    model = ex.fingertip_model_quality(m, employed, S_s, weight)
+    assert model.v_star == pytest.approx(expected, rel=1e-6)
+    assert ex.contact_quality(contacts[:1], center, weight, SPEC.S_m @ S_s) is None
+
+
+def test_table2_json_rows_have_the_documented_fields(tmp_path, capsys):
+    path = tmp_path / "t2.json"
+    argv = ["table2", "--grasps", "bipodal", "--laws", "centroid_quality"]
+    assert cli.main([*argv, "--json", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "bipodal" in out and "centroid_quality" in out and "V*" in out
+    rows = json.loads(path.read_text())["rows"]
+    assert len(rows) == 1
+    row = rows[0]
+    assert set(table2_app.ROW_FIELDS) <= set(row)
+    assert row["scenario"] == "bipodal" and row["trial"] == 0
+    assert row["grasp"] == "bipodal" and row["law"] == "centroid_quality"
+    assert isinstance(row["held"], bool) and row["held"]
+    assert isinstance(row["v_star"], float) and row["v_star"] > 0
+    assert row["contact_polygon_area_m2"] is None
+    # The centre lies within the sphere's radius of the thumb-index line.
+    radius = object_def("small_sphere").size[0] * 0.906
+    assert 0 <= row["center_to_thumb_index_line_m"] < radius
+
+
+def test_bad_inputs_fail_before_any_simulation(monkeypatch, capsys):
+    def no_simulation(*args, **kwargs):
+        raise AssertionError("simulated despite a bad input")
+
+    monkeypatch.setattr(ex, "run_grasp", no_simulation)
+    assert cli.main(["table2", "--grasps", "bipodal", "no_such_grasp"]) == 2
+    error = capsys.readouterr().err
+    assert "unknown S5FH grasp scenario 'no_such_grasp'" in error
+    assert "bipodal" in error and "lateral" in error
+    assert cli.main(["table2", "--grasps", "bipodal", "--laws", "fast"]) == 2
+    assert "--laws must name laws of" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="law must be one of"):
+        ex.load_grasp_scenario("bipodal", "fast")
+    assert cli.main(["table2", "--grasps", "bipodal", "--trials", "0"]) == 2
+    assert "--trials must be >= 1" in capsys.readouterr().err
+
+
+def test_invalid_scenario_fields_are_named():
+    scenario = ex.load_grasp_scenario("bipodal")
+    scenario.clik.alpha_q = 0.01
+    with pytest.raises(ValueError, match="clik.alpha_q must be <= 0"):
+        ex.validate(scenario)
+    scenario = ex.load_grasp_scenario("bipodal")
+    scenario.object.name = "teapot"
+    with pytest.raises(ValueError, match="object.name must be one of"):
+        ex.validate(scenario)
+    scenario = ex.load_grasp_scenario("bipodal")
+    scenario.support_release_time = scenario.duration
+    with pytest.raises(ValueError, match="support_release_time must be in"):
+        ex.validate(scenario)
+
+
+def test_object_inside_the_start_posture_is_rejected():
+    scenario = ex.load_grasp_scenario("bipodal")
+    scenario.object.position_in_palm = [0.025, 0.199, 0.006]  # the open index tip
+    with pytest.raises(ValueError, match="inside the hand's index_dip_link"):
+        ex.run_grasp(scenario)
