@@ -13,18 +13,15 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import (
-    MeshcatVisualizer,
-    MeshcatVisualizerParams,
     Role,
 )
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink, ZeroOrderHold
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
-from drake_synergy import kinematics, models, synergies
+from drake_synergy import kinematics, models, replay, synergies
 from drake_synergy.scenarios import Scenario, Sipc, validate
 from drake_synergy.systems.actuation_cut import ActuationCut
 from drake_synergy.systems.finite_guard import FiniteGuard
@@ -374,33 +371,20 @@ def make_diagram(
     _log(builder, true_hand_state, "hand_state", loggers, log_period)
     _log(builder, source.GetOutputPort("z"), "z", loggers, log_period)
     _log(builder, mapper.GetOutputPort("sphere"), "sphere", loggers, log_period)
-    contacts = builder.AddNamedSystem(
-        "finger_contact_forces",
-        FingerContactForces(
-            plant=plant, hand_instance=hand, spec=spec, object_body=object_body
-        ),
+    contacts = FingerContactForces.AddToBuilder(
+        builder=builder,
+        plant=plant,
+        hand_instance=hand,
+        spec=spec,
+        object_body=object_body,
     )
-    builder.Connect(plant.get_contact_results_output_port(), contacts.get_input_port())
     _log(builder, contacts.get_output_port(), "finger_forces", loggers, log_period)
 
     # 9. Visualization: both hands, contact forces and the overlay.
     visualizer = None
     if meshcat is not None:
-        visualizer = MeshcatVisualizer.AddToBuilder(
-            builder,
-            scene_graph,
-            meshcat,
-            MeshcatVisualizerParams(
-                role=Role.kIllustration, publish_period=vis.publish_period
-            ),
-        )
-        ContactVisualizer.AddToBuilder(
-            builder,
-            plant,
-            meshcat,
-            ContactVisualizerParams(
-                publish_period=vis.publish_period, newtons_per_meter=100.0
-            ),
+        visualizer = replay.add_visualization(
+            builder, scene_graph, plant, meshcat, vis.publish_period
         )
         overlay = builder.AddNamedSystem(
             "replay_overlay",

@@ -98,3 +98,24 @@ def set_camera_for_scene(meshcat: Meshcat, built, scenario) -> None:
     points = np.array([X_WP @ c for c in corners])
     direction = X_WP.rotation() @ np.array([0.35, 1.0, 0.45])
     set_camera_to_fit(meshcat, points, direction=direction)
+
+
+def add_visualization(builder, scene_graph, plant, meshcat, publish_period=1 / 30):
+    """Adds Meshcat drawing of the illustration geometry and of the
+    plant's contact forces; returns the MeshcatVisualizer (to record)."""
+    from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+    from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
+
+    visualizer = MeshcatVisualizer.AddToBuilder(
+        builder,
+        scene_graph,
+        meshcat,
+        MeshcatVisualizerParams(role=Role.kIllustration, publish_period=publish_period),
+    )
+    ContactVisualizer.AddToBuilder(
+        builder,
+        plant,
+        meshcat,
+        ContactVisualizerParams(publish_period=publish_period, newtons_per_meter=100.0),
+    )
+    return visualizer

@@ -47,7 +47,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
-from drake_synergy import grasp, models, s5fh_control, s5fh_synergies
+from drake_synergy import grasp, models, replay, s5fh_control, s5fh_synergies
 from drake_synergy.grasp_postures import GRASP_TYPES
 from drake_synergy.object_definitions import object_def
 from drake_synergy.systems.monitors import FingerContactForces, finger_of_body
@@ -570,29 +570,14 @@ def run_grasp(scenario: S5fhGraspScenario, meshcat=None, log_period=0.01) -> Gra
         ("object_state", plant.get_state_output_port(instance)),
     ):
         _log(builder, port, name, logs, log_period)
-    contacts = builder.AddNamedSystem(
-        "finger_contact_forces",
-        FingerContactForces(
-            plant=plant, hand_instance=hand, spec=spec, object_body=body
-        ),
+    contacts = FingerContactForces.AddToBuilder(
+        builder=builder, plant=plant, hand_instance=hand, spec=spec, object_body=body
     )
-    builder.Connect(plant.get_contact_results_output_port(), contacts.get_input_port())
     _log(builder, contacts.get_output_port(), "finger_forces", logs, log_period)
 
     visualizer = None
     if meshcat is not None:
-        from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
-        from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
-
-        visualizer = MeshcatVisualizer.AddToBuilder(
-            builder,
-            scene_graph,
-            meshcat,
-            MeshcatVisualizerParams(role=Role.kIllustration),
-        )
-        ContactVisualizer.AddToBuilder(
-            builder, plant, meshcat, ContactVisualizerParams(newtons_per_meter=100.0)
-        )
+        visualizer = replay.add_visualization(builder, scene_graph, plant, meshcat)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     if visualizer is not None:

@@ -84,3 +84,20 @@ class FingerContactForces(LeafSystem):
             if other is not None and other in self._finger_of:
                 forces[self._finger_of[other]] += np.linalg.norm(info.contact_force())
         output.SetFromVector(forces)
+
+    @staticmethod
+    def AddToBuilder(*, builder, plant, hand_instance, spec, object_body):
+        """Adds the monitor fed by the plant's contact results."""
+        contacts = builder.AddNamedSystem(
+            "finger_contact_forces",
+            FingerContactForces(
+                plant=plant,
+                hand_instance=hand_instance,
+                spec=spec,
+                object_body=object_body,
+            ),
+        )
+        builder.Connect(
+            plant.get_contact_results_output_port(), contacts.get_input_port()
+        )
+        return contacts
