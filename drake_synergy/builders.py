@@ -24,7 +24,6 @@ from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 from drake_synergy import kinematics, models, replay, synergies
 from drake_synergy.scenarios import Scenario, Sipc, validate
 from drake_synergy.systems.actuation_cut import ActuationCut
-from drake_synergy.systems.finite_guard import FiniteGuard
 from drake_synergy.systems.joint_impedance import (
     JointImpedanceController,
     JointReferenceIntegrator,
@@ -314,12 +313,9 @@ def make_diagram(
             references.GetOutputPort("joint_references"),
             controller.GetInputPort("joint_references"),
         )
-    # NaN/Inf never reaches the plant: the run stops naming the controller.
-    actuation = FiniteGuard.Insert(
-        builder,
-        controller.GetOutputPort("actuation"),
-        f"{controller.get_name()}.actuation",
-    )
+    # The controllers stop the run on a NaN/Inf command (naming themselves,
+    # the port and the time) before it reaches the plant.
+    actuation = controller.GetOutputPort("actuation")
     if scenario.control_period > 0:
         # The control loop's sample and hold: the controller is evaluated
         # once per control period, not at every plant step.

@@ -147,3 +147,40 @@ def test_meshcat_binds_localhost_and_warns_when_exposed():
     assert "localhost" in meshcat.web_url()
     with pytest.warns(UserWarning, match="binds to 0.0.0.0"):
         replay.make_meshcat("0.0.0.0")
+
+
+@pytest.mark.parametrize("which", ["sipc", "joint_impedance", "s5fh_servo"])
+def test_controllers_refuse_to_command_nan(which):
+    from pydrake.math import RigidTransform
+
+    from drake_synergy.systems.finite_guard import NonFiniteCommandError
+    from drake_synergy.systems.joint_impedance import JointImpedanceController
+    from drake_synergy.systems.s5fh_motor_servo import S5fhMotorServo
+    from drake_synergy.systems.sipc_controller import SipcController
+
+    if which == "s5fh_servo":
+        dut = S5fhMotorServo()
+        n_x, n_ref = 40, 9
+    elif which == "sipc":
+        dut = SipcController(models.hand_spec("dlr_hand_ii"))
+        n_x = 32
+    else:
+        dut = JointImpedanceController(
+            hand=models.hand_spec("dlr_hand_ii"), kp=1.0, kd=0.1
+        )
+        n_x, n_ref = 32, 12
+    dut.set_name(f"my_{which}")
+    context = dut.CreateDefaultContext()
+    state = np.full(n_x, 0.2)
+    state[5] = np.nan  # a broken joint sensor
+    dut.GetInputPort("hand_state").FixValue(context, state)
+    if which == "sipc":
+        dut.GetInputPort("X_WO_desired").FixValue(context, RigidTransform())
+        dut.GetInputPort("rest_lengths").FixValue(context, np.full(4, 0.05))
+    else:
+        name = "motor_references" if which == "s5fh_servo" else "joint_references"
+        dut.GetInputPort(name).FixValue(context, np.zeros(n_ref))
+    context.SetTime(0.25)
+    pattern = rf"my_{which}\.(actuation|hand_state).*t = 0\.2500"
+    with pytest.raises(NonFiniteCommandError, match=pattern):
+        dut.GetOutputPort("actuation").Eval(context)

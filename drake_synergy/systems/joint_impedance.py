@@ -9,6 +9,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_synergy import kinematics, models
+from drake_synergy.systems.finite_guard import check_finite
 
 
 def actuator_order(plant, instance, spec: models.HandSpec) -> np.ndarray:
@@ -147,6 +148,7 @@ class JointImpedanceController(LeafSystem):
     def _calc(self, context, output):
         control = self._control
         x = self._state_port.Eval(context)
+        check_finite(x, system=self, port="hand_state", context=context)
         q, v = x[: control.n_q], x[control.n_q :]
         q_ref = self._ref_port.Eval(context)
         tau = (
@@ -155,4 +157,5 @@ class JointImpedanceController(LeafSystem):
             + control.gravity_compensation(q)
         )
         u = tau[control.order]
+        check_finite(u, system=self, port="actuation", context=context)
         output.SetFromVector(np.clip(u, -control.effort, control.effort))

@@ -14,6 +14,7 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_synergy import models
 from drake_synergy import s5fh_control as control
+from drake_synergy.systems.finite_guard import check_finite
 
 # Rows of the servo's cached evaluation.
 _POSITIONS, _VELOCITIES, _TORQUES, _CURRENTS, _ACTUATION = range(5)
@@ -221,6 +222,7 @@ class S5fhMotorServo(LeafSystem):
         rows = value.get_mutable_value()
         self._motor_state(context, rows)
         torque, _ = self._raw_torques(context, rows)
+        check_finite(torque, system=self, port="actuation", context=context)
         np.clip(torque, -self._torque_limits, self._torque_limits, out=rows[_TORQUES])
         np.divide(rows[_TORQUES], self._k_t, out=rows[_CURRENTS])
         rows[_ACTUATION, self._actuation_index] = rows[_TORQUES] / self._ratios

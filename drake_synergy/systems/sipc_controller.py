@@ -33,6 +33,7 @@ from drake_synergy.sipc import (
     stiffness_block,
     task_jacobian_from_tips,
 )
+from drake_synergy.systems.finite_guard import check_finite
 
 # Tolerance of the palm pose check in AddToBuilder (m and rotation-matrix
 # entries): the weld is the same transform, up to rounding.
@@ -404,6 +405,7 @@ class SipcController(LeafSystem):
     def _calc_evaluation(self, context, value):
         ev = value.get_mutable_value()
         state = self._state_port.Eval(context)
+        check_finite(state, system=self, port="hand_state", context=context)
         X_des = self._X_des_port.Eval(context)
         rest_lengths = self._rest_lengths_port.Eval(context)
         n_q = self._n_q
@@ -450,6 +452,7 @@ class SipcController(LeafSystem):
         tau = ev.spring_ind + ev.gravity_ind
         tau -= D @ ev.v_ind
         u = tau[self._independent_of_actuator]
+        check_finite(u, system=self, port="actuation", context=context)
         limits = self._effort_limits
         np.greater(np.abs(u), limits, out=actuation.saturated)
         np.clip(u, -limits, limits, out=actuation.u)
