@@ -30,6 +30,8 @@ from typing import NamedTuple
 import numpy as np
 import scipy.linalg
 
+from drake_synergy import checks
+
 # Regularisation of the contact-force norm in the derivatives of the cost:
 # |lambda_i| is replaced by sqrt(|lambda_i|^2 + eps^2) (N) where its gradient
 # lambda_i / |lambda_i| and Hessian are evaluated, so that both stay finite
@@ -86,40 +88,6 @@ class ForceClosureQuality(NamedTuple):
     iterations: int
 
 
-def _check_points(points, name):
-    points = np.asarray(points, dtype=float)
-    if points.ndim != 2 or points.shape[1] != 3 or points.shape[0] < 1:
-        raise ValueError(
-            f"{name} must have shape (n, 3) with n >= 1, got {points.shape}"
-        )
-    if not np.all(np.isfinite(points)):
-        raise ValueError(f"{name} must be finite")
-    return points
-
-
-def _check_vector(value, name, size):
-    value = np.asarray(value, dtype=float)
-    if value.shape != (size,):
-        raise ValueError(f"{name} must have shape ({size},), got {value.shape}")
-    if not np.all(np.isfinite(value)):
-        raise ValueError(f"{name} must be finite")
-    return value
-
-
-def _check_matrix(value, name, rows=None, cols=None):
-    value = np.asarray(value, dtype=float)
-    if (
-        value.ndim != 2
-        or (rows is not None and value.shape[0] != rows)
-        or (cols is not None and value.shape[1] != cols)
-    ):
-        expected = f"({'m' if rows is None else rows}, {'n' if cols is None else cols})"
-        raise ValueError(f"{name} must have shape {expected}, got {value.shape}")
-    if not np.all(np.isfinite(value)):
-        raise ValueError(f"{name} must be finite")
-    return value
-
-
 def _check_stiffness(value, name, size):
     """Returns `value` as an SPD (size x size) matrix; a scalar c means c I."""
     value = np.asarray(value, dtype=float)
@@ -127,7 +95,7 @@ def _check_stiffness(value, name, size):
         if not (np.isfinite(value) and value > 0.0):
             raise ValueError(f"{name} must be a positive scalar, got {value}")
         return float(value) * np.eye(size)
-    value = _check_matrix(value, name, size, size)
+    value = checks.matrix(value, name, size, size)
     scale = np.abs(value).max(initial=0.0)
     if np.abs(value - value.T).max(initial=0.0) > _SYMMETRY_RTOL * scale:
         raise ValueError(f"{name} must be symmetric")
@@ -150,7 +118,7 @@ def _check_cost_parameters(mu, f_min, f_max, k=None):
 
 
 def _check_normals(normals, n_contacts=None):
-    normals = _check_points(normals, "normals")
+    normals = checks.points(normals, "normals")
     if n_contacts is not None and normals.shape[0] != n_contacts:
         raise ValueError(
             f"normals must have shape ({n_contacts}, 3), got {normals.shape}"
@@ -188,8 +156,8 @@ def grasp_matrix(points, center):
     Returns:
         G, shape (6, 3 n_c).
     """
-    points = _check_points(points, "points")
-    center = _check_vector(center, "center", 3)
+    points = checks.points(points, "points")
+    center = checks.vector(center, "center", 3)
     n_contacts = points.shape[0]
     r = points - center
     G = np.zeros((6, 3 * n_contacts))
@@ -212,8 +180,8 @@ def default_normals(points, center):
     Raises:
         ValueError: if a contact point coincides with the centre.
     """
-    points = _check_points(points, "points")
-    center = _check_vector(center, "center", 3)
+    points = checks.points(points, "points")
+    center = checks.vector(center, "center", 3)
     inward = center - points
     lengths = np.linalg.norm(inward, axis=1)
     if np.any(lengths <= 1e-12 * max(1.0, np.abs(points).max())):
@@ -249,13 +217,13 @@ def synergy_internal_forces(G, J, S, Ks, Kq, Kz):
     Returns:
         P, shape (3 n_c, n_z), N per unit synergy displacement.
     """
-    G = _check_matrix(G, "G", rows=6)
+    G = checks.matrix(G, "G", rows=6)
     n_forces = G.shape[1]
     if n_forces == 0 or n_forces % 3:
         raise ValueError(f"G must have shape (6, 3 n_c) with n_c >= 1, got {G.shape}")
-    J = _check_matrix(J, "J", rows=n_forces)
+    J = checks.matrix(J, "J", rows=n_forces)
     n_q = J.shape[1]
-    S = _check_matrix(S, "S", rows=n_q)
+    S = checks.matrix(S, "S", rows=n_q)
     n_z = S.shape[1]
     Ks = _check_stiffness(Ks, "Ks", n_forces)
     Kq = _check_stiffness(Kq, "Kq", n_q)
@@ -291,7 +259,7 @@ def internal_force_basis(P, tol=None):
     Returns:
         E, shape (3 n_c, r) with E^T E = I; r may be 0 (P = 0 or empty).
     """
-    P = _check_matrix(P, "P")
+    P = checks.matrix(P, "P")
     tol = _BASIS_RANK_RTOL if tol is None else float(tol)
     if not (math.isfinite(tol) and 0.0 <= tol < 1.0):
         raise ValueError(f"tol must be in [0, 1), got {tol}")
@@ -660,14 +628,14 @@ def force_closure_quality(
         ForceClosureQuality(v_star, y, feasible, iterations).
     """
     _check_cost_parameters(mu, f_min, f_max, k)
-    G = _check_matrix(G, "G", rows=6)
+    G = checks.matrix(G, "G", rows=6)
     n_forces = G.shape[1]
     if n_forces == 0 or n_forces % 3:
         raise ValueError(f"G must have shape (6, 3 n_c) with n_c >= 1, got {G.shape}")
     normals = _check_normals(normals, n_forces // 3)
-    E = _check_matrix(E, "E", rows=n_forces)
+    E = checks.matrix(E, "E", rows=n_forces)
     h = E.shape[1]
-    w = np.zeros(6) if w is None else _check_vector(w, "w", 6)
+    w = np.zeros(6) if w is None else checks.vector(w, "w", 6)
     if not (math.isfinite(tol) and tol > 0.0):
         raise ValueError(f"tol must be > 0, got {tol}")
     if int(max_iter) != max_iter or max_iter < 0:
@@ -683,7 +651,7 @@ def force_closure_quality(
         target = math.sqrt(max(f_min, 1e-3 * f_max) * f_max)
         y = _default_start(model, target) if h else np.zeros(0)
     else:
-        y = _check_vector(y0, "y0", h).copy()
+        y = checks.vector(y0, "y0", h).copy()
     iterations = 0
     if h:
         y, _, iterations = _newton(model, y, tol, int(max_iter))
@@ -726,7 +694,7 @@ def contact_polygon_area(points):
     Returns:
         Area (m^2); 0 for fewer than three or collinear contacts.
     """
-    points = _check_points(points, "points")
+    points = checks.points(points, "points")
     if points.shape[0] < 3:
         return 0.0
     centered = points - points.mean(axis=0)
@@ -753,9 +721,9 @@ def distance_point_to_line(p, a, b):
     Returns:
         Distance |(p - a) x (b - a)| / |b - a| (m).
     """
-    p = _check_vector(p, "p", 3)
-    a = _check_vector(a, "a", 3)
-    b = _check_vector(b, "b", 3)
+    p = checks.vector(p, "p", 3)
+    a = checks.vector(a, "a", 3)
+    b = checks.vector(b, "b", 3)
     direction = b - a
     length = np.linalg.norm(direction)
     if length == 0.0:

@@ -24,6 +24,8 @@ import math
 
 import numpy as np
 
+from drake_synergy import checks
+
 # A point counts as enclosed when its squared distance to the centre
 # exceeds the squared radius by at most this fraction of the point set's
 # squared extent: absorbs rounding, so that duplicates and cospherical
@@ -52,17 +54,6 @@ def skew(v):
         raise ValueError(f"v must have shape (3,), got {v.shape}")
     x, y, z = v
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-
-
-def _as_points(points, name="points"):
-    points = np.asarray(points, dtype=float)
-    if points.ndim != 2 or points.shape[1] != 3 or points.shape[0] < 1:
-        raise ValueError(
-            f"{name} must have shape (n, 3) with n >= 1, got {points.shape}"
-        )
-    if not np.all(np.isfinite(points)):
-        raise ValueError(f"{name} must be finite")
-    return points
 
 
 def _ball_through(support):
@@ -172,7 +163,7 @@ def minimum_enclosing_sphere(points):
         is the largest distance from the centre to a point, so every point
         lies in the closed ball.
     """
-    absolute = _as_points(points).tolist()
+    absolute = checks.points(points).tolist()
     # Work relative to the first point (less cancellation far from the origin).
     ox, oy, oz = absolute[0]
     work = [(x - ox, y - oy, z - oz) for x, y, z in absolute]
@@ -198,7 +189,7 @@ def sphere_motion_matrix(points, center, out=None):
     Returns:
         A of shape (3n, 7).
     """
-    points = _as_points(points)
+    points = checks.points(points)
     center = np.asarray(center, dtype=float)
     if center.shape != (3,):
         raise ValueError(f"center must have shape (3,), got {center.shape}")
@@ -292,30 +283,6 @@ def pinv_solve(A, b, damping=1e-6):
     return damped_pinv(A, damping) @ b
 
 
-def _check_matrix(value, name, rows=None, cols=None):
-    value = np.asarray(value, dtype=float)
-    if (
-        value.ndim != 2
-        or (rows is not None and value.shape[0] != rows)
-        or (cols is not None and value.shape[1] != cols)
-    ):
-        expected = (
-            "?" if rows is None else rows,
-            "?" if cols is None else cols,
-        )
-        raise ValueError(
-            f"{name} must have shape ({expected[0]}, {expected[1]}), got {value.shape}"
-        )
-    return value
-
-
-def _check_vector(value, name, size):
-    value = np.asarray(value, dtype=float)
-    if value.shape != (size,):
-        raise ValueError(f"{name} must have shape ({size},), got {value.shape}")
-    return value
-
-
 def sphere_twist(A_h, J_h, S_h, zdot, damping=1e-6):
     """Returns the human sphere's motion [o_dot_h; omega_h; rdot_rel_h].
 
@@ -332,10 +299,10 @@ def sphere_twist(A_h, J_h, S_h, zdot, damping=1e-6):
     Returns:
         Twist of shape (7,).
     """
-    A_h = _check_matrix(A_h, "A_h", cols=7)
-    J_h = _check_matrix(J_h, "J_h", rows=A_h.shape[0])
-    S_h = _check_matrix(S_h, "S_h", rows=J_h.shape[1])
-    zdot = _check_vector(zdot, "zdot", S_h.shape[1])
+    A_h = checks.matrix(A_h, "A_h", cols=7)
+    J_h = checks.matrix(J_h, "J_h", rows=A_h.shape[0])
+    S_h = checks.matrix(S_h, "S_h", rows=J_h.shape[1])
+    zdot = checks.vector(zdot, "zdot", S_h.shape[1])
     return pinv_solve(A_h, J_h @ (S_h @ zdot), damping)
 
 
@@ -388,8 +355,8 @@ def robot_joint_velocities(J_r, A_r, K_c, twist_h, damping=1e-6):
     Returns:
         qdot_r of shape (n_qr,).
     """
-    A_r = _check_matrix(A_r, "A_r", cols=7)
-    J_r = _check_matrix(J_r, "J_r", rows=A_r.shape[0])
-    K_c = _check_matrix(K_c, "K_c", rows=7, cols=7)
-    twist_h = _check_vector(twist_h, "twist_h", 7)
+    A_r = checks.matrix(A_r, "A_r", cols=7)
+    J_r = checks.matrix(J_r, "J_r", rows=A_r.shape[0])
+    K_c = checks.matrix(K_c, "K_c", rows=7, cols=7)
+    twist_h = checks.vector(twist_h, "twist_h", 7)
     return pinv_solve(J_r, A_r @ (K_c @ twist_h), damping)

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import html
 import json
+import os
 import re
 import shutil
+import signal
 import subprocess
 from pathlib import Path
 
@@ -29,32 +31,53 @@ window.addEventListener("error", e => window.__errors.push(String(e.message)));
 window.addEventListener(
   "unhandledrejection", e => window.__errors.push(String(e.reason)));
 </script>"""
+# After the page settled: the animation's duration, the page errors, and the
+# viewer's rendering of its first frame (meshcat's own capture_image).
 _PROBE_TAIL = """<script>
 setTimeout(() => {
-  document.title = "PROBE" + JSON.stringify({
-    duration: viewer.animator.duration, errors: window.__errors});
+  const probe = {duration: viewer.animator.duration, errors: window.__errors};
+  try { probe.image = viewer.capture_image(640, 480); }
+  catch (e) { probe.errors.push("capture_image: " + e); }
+  const out = document.createElement("pre");
+  out.id = "probe";
+  out.textContent = JSON.stringify(probe);
+  document.body.appendChild(out);
 }, 2500);
 </script>"""
 
 
-def _run(args, tmp_path: Path, timeout=60, attempts=2):
-    """Runs headless Chromium; a rare hang at exit is retried once."""
+def _run(args, tmp_path: Path, timeout=30, attempts=4):
+    """Runs headless Chromium in its own process group, output to files (a
+    hung renderer cannot block pipes); a run that hangs is killed with its
+    whole group and retried."""
     for attempt in range(attempts):
-        profile = tmp_path / f"profile{len(list(tmp_path.glob('profile*')))}"
-        try:
-            return subprocess.run(
-                [CHROMIUM, *FLAGS, f"--user-data-dir={profile}", *args],
-                capture_output=True,
-                text=True,
-                timeout=timeout,
+        run_dir = tmp_path / f"chromium{len(list(tmp_path.glob('chromium*')))}"
+        run_dir.mkdir()
+        out, err = run_dir / "stdout", run_dir / "stderr"
+        with open(out, "w") as stdout, open(err, "w") as stderr:
+            process = subprocess.Popen(
+                [CHROMIUM, *FLAGS, f"--user-data-dir={run_dir / 'profile'}", *args],
+                stdout=stdout,
+                stderr=stderr,
+                start_new_session=True,
             )
-        except subprocess.TimeoutExpired:
-            if attempt == attempts - 1:
-                raise
+            try:
+                process.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                os.killpg(process.pid, signal.SIGKILL)
+                process.wait()
+                if attempt == attempts - 1:
+                    raise
+                continue
+        return subprocess.CompletedProcess(
+            process.args, process.returncode, out.read_text(), err.read_text()
+        )
 
 
 def probe(page: Path, tmp_path: Path) -> dict:
-    """Loads the page offline; returns {"duration": s, "errors": [...]}."""
+    """Loads the page offline; returns {"duration": s, "errors": [...],
+    "image": PNG data URL of the viewer's first rendered frame}. (Chromium's
+    --dump-dom; its --screenshot hangs now and then under SwiftShader.)"""
     text = page.read_text()
     text = text.replace("<head>", "<head>" + _PROBE_HEAD, 1)
     text = text.replace("</body>", _PROBE_TAIL + "</body>", 1)
@@ -63,16 +86,19 @@ def probe(page: Path, tmp_path: Path) -> dict:
     result = _run(
         ["--virtual-time-budget=6000", "--dump-dom", probed.as_uri()], tmp_path
     )
-    match = re.search(r"<title>PROBE(.*?)</title>", result.stdout, re.DOTALL)
+    match = re.search(r'<pre id="probe">(.*?)</pre>', result.stdout, re.DOTALL)
     if match is None:
         raise AssertionError(f"page did not finish loading:\n{result.stderr[-2000:]}")
     return json.loads(html.unescape(match.group(1)))
 
 
-def screenshot(page: Path, png: Path, tmp_path: Path) -> Path:
-    result = _run(
-        ["--virtual-time-budget=4000", f"--screenshot={png}", page.as_uri()], tmp_path
-    )
-    if not png.exists():
-        raise AssertionError(f"no screenshot:\n{result.stderr[-2000:]}")
-    return png
+def image(info: dict):
+    """The probe's rendered frame as an RGB array (H, W, 3)."""
+    import base64
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    data = base64.b64decode(info["image"].split(",", 1)[1])
+    return np.asarray(Image.open(io.BytesIO(data)).convert("RGB"))

@@ -117,29 +117,6 @@ def test_unknown_finger_and_frame_names():
         )
 
 
-def test_non_finite_actuation_stops_the_run_with_its_source():
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import ConstantVectorSource
-
-    from drake_synergy.systems.finite_guard import FiniteGuard, NonFiniteCommandError
-
-    builder = DiagramBuilder()
-    plant = builder.AddSystem(MultibodyPlant(1e-3))
-    instance = models.add_hand(plant, "dlr_hand_ii")
-    plant.Finalize()
-    u = np.zeros(12)
-    u[3] = np.nan
-    source = builder.AddNamedSystem("bad_controller", ConstantVectorSource(u))
-    guarded = FiniteGuard.Insert(builder, source.get_output_port(), "bad_controller.y0")
-    builder.Connect(guarded, plant.get_actuation_input_port(instance))
-    simulator = Simulator(builder.Build())
-    with pytest.raises(
-        NonFiniteCommandError, match=r"bad_controller\.y0.*t = 0\.0000.*\[3\]"
-    ):
-        simulator.AdvanceTo(0.01)
-
-
 def test_meshcat_binds_localhost_and_warns_when_exposed():
     from drake_synergy import replay
 

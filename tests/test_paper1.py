@@ -133,12 +133,8 @@ def test_replay_opens_in_chromium(grasp_run, tmp_path):
     replay.set_camera_for_scene(empty, result.built, result.scenario)
     empty_page = tmp_path / "empty.html"
     replay.export_html(empty, empty_page)
-    from PIL import Image
-
-    a = np.asarray(Image.open(browser.screenshot(page, tmp_path / "a.png", tmp_path)))
-    b = np.asarray(
-        Image.open(browser.screenshot(empty_page, tmp_path / "b.png", tmp_path))
-    )
+    a = browser.image(info)
+    b = browser.image(browser.probe(empty_page, tmp_path))
     changed = np.any(
         np.abs(a[..., :3].astype(int) - b[..., :3].astype(int)) > 16, axis=2
     )
