@@ -5,7 +5,7 @@ Subcommands:
   run       simulate a scenario; write its replay, plots and metrics
   models    print the shipped hand models and write an HTML replay of them
   synergies regenerate the shipped synergy data (bit-for-bit)
-  table2    reproduce seed 001's Table II on the S5FH
+  table2    reproduce Ficuciello et al.'s Table II on the S5FH
   bench     benchmarks: per-step costs, overhead, real-time factor
   trials    randomized trials of a scenario (local processes or Dask)
 """
@@ -37,7 +37,7 @@ _COMMANDS = {
     "run": (run_app, "simulate a scenario (default: the grasp-then-manipulate run)"),
     "models": (models_app, "print the hand models; --html writes a replay"),
     "synergies": (synergies_app, "regenerate the shipped synergy data"),
-    "table2": (table2_app, "the S5FH grasps of seed 001's Table II"),
+    "table2": (table2_app, "the S5FH grasps of Ficuciello et al.'s Table II"),
     "bench": (bench_app, "benchmarks (per-step cost, overhead, real-time factor)"),
     "trials": (trials_app, "randomized trials of a scenario"),
 }

@@ -4,7 +4,7 @@
 # centroid_quality). Fields: drake_synergy.s5fh_experiment.S5fhGraspScenario;
 # keys starting with "_" are shared settings, not scenarios.
 #
-# Common to every grasp (the seed uses the same thresholds for every grasp;
+# Common to every grasp (the paper uses the same thresholds for every grasp;
 # here every gain is shared):
 # * the hand starts open (m = 0, §IV-A), palm facing down; a set-point ramp
 #   of 3 rad/s per motor takes the servos to the CLIK's references, which

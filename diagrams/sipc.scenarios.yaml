@@ -1,4 +1,4 @@
-# Seed 000 §V: synergies of the paradigmatic hand → virtual sphere → the
+# Salvietti et al. §V: synergies of the paradigmatic hand → virtual sphere → the
 # DLR Hand II grasping and manipulating a 35 mm ball. The palm faces down
 # (fingers horizontal), so a ball that is not held falls away from the hand.
 # Fields: drake_synergy.scenarios.Scenario.

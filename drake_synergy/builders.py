@@ -1,4 +1,4 @@
-"""make_diagram(scenario, meshcat): the seed 000 pipeline as one Diagram.
+"""make_diagram(scenario, meshcat): the Salvietti et al. pipeline as one Diagram.
 
 Synergy source → virtual-sphere mapper → (s-IPC references → s-IPC, or
 eq. (5) joint references → joint impedance) → robot hand in a SAP plant with

@@ -185,7 +185,7 @@ def paradigmatic_urdf() -> str:
     )
 
 
-# --- SCHUNK S5FH (seed 001, Table I, base transforms and S_m of eq. (1)) ----
+# --- SCHUNK S5FH (Ficuciello et al., Table I, base transforms and S_m of eq. (1)) ----
 
 # Rows: thumb_opposition ... little_dip; columns: motors m1..m9.
 S5FH_S_M = np.zeros((20, 9))
@@ -293,7 +293,7 @@ def _s5fh_homogeneous(rows) -> np.ndarray:
 
 
 def s5fh_base_transforms() -> dict[str, np.ndarray]:
-    """T_t, T_i, T_m, T_r = T_l of seed 001 §II-B (palm base frame, m)."""
+    """T_t, T_i, T_m, T_r = T_l of Ficuciello et al. §II-B (palm base frame, m)."""
     c, s = np.cos(15 * DEG), np.sin(15 * DEG)
     T_t = _s5fh_homogeneous(
         [[1, 0, 0, 16.90], [0, s, c, 45.96 * c], [0, -c, s, 20.26 + 45.96 * s]]
@@ -310,7 +310,8 @@ def s5fh_base_transforms() -> dict[str, np.ndarray]:
 
 
 def s5fh_dh_table() -> dict[str, list[tuple[str, float, float, float, float]]]:
-    """Table I of seed 001: per finger (joint, a [m], alpha, d [m], theta offset)."""
+    """Table I of Ficuciello et al.: per finger (joint, a [m], alpha, d [m],
+    theta offset)."""
     return {
         "thumb": [
             ("thumb_opposition", 0.0, 90 * DEG, 0.0, 0.0),

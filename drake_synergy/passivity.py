@@ -1,5 +1,5 @@
 """Passivity check of the s-IPC: with constant references the closed-loop
-energy E = ½ vᵀM v + V_d(q) of the hand must never grow (seed 000 §III)."""
+energy E = ½ vᵀM v + V_d(q) of the hand must never grow (Salvietti et al. §III)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The seed 000 figures from a run's logs (PNG, matplotlib's Agg backend)."""
+"""The Salvietti et al. figures from a run's logs (PNG, matplotlib's Agg backend)."""
 
 from __future__ import annotations
 
@@ -87,7 +87,8 @@ def write_plots(folder: Path, scenario, built, logs: dict) -> list[Path]:
 
 
 def write_sigma_plots(folder: Path, runs: dict) -> list[Path]:
-    """sigma_<grasp>.png: σ(t) of each grasp under both laws (seed 001 Fig. 7)."""
+    """sigma_<grasp>.png: σ(t) of each grasp under both laws (Ficuciello et
+    al., Fig. 7)."""
     written = []
     for grasp in sorted({name for name, _ in runs}):
         plt, figure, axes = _figure(1)

@@ -11,7 +11,7 @@ of V (SynGrasp conventions, see ``drake_synergy.grasp``).
 
 Conventions:
 
-* Motors are in the seed's column order of S_m (m1 thumb opposition, m2
+* Motors are in the paper's column order of S_m (m1 thumb opposition, m2
   thumb flexion, m3 index proximal, m4 index distal, m5 middle proximal,
   m6 middle distal, m7 ring, m8 little, m9 spread), joints in its row order.
 * Each motor k drives one actuated leader joint l_k; the model's other
@@ -167,7 +167,7 @@ def torque_constants(
     made to coincide with the effort limit of the model's leader joint,
     i.e. k_t,k c_max,k = S_m[l_k, k] effort_k, so that
     k_t,k = effort_k S_m[l_k, k] / c_max,k. The currents then carry the
-    real hand's scale (the seed's thresholds are fractions of them) while
+    real hand's scale (the paper's thresholds are fractions of them) while
     the torques stay within the model's actuator limits.
 
     Args:
@@ -305,7 +305,7 @@ def quality_correction(J_hms, grad_sigma_V, alpha_q) -> np.ndarray:
 
     dx = J_hms ∇_sigma V (eq. (7) without the positive factor dt, which the
     normalisation removes) and dx_q = -beta dx / |dx| with beta = |alpha_q|.
-    The seed writes dx_q = alpha_q dx / |dx| with alpha_q < 0, i.e. a step
+    The paper writes dx_q = alpha_q dx / |dx| with alpha_q < 0, i.e. a step
     of length |alpha_q| against the fingertip image of the gradient of V;
     here the sign is fixed, so that either sign of alpha_q gives this
     descent direction (J_hms^T dx_q = -beta J_hms^T J_hms ∇V / |dx| makes

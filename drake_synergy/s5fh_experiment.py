@@ -234,7 +234,7 @@ def validate(scenario: S5fhGraspScenario) -> None:
         if not getattr(gains, field) > 0:
             fail(f"clik.{field}", "> 0", getattr(gains, field))
     if not gains.alpha_q <= 0:
-        fail("clik.alpha_q", "<= 0 (the seed's sign: descent of V)", gains.alpha_q)
+        fail("clik.alpha_q", "<= 0 (the paper's sign: descent of V)", gains.alpha_q)
     if not gains.threshold_fraction <= 1:
         fail(
             "clik.threshold_fraction",

@@ -248,7 +248,7 @@ def solve_motor_grasp(
     Its stationarity condition J_hmᵀ (x* - x) = 0 on the free motors (away
     from the bounds, up to the REGULARISATION term) is the equilibrium of
     the CLIK iteration
-    ṁ = J_hm⁺ K (x* - x) with which the seed maps human fingertips; the
+    ṁ = J_hm⁺ K (x* - x) with which the paper maps human fingertips; the
     solver adds the motor range.
 
     Args:

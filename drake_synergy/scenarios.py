@@ -1,4 +1,4 @@
-"""Scenarios of the object-based mapping + s-IPC experiments (seed 000 §V).
+"""Scenarios of the object-based mapping + s-IPC experiments (Salvietti et al. §V).
 
 A scenario is a dataclass loaded with ``yaml_load_typed`` from
 ``diagrams/*.scenarios.yaml``, where several named scenarios share one file
@@ -22,7 +22,7 @@ from drake_synergy.sipc import SipcParams
 
 @dataclasses.dataclass
 class Sipc:
-    """The s-IPC (seed 000 §III) driven by the virtual sphere (§IV)."""
+    """The s-IPC (Salvietti et al. §III) driven by the virtual sphere (§IV)."""
 
     # Stiffnesses, damping ratio and damping refresh period of the s-IPC.
     params: SipcParams = dataclasses.field(default_factory=SipcParams)
@@ -164,7 +164,7 @@ class Scenario:
     visualization: Visualization = dataclasses.field(default_factory=Visualization)
 
 
-# The S5FH grasps of seed 001 have their own schema (s5fh_experiment).
+# The S5FH grasps of Ficuciello et al. have their own schema (s5fh_experiment).
 _OTHER_SCHEMAS = ("s5fh.scenarios.yaml",)
 
 

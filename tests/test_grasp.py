@@ -494,7 +494,7 @@ def test_quality_with_synergy_basis():
 
 
 def test_quality_with_rank_deficient_basis():
-    # A synergy-mapped basis E S (the seed's E_s) may have dependent columns:
+    # A synergy-mapped basis E S (the paper's E_s) may have dependent columns:
     # the minimum is that of its range.
     G, E, normals, w = _five_contact_problem()
     mapped = E[:, :4] @ np.random.default_rng(14).normal(size=(4, 6))

@@ -102,7 +102,7 @@ def test_hand_specs():
     assert len(human.joint_names) == 20 and not human.mimics
 
 
-# Seed 001, Table I: (a [mm], alpha [deg], d [mm], theta offset [deg]) per
+# Ficuciello et al., Table I: (a [mm], alpha [deg], d [mm], theta offset [deg]) per
 # link, and the base transforms T_t, T_i, T_m, T_r = T_l, typed from the paper.
 S5FH_TABLE_I = {
     "thumb": [(0, 90, 0, 0), (48.50, 0, 0, 0), (30, 0, 0, 0), (20, 0, 0, 0)],
@@ -123,7 +123,7 @@ S5FH_TABLE_I = {
         (15, 0, 0, 0),
     ],
 }
-# Joint indices (seed's row order of S_m) moving each link of Table I.
+# Joint indices (paper's row order of S_m) moving each link of Table I.
 S5FH_CHAIN_JOINTS = {
     "thumb": [0, 1, 2, 3],
     "index": [4, 5, 6, 7],
@@ -144,7 +144,7 @@ S5FH_BASES_MM = {
     "ring": [[1, 0, 0, -18.40], [0, 0, -1, 44.394], [0, 1, 0, 0], [0, 0, 0, 1]],
 }
 S5FH_BASES_MM["little"] = S5FH_BASES_MM["ring"]
-# Seed 001, eq. (1): the nonzero entries of S_m (row, motor column, value).
+# Ficuciello et al., eq. (1): the nonzero entries of S_m (row, motor column, value).
 S5FH_S_M_ENTRIES = [
     (0, 0, 0.5), (1, 1, 0.29), (2, 1, 0.29), (3, 1, 0.42), (4, 8, 0.25),
     (5, 2, 1.0), (6, 3, 0.49), (7, 3, 0.51), (8, 4, 1.0), (9, 5, 0.49),

@@ -1,4 +1,4 @@
-"""Seed 000 end to end: the named scenarios, their metrics, plots and the
+"""Salvietti et al. end to end: the named scenarios, their metrics, plots and the
 HTML replay (opened in headless Chromium)."""
 
 import json

@@ -1,4 +1,4 @@
-"""S5FH low level and synergy CLIK (seed 001 §II, §IV): the math against hand
+"""S5FH low level and synergy CLIK (Ficuciello et al. §II, §IV): the math against hand
 computations, the plant, brute force and finite differences; the systems in
 closed loop with the SAP plant of the hand (free space and a cylinder grasp)."""
 

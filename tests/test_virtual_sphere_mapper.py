@@ -1,4 +1,4 @@
-"""VirtualSphereMapper (seed 000 eqs. (1)-(5)) on the paradigmatic hand,
+"""VirtualSphereMapper (Salvietti et al. eqs. (1)-(5)) on the paradigmatic hand,
 against the plant's kinematics, finite differences and eq. (5)."""
 
 from pathlib import Path

@@ -1,4 +1,4 @@
-"""The joint-space baseline of seed 000: eq. (5) joint velocities integrated
+"""The joint-space baseline of Salvietti et al.: eq. (5) joint velocities integrated
 into joint references, tracked by a joint impedance controller."""
 
 from __future__ import annotations

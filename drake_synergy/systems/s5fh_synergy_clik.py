@@ -49,7 +49,7 @@ class S5fhSynergyClik(LeafSystem):
     Conditional integration against wind-up: when every motor is frozen or
     its new reference lies outside the motor range, sigma is held (the
     update would move no reference); sigma then settles at a steady value
-    set by the thresholds, as in the seed's Fig. 7.
+    set by the thresholds, as in the paper's Fig. 7.
 
     The force-closure gradient ∇_sigma V* (s5fh_control.synergy_quality:
     the employed fingertips of the posture S_m (S_s sigma + m̄) as contacts,
@@ -85,7 +85,7 @@ class S5fhSynergyClik(LeafSystem):
         k: CLIK gain (K = k I), 0 < k < 1 / (T delta^2).
         alpha_c: Length of the centroid correction, >= 0 (m).
         alpha_q: Length of the quality correction (m); sign ignored (the
-            seed's alpha_q < 0); 0 disables the quality term.
+            paper's alpha_q < 0); 0 disables the quality term.
         period: CLIK sample time T, > 0 (s).
         quality_period: Refresh period of ∇V, a multiple of T with at least
             2 n_s + 1 ticks (s); default 20 T (rounded up to that minimum).

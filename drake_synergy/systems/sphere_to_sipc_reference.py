@@ -1,4 +1,4 @@
-"""The virtual sphere's motion as the s-IPC's references (seed 000 §IV)."""
+"""The virtual sphere's motion as the s-IPC's references (Salvietti et al. §IV)."""
 
 from __future__ import annotations
 
@@ -57,13 +57,13 @@ class SphereToSipcReference(LeafSystem):
     Eq. (11) reads literally l_i,des = α ṙ l_off; read as a rate law it keeps
     l = l_off while the paradigmatic hand does not move, and shortens every
     connection spring in proportion as the sphere shrinks (closing synergy),
-    which is what raises the grasp forces in the seed's Fig. 6. R_WH is the
+    which is what raises the grasp forces in the paper's Fig. 6. R_WH is the
     robot palm orientation in world times ``R_robot_human``.
 
     Args:
         hand: the robot HandSpec (the s-IPC hand).
         X_WP: the robot palm pose in world (as welded in the plant).
-        alpha: α of eq. (11) (0.2 in the seed), >= 0.
+        alpha: α of eq. (11) (0.2 in the paper), >= 0.
         preload: subtracted from every initial rest length (m), >= 0; with
             0 the springs start relaxed.
         period: integration period (s), > 0.

@@ -1,5 +1,5 @@
 """Object-based mapping: the paradigmatic hand's synergy motion as the motion
-of a virtual sphere through its fingertips (seed 000 §II, eqs. (1)-(5))."""
+of a virtual sphere through its fingertips (Salvietti et al. §II, eqs. (1)-(5))."""
 
 from __future__ import annotations
 
