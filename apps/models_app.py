@@ -85,9 +85,7 @@ def record_models_replay(html_path: str, duration: float = 3.0, fps: int = 30) -
         diagram.ForcedPublish(context)
     visualizer.StopRecording()
     visualizer.PublishRecording()
-    corners = [
-        X.translation() + d for X in _LAYOUT.values() for d in ((0, -0.05, -0.05),)
-    ]
+    corners = [X.translation() + (0, -0.05, -0.05) for X in _LAYOUT.values()]
     replay.set_camera_to_fit(
         meshcat, np.vstack(tips + corners), direction=(0.0, -0.4, 1.0)
     )

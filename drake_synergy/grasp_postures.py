@@ -29,6 +29,7 @@ from pydrake.systems.framework import Context
 from scipy.optimize import least_squares
 
 from drake_synergy import kinematics, models
+from drake_synergy.hand_definitions import TIP_RADII
 from drake_synergy.replay import write_atomically
 from drake_synergy.synergies import PARADIGMATIC_JOINT_NAMES, SynergyBasis, pca
 
@@ -45,7 +46,7 @@ GRASP_TYPES = (
 # plate's normal is across the palm.
 SHAPES = ("sphere", "cylinder_across", "cylinder_normal", "plate")
 # Radius of the paradigmatic hand's fingertip spheres and phalanx capsules.
-TIP_RADIUS = 0.008
+TIP_RADIUS = TIP_RADII["paradigmatic_hand"]
 # A cylinder along the palm normal is a disc (a lid) of this thickness (m),
 # touched on its rim at mid-height.
 DISC_THICKNESS = 0.024

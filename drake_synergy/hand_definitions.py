@@ -26,6 +26,9 @@ from drake_synergy.urdf_writer import (
 
 MM = 1e-3
 DEG = np.pi / 180.0
+# Radius of each hand's fingertip spheres (m), centred on the <finger>_tip
+# frames; the models' READMEs give their provenance.
+TIP_RADII = {"paradigmatic_hand": 0.008, "dlr_hand_ii": 0.012, "schunk_s5fh": 0.009}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -171,7 +174,15 @@ def paradigmatic_urdf() -> str:
             for k in range(4)
         )
         X_PB = translation(*(np.array(base_mm[finger]) * MM)) @ rot_z(90 * DEG)
-        fingers.append(DhFinger(finger, X_PB, rows, radius=0.008, tip_radius=0.008))
+        fingers.append(
+            DhFinger(
+                finger,
+                X_PB,
+                rows,
+                radius=0.008,
+                tip_radius=TIP_RADII["paradigmatic_hand"],
+            )
+        )
     palm = LinkDef(
         name="palm", mass=0.3, box=((-0.005, 0.035, 0.0), (0.075, 0.09, 0.02))
     )
@@ -399,7 +410,7 @@ def s5fh_urdf() -> str:
                 bases[finger],
                 tuple(rows),
                 radius=0.008,
-                tip_radius=0.009,
+                tip_radius=TIP_RADII["schunk_s5fh"],
                 shares_first_joint=(finger == "little"),
             )
         )
@@ -418,7 +429,7 @@ def s5fh_urdf() -> str:
 
 DLR_FINGERS = ("thumb", "index", "middle", "ring")
 DLR_PROXIMAL, DLR_MEDIAL, DLR_DISTAL = 0.075, 0.040, 0.040
-DLR_TIP_RADIUS = 0.012
+DLR_TIP_RADIUS = TIP_RADII["dlr_hand_ii"]
 # Finger base frames in the palm frame: z along the stretched finger, y the
 # flexion side (towards the grasped object), x the flexion axis.
 DLR_FINGER_SPACING = 0.042

@@ -49,7 +49,9 @@ from pydrake.systems.primitives import VectorLogSink
 
 from drake_synergy import grasp, models, replay, s5fh_control, s5fh_synergies
 from drake_synergy.grasp_postures import GRASP_TYPES
+from drake_synergy.hand_definitions import TIP_RADII
 from drake_synergy.object_definitions import object_def
+from drake_synergy.scenarios import top_level_keys
 from drake_synergy.systems.monitors import FingerContactForces, finger_of_body
 from drake_synergy.systems.object_support import ObjectSupport
 from drake_synergy.systems.reference_ramp import ReferenceRamp
@@ -70,7 +72,7 @@ _TOUCH_FORCE = 0.05
 START_CLEARANCE = 0.005
 # Radius of the S5FH's fingertip spheres (m, urdf/schunk_s5fh), centred at
 # the <finger>_tip frames.
-TIP_RADIUS = 0.009
+TIP_RADIUS = TIP_RADII["schunk_s5fh"]
 # Point pairs of one hand body closer than this (m) are one contact.
 CONTACT_MERGE_DISTANCE = 0.005
 # Weight of the thumb's depth in stand_position, relative to the fingers'.
@@ -173,9 +175,7 @@ def _scenario_file():
 def scenario_names() -> list[str]:
     """The named grasps of diagrams/s5fh.scenarios.yaml, in file order (keys
     starting with "_" hold shared settings, not scenarios)."""
-    from drake_synergy.scenarios import _top_level_keys
-
-    return [n for n in _top_level_keys(_scenario_file()) if not n.startswith("_")]
+    return [n for n in top_level_keys(_scenario_file()) if not n.startswith("_")]
 
 
 def load_grasp_scenario(name: str, law: str | None = None) -> S5fhGraspScenario:

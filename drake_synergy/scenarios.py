@@ -174,7 +174,7 @@ def scenario_files() -> list[Path]:
     return sorted(p for p in paths if p.name not in _OTHER_SCHEMAS)
 
 
-def _top_level_keys(path: Path) -> list[str]:
+def top_level_keys(path: Path) -> list[str]:
     """The named scenarios of a file (its top-level keys)."""
     keys = []
     for line in path.read_text().splitlines():
@@ -185,12 +185,12 @@ def _top_level_keys(path: Path) -> list[str]:
 
 def scenario_names() -> list[str]:
     """Every named scenario in the shipped files, in file order."""
-    return [name for path in scenario_files() for name in _top_level_keys(path)]
+    return [name for path in scenario_files() for name in top_level_keys(path)]
 
 
 def _file_of(name: str) -> Path:
     for path in scenario_files():
-        if name in _top_level_keys(path):
+        if name in top_level_keys(path):
             return path
     raise ValueError(
         f"unknown scenario {name!r}; the scenarios are: {', '.join(scenario_names())}"

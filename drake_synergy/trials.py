@@ -14,6 +14,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from drake_synergy import kinematics, models, runs, scenarios
+from drake_synergy.hand_definitions import TIP_RADII
 from drake_synergy.passivity import check_passivity
 from drake_synergy.scenarios import Sipc
 
@@ -69,12 +70,13 @@ def opening_posture(spec, q_start, center_P, radius, gap=START_GAP) -> np.ndarra
     joints = [plant.GetJointByName(n, instance) for n in spec.independent_joint_names]
     lower = np.array([j.position_lower_limits()[0] for j in joints])
     upper = np.array([j.position_upper_limits()[0] for j in joints])
-    tip_radius = 0.012
 
     def residual(q):
         kinematics.set_hand_positions(plant, context, spec, instance, q)
         p = tips.positions(context)
-        distance = np.linalg.norm(p - center_P, axis=1) - (radius + tip_radius + gap)
+        distance = np.linalg.norm(p - center_P, axis=1) - (
+            radius + TIP_RADII[spec.name] + gap
+        )
         return np.concatenate(
             [distance, 3 * (p.mean(axis=0) - center_P), 0.01 * (q - q_start)]
         )

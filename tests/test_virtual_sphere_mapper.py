@@ -126,7 +126,7 @@ def test_twist_is_the_best_sphere_motion_of_the_fingertips(basis_name):
             assert np.linalg.norm(A_h @ out["sphere_twist"]) > 0.2 * np.linalg.norm(fd)
 
 
-def _robot_context(dut, spec, q_ind):
+def _robot_context(spec, q_ind):
     plant = MultibodyPlant(0.0)
     instance = models.add_hand(plant, spec.name)
     plant.Finalize()
@@ -143,7 +143,7 @@ def test_eq5_robot_tips_follow_the_scaled_sphere_motion(robot_name):
     context = dut.CreateDefaultContext()
     n_ind = len(spec.independent_joint_names)
     q_ind = np.full(n_ind, 0.3)
-    plant, instance, plant_context = _robot_context(dut, spec, q_ind)
+    plant, instance, plant_context = _robot_context(spec, q_ind)
     state = plant.GetPositionsAndVelocities(plant_context, instance)
     dut.GetInputPort("robot_state").FixValue(context, state)
     dut.GetInputPort("z").FixValue(context, [0.2, -0.1])

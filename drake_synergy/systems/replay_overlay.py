@@ -55,11 +55,6 @@ class ReplayOverlay(LeafSystem):
         super().__init__()
         self._meshcat = meshcat
         self._X_WH = X_WH
-        self._plant = MultibodyPlant(0.0)
-        instance = models.add_hand(self._plant, hand.name, X_WP)
-        self._plant.Finalize()
-        self._plant_context = self._plant.CreateDefaultContext()
-        self._tips = kinematics.FingertipKinematics(self._plant, hand, instance)
         self._n = hand.num_fingers
         self._sphere = self.DeclareVectorInputPort("sphere", 4)
         self._sipc = sipc
@@ -68,6 +63,11 @@ class ReplayOverlay(LeafSystem):
         meshcat.SetObject(f"{_ROOT}/sphere", Sphere(1.0), Rgba(0.3, 0.6, 1.0, 0.25))
         if not sipc:
             return
+        self._plant = MultibodyPlant(0.0)
+        instance = models.add_hand(self._plant, hand.name, X_WP)
+        self._plant.Finalize()
+        self._plant_context = self._plant.CreateDefaultContext()
+        self._tips = kinematics.FingertipKinematics(self._plant, hand, instance)
         pose = AbstractValue.Make(RigidTransform())
         self._X_WO = self.DeclareAbstractInputPort("X_WO", pose)
         self._X_WO_desired = self.DeclareAbstractInputPort("X_WO_desired", pose)
