@@ -9,6 +9,8 @@ import json
 from drake_synergy import runs, scenarios
 
 DEFAULT_SCENARIO = "sipc_ball_manipulation"
+# Longest interactive session without --duration (s of simulated time).
+INTERACTIVE_DURATION = 3600.0
 
 
 def add_list_arguments(parser: argparse.ArgumentParser) -> None:
@@ -44,6 +46,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="interface the replay's Meshcat binds to (default localhost)",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--interactive",
+        action="store_true",
+        help="drive the synergies from Meshcat sliders, at real time, until the "
+        f"Meshcat button 'Stop simulation' (or --duration, default "
+        f"{INTERACTIVE_DURATION:g} s)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -52,7 +61,17 @@ def run(args: argparse.Namespace) -> int:
         scenarios.apply_override(scenario, assignment)
     if args.duration is not None:
         scenario.duration = args.duration
+    elif args.interactive:
+        scenario.duration = INTERACTIVE_DURATION
     scenarios.validate(scenario)
+
+    def announce(meshcat):
+        print(
+            f"Meshcat: {meshcat.web_url()} — drag the Synergy sliders; press "
+            "'Stop simulation' to end",
+            flush=True,
+        )
+
     result = runs.run_scenario(
         scenario,
         name=args.name,
@@ -61,6 +80,8 @@ def run(args: argparse.Namespace) -> int:
         metrics=args.metrics,
         progress=not args.quiet,
         host=args.host,
+        interactive=args.interactive,
+        on_meshcat=announce if args.interactive else None,
     )
     print(json.dumps(result.metrics, indent=2))
     for label, path in (("replay", args.html), ("plots", args.plots)):

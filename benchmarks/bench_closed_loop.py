@@ -1,7 +1,8 @@
 """Closed-loop overhead of the controllers over the physics.
 
 For a scenario: the wall time of the full closed loop (synergy source,
-mapper, references, controller, support, loggers; no visualization) divided
+mapper, references, controller, support, recorder, and the actuation log
+the replay needs; no visualization) divided
 by the wall time of the same plant and contact replaying the actuation the
 closed loop applied, through a C++ TrajectorySource (zero-order hold at the
 plant step) — measured in the same process, alternating, several repeats,
@@ -27,13 +28,13 @@ from drake_synergy.systems.object_support import ObjectSupport
 
 
 def _closed_loop(scenario):
-    built = make_diagram(scenario)
+    built = make_diagram(scenario, record_actuation=True)
     simulator = Simulator(built.diagram)
     simulator.Initialize()
     start = time.perf_counter()
     simulator.AdvanceTo(scenario.duration)
     wall = time.perf_counter() - start
-    log = built.loggers["actuation"].FindLog(simulator.get_context())
+    log = built.actuation_log.FindLog(simulator.get_context())
     return wall, log.sample_times().copy(), log.data().copy()
 
 

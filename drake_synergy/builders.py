@@ -12,16 +12,16 @@ import dataclasses
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import (
-    Role,
-)
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import Role
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.multibody.plant import AddMultibodyPlant, ContactResults, MultibodyPlant
+from pydrake.systems.framework import DiagramBuilder, PortDataType
 from pydrake.systems.primitives import VectorLogSink, ZeroOrderHold
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from drake_synergy import kinematics, models, replay, synergies
+from drake_synergy.profiles import make_evaluator
 from drake_synergy.scenarios import Scenario, Sipc, validate
 from drake_synergy.systems.actuation_cut import ActuationCut
 from drake_synergy.systems.joint_impedance import (
@@ -29,11 +29,13 @@ from drake_synergy.systems.joint_impedance import (
     JointReferenceIntegrator,
 )
 from drake_synergy.systems.joint_noise import JointSensorNoise
-from drake_synergy.systems.monitors import FingerContactForces, PoseToVector
+from drake_synergy.systems.monitors import FingerForces, PoseToVector
 from drake_synergy.systems.object_support import ObjectSupport
+from drake_synergy.systems.recorder import SignalRecorder
 from drake_synergy.systems.replay_overlay import ReplayOverlay
 from drake_synergy.systems.sipc_controller import SipcController
 from drake_synergy.systems.sphere_to_sipc_reference import SphereToSipcReference
+from drake_synergy.systems.synergy_sliders import SynergySliders
 from drake_synergy.systems.synergy_source import SynergySource
 from drake_synergy.systems.virtual_sphere_mapper import VirtualSphereMapper
 
@@ -49,7 +51,7 @@ R_ROBOT_HUMAN = {
 
 @dataclasses.dataclass
 class BuiltDiagram:
-    """What make_diagram returns: the diagram, its parts, and its loggers."""
+    """What make_diagram returns: the diagram, its parts, and its logs."""
 
     diagram: object
     plant: MultibodyPlant
@@ -58,12 +60,19 @@ class BuiltDiagram:
     object_body: object
     spec: models.HandSpec
     X_WP: RigidTransform
-    # Named VectorLogSinks: object_state, hand_state, z, sphere, finger_forces,
-    # and for the s-IPC: X_WO, X_WO_desired, rest_lengths, connection_forces,
-    # object_wrench, potential_energy.
-    loggers: dict
+    # The logs: object_state, hand_state, z, sphere, finger_forces, and for
+    # the s-IPC: X_WO, X_WO_desired (as [x, y, z, qw, qx, qy, qz]),
+    # rest_lengths, connection_forces, object_wrench, potential_energy.
+    recorder: SignalRecorder
     visualizer: object | None = None
     meshcat: object | None = None
+    # With make_diagram(record_actuation=True): a VectorLogSink of what the
+    # plant's actuation input receives at every plant step.
+    actuation_log: VectorLogSink | None = None
+
+    def logs(self, root_context) -> dict:
+        """{name: (times (k,), samples (k, n))} of a simulation's context."""
+        return self.recorder.logs(root_context)
 
 
 def load_basis(scenario: Scenario) -> synergies.SynergyBasis:
@@ -89,16 +98,28 @@ def flexion_offset(spec: models.HandSpec, angle: float) -> np.ndarray:
     )
 
 
-def _log(builder, port, name, loggers, period):
-    logger = builder.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), period))
-    builder.Connect(port, logger.get_input_port())
-    loggers[name] = logger
+def _sampled_by_control_loop(builder, scenario, controller, name):
+    """The controller's output ``name`` as its control loop samples it.
 
-
-def _log_pose(builder, port, name, loggers, period):
-    converter = builder.AddNamedSystem(f"{name}_to_vector", PoseToVector())
-    builder.Connect(port, converter.get_input_port())
-    _log(builder, converter.get_output_port(), name, loggers, period)
+    With a control period, the value held since the last control tick (what
+    the controller's telemetry reports): a log then reads the held sample
+    instead of making the controller compute once more at its own times.
+    A pose is held as [x, y, z, qw, qx, qy, qz]: Drake holds abstract values
+    by an unrestricted update, which runs before the plant's step is
+    applied, so it would sample a different state than the actuation hold.
+    """
+    port = controller.GetOutputPort(name)
+    if scenario.control_period <= 0:
+        return port
+    if port.get_data_type() != PortDataType.kVectorValued:
+        converter = builder.AddNamedSystem(f"{name}_to_vector", PoseToVector())
+        builder.Connect(port, converter.get_input_port())
+        port = converter.get_output_port()
+    hold = builder.AddNamedSystem(
+        f"{name}_hold", ZeroOrderHold(scenario.control_period, port.size())
+    )
+    builder.Connect(port, hold.get_input_port())
+    return hold.get_output_port()
 
 
 def object_start_pose(scenario: Scenario) -> RigidTransform:
@@ -130,16 +151,25 @@ def _check_object_clear_of_hand(diagram, plant, scene_graph, scenario) -> None:
 
 
 def make_diagram(
-    scenario: Scenario, meshcat=None, log_period: float = 0.01
+    scenario: Scenario,
+    meshcat=None,
+    *,
+    record_actuation: bool = False,
+    sliders: bool = False,
 ) -> BuiltDiagram:
     """Builds the scenario's diagram (a commented recipe).
 
     Args:
         scenario: a validated Scenario.
         meshcat: a Meshcat for the replay, or None (no visualization).
-        log_period: sampling period of the loggers (s).
+        record_actuation: also log the plant's actuation at every plant step
+            (BuiltDiagram.actuation_log; the benchmarks replay it).
+        sliders: drive the synergies from Meshcat sliders (SynergySliders)
+            instead of the scenario's profile; needs ``meshcat``.
     """
     validate(scenario)
+    if sliders and meshcat is None:
+        raise ValueError("make_diagram: sliders=True needs a meshcat")
     builder = DiagramBuilder()
     spec = models.hand_spec(scenario.hand)
     X_WP = scenario.X_WP.GetDeterministicValue()
@@ -191,9 +221,23 @@ def make_diagram(
 
     # 4. Synergy source → virtual-sphere mapper (eqs. (1)-(3)).
     basis = load_basis(scenario)
-    source = builder.AddNamedSystem(
-        "synergy_source", SynergySource(n_z=basis.n_z, profile=scenario.profile)
-    )
+    if sliders:
+        # Interactive: the synergies follow Meshcat sliders, starting where
+        # the scenario's profile starts.
+        z0, _ = make_evaluator(scenario.profile, basis.n_z)(0.0)
+        source = builder.AddNamedSystem(
+            "synergy_sliders",
+            SynergySliders(
+                meshcat=meshcat,
+                initial=z0,
+                lower=np.minimum(-1.0, z0),
+                upper=np.maximum(1.0, z0),
+            ),
+        )
+    else:
+        source = builder.AddNamedSystem(
+            "synergy_source", SynergySource(n_z=basis.n_z, profile=scenario.profile)
+        )
     is_sipc = isinstance(scenario.controller, Sipc)
     mapper = builder.AddNamedSystem(
         "virtual_sphere_mapper",
@@ -212,7 +256,7 @@ def make_diagram(
     hand_state = plant.get_state_output_port(hand)
     true_hand_state = hand_state
     if scenario.joint_noise_std > 0:
-        # The controllers read noisy joint sensors; loggers the true state.
+        # The controllers read noisy joint sensors; the logs the true state.
         noise = builder.AddNamedSystem(
             "joint_sensor_noise",
             JointSensorNoise(
@@ -226,8 +270,8 @@ def make_diagram(
         builder.Connect(hand_state, noise.get_input_port())
         hand_state = noise.get_output_port()
 
-    # 5. The hand controller.
-    loggers = {}
+    # 5. The hand controller. One recorder samples every logged signal.
+    recorder = builder.AddNamedSystem("recorder", SignalRecorder(scenario.log_period))
     control = scenario.controller
     if is_sipc:
         # The sphere's motion → s-IPC references (eqs. (4), (11)) → s-IPC.
@@ -267,25 +311,14 @@ def make_diagram(
             reference.GetOutputPort("rest_lengths"),
             controller.GetInputPort("rest_lengths"),
         )
-        _log_pose(
-            builder, controller.GetOutputPort("X_WO"), "X_WO", loggers, log_period
-        )
-        _log_pose(
-            builder,
-            reference.GetOutputPort("X_WO_desired"),
-            "X_WO_desired",
-            loggers,
-            log_period,
-        )
-        for name in ("connection_forces", "object_wrench", "potential_energy"):
-            _log(builder, controller.GetOutputPort(name), name, loggers, log_period)
-        _log(
-            builder,
-            reference.GetOutputPort("rest_lengths"),
-            "rest_lengths",
-            loggers,
-            log_period,
-        )
+        for name in ("X_WO", "connection_forces", "object_wrench", "potential_energy"):
+            recorder.record(
+                builder,
+                _sampled_by_control_loop(builder, scenario, controller, name),
+                name,
+            )
+        for name in ("X_WO_desired", "rest_lengths"):
+            recorder.record(builder, reference.GetOutputPort(name), name)
     else:
         # Eq. (5) joint velocities → joint references → joint impedance.
         references = builder.AddNamedSystem(
@@ -338,8 +371,15 @@ def make_diagram(
         builder.Connect(actuation, cut.GetInputPort("actuation_in"))
         actuation = cut.GetOutputPort("actuation")
     builder.Connect(actuation, plant.get_actuation_input_port(hand))
-    # What the plant receives, every plant step (replayed by the benchmarks).
-    _log(builder, actuation, "actuation", loggers, scenario.plant_config.time_step)
+    actuation_log = None
+    if record_actuation:
+        # What the plant receives, every plant step (replayed by the
+        # benchmarks).
+        actuation_log = builder.AddNamedSystem(
+            "actuation_log",
+            VectorLogSink(actuation.size(), scenario.plant_config.time_step),
+        )
+        builder.Connect(actuation, actuation_log.get_input_port())
 
     # 7. Support (gravity cancelled until release) and disturbances.
     support = builder.AddNamedSystem(
@@ -356,25 +396,22 @@ def make_diagram(
         plant.get_applied_spatial_force_input_port(),
     )
 
-    # 8. Loggers.
-    _log(
+    # 8. The other logs.
+    recorder.record(
+        builder, plant.get_state_output_port(object_instance), "object_state"
+    )
+    recorder.record(builder, true_hand_state, "hand_state")
+    recorder.record(builder, source.GetOutputPort("z"), "z")
+    recorder.record(builder, mapper.GetOutputPort("sphere"), "sphere")
+    recorder.record(
         builder,
-        plant.get_state_output_port(object_instance),
-        "object_state",
-        loggers,
-        log_period,
+        plant.get_contact_results_output_port(),
+        "finger_forces",
+        to_vector=FingerForces(
+            plant=plant, hand_instance=hand, spec=spec, object_body=object_body
+        ),
+        model_value=AbstractValue.Make(ContactResults()),
     )
-    _log(builder, true_hand_state, "hand_state", loggers, log_period)
-    _log(builder, source.GetOutputPort("z"), "z", loggers, log_period)
-    _log(builder, mapper.GetOutputPort("sphere"), "sphere", loggers, log_period)
-    contacts = FingerContactForces.AddToBuilder(
-        builder=builder,
-        plant=plant,
-        hand_instance=hand,
-        spec=spec,
-        object_body=object_body,
-    )
-    _log(builder, contacts.get_output_port(), "finger_forces", loggers, log_period)
 
     # 9. Visualization: both hands, contact forces and the overlay.
     visualizer = None
@@ -414,7 +451,8 @@ def make_diagram(
         object_body=object_body,
         spec=spec,
         X_WP=X_WP,
-        loggers=loggers,
+        recorder=recorder,
         visualizer=visualizer,
         meshcat=meshcat,
+        actuation_log=actuation_log,
     )

@@ -643,7 +643,19 @@ def force_closure_quality(
     scale = np.abs(G).max() * max(np.abs(E).max(initial=0.0), 1e-300)
     if h and np.abs(G @ E).max() > _INTERNAL_TOLERANCE * scale:
         raise ValueError("E must hold internal forces: G E = 0")
+    if y0 is not None:
+        y0 = checks.vector(y0, "y0", h)
+    return _force_closure_quality(
+        G, E, normals, w, mu, f_min, f_max, k, y0, tol, max_iter
+    )
 
+
+def _force_closure_quality(G, E, normals, w, mu, f_min, f_max, k, y0, tol, max_iter):
+    """force_closure_quality without its argument checks: the arrays must
+    already be float arrays of the checked shapes, finite, with unit normals
+    and G E = 0, the parameters in range (callers that validated them once,
+    such as a controller's quality refresh, use it on their hot path)."""
+    h = E.shape[1]
     lambda_0 = -np.linalg.lstsq(G, w, rcond=_GRASP_RANK_RTOL)[0]
     balanced = np.linalg.norm(G @ lambda_0 + w) <= _EQUILIBRIUM_RTOL * np.linalg.norm(w)
     model = _CostModel(lambda_0, E, normals, mu, f_min, f_max, k)
@@ -651,7 +663,7 @@ def force_closure_quality(
         target = math.sqrt(max(f_min, 1e-3 * f_max) * f_max)
         y = _default_start(model, target) if h else np.zeros(0)
     else:
-        y = checks.vector(y0, "y0", h).copy()
+        y = np.array(y0, dtype=float)
     iterations = 0
     if h:
         y, _, iterations = _newton(model, y, tol, int(max_iter))

@@ -30,7 +30,8 @@ METRIC_FIELDS = {
     "tracking_rms_m": "RMS distance between the desired s-IPC frame's motion and the "
     "object's motion after release (m); null without an s-IPC",
     "min_contacts": "fewest fingers touching the object at once after release",
-    "max_contact_force_n": "largest contact force of one finger on the object (N)",
+    "max_contact_force_n": "largest contact force of one finger on the object "
+    "(N), over the logged samples (scenario log_period)",
     "real_time_factor": "simulated time / wall time of the simulation",
     "sim_time_s": "simulated duration (s)",
     "nan_count": "non-finite values in the logged states",
@@ -46,14 +47,6 @@ class RunResult:
     logs: dict  # name -> (times (k,), data (k, n))
     metrics: dict
     wall_time_s: float
-
-
-def _logs(built: BuiltDiagram, context) -> dict:
-    out = {}
-    for name, logger in built.loggers.items():
-        log = logger.FindLog(context)
-        out[name] = (log.sample_times().copy(), log.data().T.copy())
-    return out
 
 
 def object_positions_in_palm(built: BuiltDiagram, logs: dict) -> tuple:
@@ -130,11 +123,19 @@ def run_scenario(
     metrics: str | Path | None = None,
     progress: bool = False,
     host: str = "localhost",
+    interactive: bool = False,
+    on_meshcat=None,
 ) -> RunResult:
     """Simulates ``scenario``; writes the requested outputs atomically.
 
     Output paths are checked before any work: a bad path raises ValueError
     and nothing is simulated or written.
+
+    With ``interactive``, Meshcat sliders drive the synergies instead of the
+    profile (SynergySliders) and the run goes at real time until the
+    Meshcat button "Stop simulation" is pressed or ``scenario.duration``
+    is reached; the metrics cover the simulated part. ``on_meshcat(meshcat)``
+    is called once the scene is up (e.g. to print its URL).
     """
     if html is not None:
         replay.check_writable(html, "--html")
@@ -148,18 +149,29 @@ def run_scenario(
         replay.check_writable(
             plots / "fig6.png" if plots.exists() else plots, "--plots"
         )
-    meshcat = replay.make_meshcat(host) if html is not None else None
-    built = make_diagram(scenario, meshcat)
+    wants_meshcat = html is not None or interactive
+    meshcat = replay.make_meshcat(host) if wants_meshcat else None
+    built = make_diagram(scenario, meshcat, sliders=interactive)
     simulator = Simulator(built.diagram)
     context = simulator.get_context()
-    if built.visualizer is not None:
+    if built.visualizer is not None and html is not None:
         built.visualizer.StartRecording()
+    stop_button = "Stop simulation"
+    if interactive:
+        meshcat.AddButton(stop_button)
+        simulator.set_target_realtime_rate(1.0)
     simulator.Initialize()
-    bar = _progress(scenario.duration, progress)
+    if interactive:
+        replay.set_camera_for_scene(meshcat, built, scenario)
+    if on_meshcat is not None and meshcat is not None:
+        on_meshcat(meshcat)
+    bar = _progress(scenario.duration, progress and not interactive)
     start = time.perf_counter()
-    step = max(scenario.duration / 100, 0.01)
+    step = 0.05 if interactive else max(scenario.duration / 100, 0.01)
     t = 0.0
     while t < scenario.duration - 1e-12:
+        if interactive and meshcat.GetButtonClicks(stop_button) > 0:
+            break
         t = min(t + step, scenario.duration)
         simulator.AdvanceTo(t)
         if bar is not None:
@@ -167,9 +179,13 @@ def run_scenario(
     wall = time.perf_counter() - start
     if bar is not None:
         bar.close()
-    logs = _logs(built, context)
+    if interactive:
+        meshcat.DeleteButton(stop_button)
+        built.diagram.GetSubsystemByName("synergy_sliders").remove_sliders()
+        scenario = dataclasses.replace(scenario, duration=context.get_time())
+    logs = built.logs(context)
     result_metrics = compute_metrics(name, scenario, built, logs, wall)
-    if built.visualizer is not None:
+    if built.visualizer is not None and html is not None:
         built.visualizer.StopRecording()
         built.visualizer.PublishRecording()
         replay.set_camera_for_scene(meshcat, built, scenario)

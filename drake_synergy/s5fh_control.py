@@ -711,48 +711,101 @@ def synergy_quality(
             "with at least two fingers employed (the contacts of the grasp)"
         )
     S_s = np.asarray(S_s, dtype=float)
-    kinematics.set_motors(S_s @ sigma + motor_mean)
-    points = kinematics.tips()[employed]
-    J = kinematics.joint_jacobian()[np.repeat(employed, 3)]
-    center = points.mean(axis=0)
-    G = _grasp_matrix(points, center)
-    inward = center - points
-    normals = inward / np.linalg.norm(inward, axis=1)[:, None]
-    E = synergy_internal_force_basis(
-        G, J, kinematics.S_m @ S_s, model.contact_stiffness, model.joint_stiffness
-    )
-    y0 = None
-    if internal_forces0 is not None and np.shape(internal_forces0) == (E.shape[0],):
-        y0 = E.T @ internal_forces0
-        if max_iter == 0:
-            return _quality_at(G, E @ y0, normals, model)
-    result = grasp.force_closure_quality(
-        G,
-        E,
-        normals,
-        model.wrench(),
-        mu=model.mu,
-        f_min=model.f_min,
-        f_max=model.f_max,
-        k=model.margin,
-        y0=y0,
-        tol=model.tol,
-        max_iter=max_iter,
-    )
-    return SynergyQuality(result.v_star, E @ result.y, result.feasible)
+    evaluate = _QualityEvaluator(kinematics, S_s, motor_mean, employed, model)
+    return evaluate(sigma, internal_forces0, max_iter, checked=True)
 
 
-def _quality_at(G, internal_forces, normals, model):
+class _QualityEvaluator:
+    """synergy_quality with its constant arguments validated and its
+    constants precomputed once (S_m S_s, the employed rows, w), for a
+    controller's per-tick use; the same arithmetic. With checked=False the
+    V* solve skips grasp.force_closure_quality's argument checks (the
+    posture's G, E and normals are valid by construction for a finite
+    sigma; the caller checks what it computes from the result)."""
+
+    def __init__(self, kinematics, S_s, motor_mean, employed, model):
+        self.kinematics = kinematics
+        self.S_s = S_s
+        self.motor_mean = np.asarray(motor_mean, dtype=float)
+        self.fingers = np.flatnonzero(employed)
+        self.rows = np.flatnonzero(np.repeat(employed, 3))
+        self.S = kinematics.S_m @ S_s
+        self.model = model
+        self.wrench = model.wrench()
+        self.n_forces = 3 * len(self.fingers)
+
+    def __call__(
+        self, sigma, internal_forces0=None, max_iter=50, checked=False
+    ) -> SynergyQuality:
+        model = self.model
+        kinematics = self.kinematics
+        kinematics.set_motors(self.S_s @ sigma + self.motor_mean)
+        points = kinematics.tips()[self.fingers]
+        J = kinematics.joint_jacobian()[self.rows]
+        center = points.mean(axis=0)
+        G = _grasp_matrix(points, center)
+        inward = center - points
+        normals = inward / np.linalg.norm(inward, axis=1)[:, None]
+        E = synergy_internal_force_basis(
+            G, J, self.S, model.contact_stiffness, model.joint_stiffness
+        )
+        y0 = None
+        if internal_forces0 is not None and np.shape(internal_forces0) == (E.shape[0],):
+            y0 = E.T @ internal_forces0
+            if max_iter == 0:
+                return _quality_at(G, E @ y0, normals, model, self.wrench, checked)
+        if checked:
+            result = grasp.force_closure_quality(
+                G,
+                E,
+                normals,
+                self.wrench,
+                mu=model.mu,
+                f_min=model.f_min,
+                f_max=model.f_max,
+                k=model.margin,
+                y0=y0,
+                tol=model.tol,
+                max_iter=max_iter,
+            )
+            return SynergyQuality(result.v_star, E @ result.y, result.feasible)
+        result = grasp._force_closure_quality(
+            G,
+            E,
+            normals,
+            self.wrench,
+            model.mu,
+            model.f_min,
+            model.f_max,
+            model.margin,
+            y0,
+            model.tol,
+            max_iter,
+        )
+        return SynergyQuality(result.v_star, E @ result.y, result.feasible)
+
+
+def _quality_at(G, internal_forces, normals, model, w, checked=True):
     """V(-G^+ w + internal forces) without a solve: what
     grasp.force_closure_quality returns with max_iter = 0 (same pseudo-inverse
-    and feasibility tests), for the perturbed evaluations of a gradient."""
-    w = model.wrench()
+    and feasibility tests), for the perturbed evaluations of a gradient
+    (checked=False: grasp's cost terms without their argument checks)."""
     lambda_0 = -np.linalg.lstsq(G, w, rcond=_GRASP_RANK_RTOL)[0]
-    forces = lambda_0 + internal_forces
-    terms = grasp.force_closure_cost_terms(
-        forces, normals, model.mu, model.f_min, model.f_max
+    forces = (lambda_0 + internal_forces).reshape(-1, 3)
+    if checked:
+        grasp.force_closure_cost_terms(
+            forces, normals, model.mu, model.f_min, model.f_max
+        )
+    terms = grasp._cost_terms(
+        forces,
+        normals,
+        1.0 / math.sqrt(1.0 + model.mu * model.mu),
+        model.f_min,
+        model.f_max,
+        np.empty((normals.shape[0], 3)),
     )
-    v = float(grasp.force_closure_penalty(terms, model.margin).sum())
+    a, b, c = grasp.penalty_coefficients(model.margin)
+    v = float(grasp._penalty(terms, model.margin, a, b, c).sum())
     balanced = np.linalg.norm(G @ lambda_0 + w) <= _EQUILIBRIUM_RTOL * np.linalg.norm(w)
     return SynergyQuality(v, internal_forces, bool(balanced and np.all(terms < 0.0)))
 

@@ -54,6 +54,7 @@ from drake_synergy.object_definitions import object_def
 from drake_synergy.scenarios import top_level_keys
 from drake_synergy.systems.monitors import FingerContactForces, finger_of_body
 from drake_synergy.systems.object_support import ObjectSupport
+from drake_synergy.systems.recorder import SignalRecorder
 from drake_synergy.systems.reference_ramp import ReferenceRamp
 from drake_synergy.systems.s5fh_motor_servo import S5fhMotorServo
 from drake_synergy.systems.s5fh_synergy_clik import S5fhSynergyClik
@@ -470,19 +471,22 @@ def _log(builder, port, name, logs, period):
     logs[name] = logger
 
 
-def run_grasp(scenario: S5fhGraspScenario, meshcat=None, log_period=0.01) -> GraspRun:
-    """Simulates one grasp of Table II and returns its metrics.
+@dataclasses.dataclass
+class GraspStart:
+    """Where a grasp starts: its pre-shape, the synergies, the hand's motors
+    and the object's centre (palm frame) at t = 0."""
 
-    Args:
-        scenario: The grasp (validated here).
-        meshcat: Optional Meshcat to record the run into.
-        log_period: Sampling period of the logs (s).
+    entry: s5fh_synergies.PreshapeEntry
+    S_s: np.ndarray
+    m_bar: np.ndarray
+    employed: list
+    m_start: np.ndarray
+    p_PO: np.ndarray
 
-    Raises:
-        ValueError: for an invalid scenario, or an object that starts inside
-            the hand.
-    """
-    validate(scenario)
+
+def grasp_start(scenario: S5fhGraspScenario) -> GraspStart:
+    """The start of a validated scenario (the pre-shape, the start motors,
+    the stand position; raises ValueError for an object inside the hand)."""
     entry = preshape_for(scenario)
     S_s, m_bar, _ = s5fh_synergies.load_s5fh_synergies()
     spec = models.hand_spec(HAND_NAME)
@@ -490,21 +494,41 @@ def run_grasp(scenario: S5fhGraspScenario, meshcat=None, log_period=0.01) -> Gra
     m_start = start_motors(scenario, S_s, m_bar)
     p_PO = object_start_position(scenario, entry)
     _check_start_clearance(scenario, m_start, p_PO)
+    return GraspStart(entry, S_s, m_bar, employed, m_start, p_PO)
 
-    # Plant: the hand welded at X_WP, at rest at m_start, and the object.
-    builder = DiagramBuilder()
+
+@dataclasses.dataclass
+class GraspPlant:
+    """The physics of a grasp diagram: the plant with the hand (at rest at
+    the start motors) and the object, and the object's stand."""
+
+    plant: object
+    scene_graph: object
+    hand: object
+    instance: object
+    body: object
+    stand: ObjectSupport
+    X_WP: RigidTransform
+    X_WO: RigidTransform
+
+
+def add_grasp_plant(builder, scenario: S5fhGraspScenario, start: GraspStart):
+    """Adds the plant (hand welded at X_WP, at rest at start.m_start; the
+    object at start.p_PO) and the stand (ObjectSupport on the object's
+    state) to ``builder``, wired to each other: everything of run_grasp's
+    diagram but the controllers and loggers. Returns the GraspPlant; the
+    hand's actuation input is left for the caller."""
+    spec = models.hand_spec(HAND_NAME)
     plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
     X_WP = scenario.X_WP.GetDeterministicValue()
     hand = models.add_hand(plant, HAND_NAME, X_WP)
-    for name, angle in zip(spec.joint_names, spec.S_m @ m_start, strict=True):
+    for name, angle in zip(spec.joint_names, spec.S_m @ start.m_start, strict=True):
         plant.GetJointByName(name, hand).set_default_angle(angle)
     obj = scenario.object
-    X_WO = X_WP @ RigidTransform(_object_rotation(obj), p_PO)
+    X_WO = X_WP @ RigidTransform(_object_rotation(obj), start.p_PO)
     instance = models.add_object(plant, obj.name, X_WO, scale=obj.scale)
     plant.Finalize()
     body = plant.GetBodyByName(obj.name, instance)
-
-    # The stand.
     stand = builder.AddNamedSystem(
         "stand",
         ObjectSupport(
@@ -519,6 +543,43 @@ def run_grasp(scenario: S5fhGraspScenario, meshcat=None, log_period=0.01) -> Gra
     builder.Connect(
         stand.get_output_port(), plant.get_applied_spatial_force_input_port()
     )
+    return GraspPlant(plant, scene_graph, hand, instance, body, stand, X_WP, X_WO)
+
+
+def run_grasp(
+    scenario: S5fhGraspScenario,
+    meshcat=None,
+    log_period=0.01,
+    *,
+    record_actuation: bool = False,
+) -> GraspRun:
+    """Simulates one grasp of Table II and returns its metrics.
+
+    Args:
+        scenario: The grasp (validated here).
+        meshcat: Optional Meshcat to record the run into.
+        log_period: Sampling period of the logs (s).
+        record_actuation: Also log the hand actuation the plant receives at
+            every plant step (logs["actuation"]: times (k,) and u (k, 9) in
+            the plant's actuation order, sampled at the plant's time step,
+            a C++ VectorLogSink). Off by default; it changes no result.
+
+    Raises:
+        ValueError: for an invalid scenario, or an object that starts inside
+            the hand.
+    """
+    validate(scenario)
+    start = grasp_start(scenario)
+    entry, S_s, m_bar = start.entry, start.S_s, start.m_bar
+    employed, m_start, p_PO = start.employed, start.m_start, start.p_PO
+    spec = models.hand_spec(HAND_NAME)
+
+    # Plant: the hand welded at X_WP, at rest at m_start, the object and
+    # its stand.
+    builder = DiagramBuilder()
+    physics = add_grasp_plant(builder, scenario, start)
+    plant, scene_graph, hand = physics.plant, physics.scene_graph, physics.hand
+    instance, body, X_WP = physics.instance, physics.body, physics.X_WP
 
     # Low level (servos, set-point ramp) and the synergy CLIK.
     servo = S5fhMotorServo.AddToBuilder(builder=builder, plant=plant, instance=hand)
@@ -557,7 +618,9 @@ def run_grasp(scenario: S5fhGraspScenario, meshcat=None, log_period=0.01) -> Gra
     builder.Connect(references, servo.GetInputPort("motor_references"))
     set_points = references
 
-    # Logs.
+    # Logs: one SignalRecorder for the log_period signals (a system per
+    # signal costs at every plant step).
+    recorder = builder.AddNamedSystem("recorder", SignalRecorder(log_period))
     logs = {}
     for name, port in (
         ("sigma", clik.GetOutputPort("sigma")),
@@ -569,11 +632,19 @@ def run_grasp(scenario: S5fhGraspScenario, meshcat=None, log_period=0.01) -> Gra
         ("motor_currents", servo.GetOutputPort("motor_currents")),
         ("object_state", plant.get_state_output_port(instance)),
     ):
-        _log(builder, port, name, logs, log_period)
+        recorder.record(builder, port, name)
     contacts = FingerContactForces.AddToBuilder(
         builder=builder, plant=plant, hand_instance=hand, spec=spec, object_body=body
     )
-    _log(builder, contacts.get_output_port(), "finger_forces", logs, log_period)
+    recorder.record(builder, contacts.get_output_port(), "finger_forces")
+    if record_actuation:
+        _log(
+            builder,
+            servo.GetOutputPort("actuation"),
+            "actuation",
+            logs,
+            scenario.plant_config.time_step,
+        )
 
     visualizer = None
     if meshcat is not None:
@@ -582,15 +653,15 @@ def run_grasp(scenario: S5fhGraspScenario, meshcat=None, log_period=0.01) -> Gra
     simulator = Simulator(diagram)
     if visualizer is not None:
         visualizer.StartRecording()
-    start = time.perf_counter()
+    t0 = time.perf_counter()
     simulator.AdvanceTo(scenario.duration)
-    wall = time.perf_counter() - start
+    wall = time.perf_counter() - t0
     if visualizer is not None:
         visualizer.StopRecording()
         visualizer.PublishRecording()
 
     context = simulator.get_context()
-    data = {}
+    data = recorder.logs(context)
     for name, logger in logs.items():
         log = logger.FindLog(context)
         data[name] = (log.sample_times().copy(), log.data().T.copy())

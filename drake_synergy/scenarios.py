@@ -31,9 +31,11 @@ class Sipc:
     # Initial rest lengths are the fingertip-centroid distances minus this (m).
     preload: float = 0.015
     # Period (s) at which the sphere twist is integrated into the references
-    # (and so the mapper evaluated): human synergy motion is slow, 100 Hz
-    # loses nothing visible and saves most of the mapper's cost.
-    reference_period: float = 0.01
+    # (and so the mapper evaluated): human synergy motion is slow (profiles
+    # change over ~1 s). 50 Hz instead of 100 Hz changes the default run's
+    # tracking RMS by 0.02 mm and the contact-loss displacement by < 0.1 mm,
+    # and cuts the closed loop's overhead ratio by ~0.1.
+    reference_period: float = 0.02
 
 
 @dataclasses.dataclass
@@ -156,6 +158,10 @@ class Scenario:
     disturbances: list[Disturbance] = dataclasses.field(default_factory=list)
     # Simulated duration (s, > 0).
     duration: float = 3.0
+    # Sampling period of the logs behind the metrics and plots (s, > 0);
+    # peaks shorter than it (e.g. of contact forces) can be missed. Each
+    # sample costs ~0.3 ms of wall time.
+    log_period: float = 0.02
     # The object counts as held when, after release, it never strays more
     # than this (m) from its intended motion (the desired s-IPC frame's, none
     # otherwise) and at least two fingers touch it at the end.
@@ -227,6 +233,8 @@ def _finite(value) -> bool:
 
 def validate(scenario: Scenario) -> None:
     """Raises ValueError naming the first bad field and its allowed range."""
+    if not (_finite(scenario.log_period) and scenario.log_period > 0):
+        _fail("log_period", "> 0 (s)", scenario.log_period)
     robots = [h for h in models.HAND_NAMES if h != "paradigmatic_hand"]
     if scenario.hand not in robots:
         _fail("hand", f"one of {robots}", scenario.hand)

@@ -654,8 +654,10 @@ def task_inertia(J_tot, M=None, *, M_inv=None, regularization=None):
         raise ValueError(
             f"{name} must have shape ({n_theta}, {n_theta}), got {matrix.shape}"
         )
+    # numpy's LAPACK calls: scipy's wrappers cost more than the 10 x 12
+    # algebra itself (the controller refreshes D at every damping period).
     if M is not None:
-        M_inv_Jt = scipy.linalg.cho_solve(scipy.linalg.cho_factor(matrix), J_tot.T)
+        M_inv_Jt = np.linalg.solve(matrix, J_tot.T)
     else:
         M_inv_Jt = matrix @ J_tot.T
     mobility = J_tot @ M_inv_Jt
@@ -668,7 +670,7 @@ def task_inertia(J_tot, M=None, *, M_inv=None, regularization=None):
     mu = regularization * np.trace(mobility) / m
     # Guards an all-zero J_tot, where the relative term would vanish too.
     mobility[np.diag_indices(m)] += max(mu, np.finfo(float).tiny)
-    Lambda_x = scipy.linalg.cho_solve(scipy.linalg.cho_factor(mobility), np.eye(m))
+    Lambda_x = np.linalg.inv(mobility)
     return 0.5 * (Lambda_x + Lambda_x.T)
 
 
@@ -700,8 +702,14 @@ def double_diagonalization_damping(K_x, Lambda_x, xi=0.7):
     xi = np.broadcast_to(np.asarray(xi, dtype=float), (K_x.shape[0],))
     if not np.all(xi > 0.0):
         raise ValueError(f"xi must be > 0 (scalar or ({K_x.shape[0]},)), got {xi}")
-    eigenvalues, V = scipy.linalg.eigh(K_x, Lambda_x)
-    Q = V.T @ Lambda_x
+    # The generalised problem through the Cholesky factor Lambda_x = L L^T:
+    # L^-1 K_x L^-T u = lambda u, V = L^-T U (Lambda_x-orthonormal) and
+    # Q = V^T Lambda_x = U^T L^T.
+    L = np.linalg.cholesky(Lambda_x)
+    L_inv = np.linalg.inv(L)
+    C = L_inv @ K_x @ L_inv.T
+    eigenvalues, U = np.linalg.eigh(0.5 * (C + C.T))
+    Q = U.T @ L.T
     # Rounding can leave tiny negative eigenvalues for a PSD K_x.
     gains = 2.0 * xi * np.sqrt(np.clip(eigenvalues, 0.0, None))
     D_x = Q.T @ (gains[:, None] * Q)

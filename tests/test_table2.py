@@ -346,3 +346,17 @@ def test_object_inside_the_start_posture_is_rejected():
     scenario.object.position_in_palm = [0.025, 0.199, 0.006]  # the open index tip
     with pytest.raises(ValueError, match="inside the hand's index_dip_link"):
         ex.run_grasp(scenario)
+
+
+def test_recorded_actuation_replays_the_closed_loop():
+    from drake_synergy.benchmarks import bench_s5fh_closed_loop as bench
+
+    scenario = ex.load_grasp_scenario("tripodal", "centroid")
+    scenario.duration, scenario.support_release_time = 0.2, 0.1
+    plain = ex.run_grasp(scenario)
+    run = ex.run_grasp(scenario, record_actuation=True)
+    assert plain.metrics["v_star"] == run.metrics["v_star"]
+    times, u = run.logs["actuation"]
+    np.testing.assert_allclose(times, 1e-3 * np.arange(201), atol=1e-12)
+    _, x_replay = bench.replay(scenario, times, u.T)
+    np.testing.assert_array_equal(x_replay, run.logs["object_state"][1][-1])

@@ -45,6 +45,34 @@ def finger_of_body(body_name: str, spec: models.HandSpec) -> int | None:
     return None
 
 
+class FingerForces:
+    """ContactResults → per-finger contact force magnitude (n_fingers,), N.
+
+    Sums |f| of the point contacts between each finger's links and the
+    object body (0 where a finger does not touch). A plain callable, so a
+    SignalRecorder can apply it when it samples (no system of its own).
+    """
+
+    def __init__(self, *, plant, hand_instance, spec: models.HandSpec, object_body):
+        self._finger_of = {}
+        for index in plant.GetBodyIndices(hand_instance):
+            finger = finger_of_body(plant.get_body(index).name(), spec)
+            if finger is not None:
+                self._finger_of[index] = finger
+        self._object = object_body.index()
+        self.num_fingers = spec.num_fingers
+
+    def __call__(self, results: ContactResults) -> np.ndarray:
+        forces = np.zeros(self.num_fingers)
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            a, b = info.bodyA_index(), info.bodyB_index()
+            other = b if a == self._object else a if b == self._object else None
+            if other is not None and other in self._finger_of:
+                forces[self._finger_of[other]] += np.linalg.norm(info.contact_force())
+        return forces
+
+
 class FingerContactForces(LeafSystem):
     """Per-finger contact force magnitude between the hand and the object.
 
@@ -62,28 +90,18 @@ class FingerContactForces(LeafSystem):
 
     def __init__(self, *, plant, hand_instance, spec: models.HandSpec, object_body):
         super().__init__()
-        self._finger_of = {}
-        for index in plant.GetBodyIndices(hand_instance):
-            finger = finger_of_body(plant.get_body(index).name(), spec)
-            if finger is not None:
-                self._finger_of[index] = finger
-        self._object = object_body.index()
-        self._n = spec.num_fingers
+        self._forces = FingerForces(
+            plant=plant, hand_instance=hand_instance, spec=spec, object_body=object_body
+        )
         self._input = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults())
         )
-        self.DeclareVectorOutputPort("finger_forces", BasicVector(self._n), self._calc)
+        self.DeclareVectorOutputPort(
+            "finger_forces", BasicVector(spec.num_fingers), self._calc
+        )
 
     def _calc(self, context, output):
-        results = self._input.Eval(context)
-        forces = np.zeros(self._n)
-        for i in range(results.num_point_pair_contacts()):
-            info = results.point_pair_contact_info(i)
-            a, b = info.bodyA_index(), info.bodyB_index()
-            other = b if a == self._object else a if b == self._object else None
-            if other is not None and other in self._finger_of:
-                forces[self._finger_of[other]] += np.linalg.norm(info.contact_force())
-        output.SetFromVector(forces)
+        output.SetFromVector(self._forces(self._input.Eval(context)))
 
     @staticmethod
     def AddToBuilder(*, builder, plant, hand_instance, spec, object_body):

@@ -4,6 +4,7 @@ Hands", Ficuciello et al., §II and §IV-C)."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -222,7 +223,11 @@ class S5fhMotorServo(LeafSystem):
         rows = value.get_mutable_value()
         self._motor_state(context, rows)
         torque, _ = self._raw_torques(context, rows)
-        check_finite(torque, system=self, port="actuation", context=context)
+        # torque . torque is finite iff every entry is (NaN and Inf
+        # propagate; an overflow of huge finite entries only costs the full
+        # check, which then passes): the cheap test gates the full one.
+        if not math.isfinite(torque @ torque):
+            check_finite(torque, system=self, port="actuation", context=context)
         np.clip(torque, -self._torque_limits, self._torque_limits, out=rows[_TORQUES])
         np.divide(rows[_TORQUES], self._k_t, out=rows[_CURRENTS])
         rows[_ACTUATION, self._actuation_index] = rows[_TORQUES] / self._ratios

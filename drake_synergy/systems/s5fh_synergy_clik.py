@@ -194,6 +194,8 @@ class S5fhSynergyClik(LeafSystem):
             employed=self._employed,
             model=model,
         )
+        # synergy_quality with those arguments, validated once here.
+        self._evaluate_quality = control._QualityEvaluator(**self._quality_arguments)
 
         if sigma0 is None:
             sigma0 = control.default_sigma0(S_s, self._m_bar)
@@ -238,6 +240,13 @@ class S5fhSynergyClik(LeafSystem):
         # Scratch buffers of the update (no per-step allocation where cheap).
         self._dx_c = np.zeros(3 * n_f)
         self._x_r_buffer = np.zeros(3 * n_f)
+        # control.centroid_correction's constants for the employed fingers
+        # (the update inlines it without its argument checks).
+        mask = self._employed.astype(float)
+        self._n_employed = int(np.count_nonzero(self._employed))
+        self._centroid_weights = mask / max(self._n_employed, 1)
+        self._employed_column = mask[:, None]
+        self._no_lengths = np.zeros(n_f)
 
     def _check_quality_period(self, quality_period):
         if quality_period is None:
@@ -264,33 +273,46 @@ class S5fhSynergyClik(LeafSystem):
         kinematics = self._kinematics
         kinematics.set_motors(m)
         x = kinematics.tips().reshape(-1).copy()
+        tips = x.reshape(-1, 3)  # (the quality refresh reuses the calculator)
         J_hms = kinematics.motor_jacobian() @ self._S_s
         sigma = state.get_vector(self._sigma).get_value()
 
         if self._alpha_q != 0.0:
             gradient = self._refresh_quality(state, discrete_state, sigma)
-            dx_q = control.quality_correction(J_hms, gradient, self._alpha_q)
+            dx_q = _quality_correction(J_hms, gradient, self._alpha_q)
             discrete_state.set_value(self._dx_q, dx_q)
         else:
             dx_q = 0.0
 
-        dx_c = control.centroid_correction(
-            x.reshape(-1, 3), self._employed, self._alpha_c, out=self._dx_c
-        )
+        # control.centroid_correction of the employed fingertips, inlined.
+        dx = self._dx_c.reshape(tips.shape)
+        if self._n_employed:
+            np.subtract(self._centroid_weights @ tips, tips, out=dx)
+            dx *= self._employed_column
+            lengths = np.sqrt(np.einsum("ij,ij->i", dx, dx))
+            scale = np.divide(
+                self._alpha_c,
+                lengths,
+                out=self._no_lengths.copy(),
+                where=lengths > control._DIRECTION_EPSILON,
+            )
+            dx *= scale[:, None]
         x_r = self._x_r_buffer
-        np.add(self._x_d, dx_c, out=x_r)
+        np.add(self._x_d, self._dx_c, out=x_r)
         x_r += dx_q
-        sigma_new = sigma + self._T * control.clik_sigma_rate(J_hms, self._k, x_r, x)
+        # control.clik_sigma_rate, inlined.
+        sigma_new = sigma + self._T * (self._k * (x_r - x) @ J_hms)
 
         m_d_previous = state.get_vector(self._m_d).get_value()
         frozen = state.get_vector(self._frozen).get_value() > 0.5
-        frozen = frozen | (np.abs(c) > self._c_d)
+        frozen |= np.abs(c) > self._c_d
         m_free = self._S_s @ sigma_new + self._m_bar
         blocked = frozen | (m_free < self._lower) | (m_free > self._upper)
         if blocked.all():
             sigma_new = sigma
             m_free = self._S_s @ sigma + self._m_bar
-        np.clip(m_free, self._lower, self._upper, out=m_free)
+        np.maximum(m_free, self._lower, out=m_free)
+        np.minimum(m_free, self._upper, out=m_free)
         m_d = np.where(frozen, m_d_previous, m_free)
 
         discrete_state.set_value(self._sigma, sigma_new)
@@ -320,11 +342,10 @@ class S5fhSynergyClik(LeafSystem):
             # The perturbed points are evaluated at the centre's optimal
             # internal forces, with control.PERTURBED_NEWTON_STEPS solver
             # steps (the envelope theorem, see control.quality_gradient).
-            result = control.synergy_quality(
+            result = self._evaluate_quality(
                 point,
-                internal_forces0=warm if warm.any() else None,
-                max_iter=50 if evaluation == 0 else control.PERTURBED_NEWTON_STEPS,
-                **self._quality_arguments,
+                warm if warm.any() else None,
+                50 if evaluation == 0 else control.PERTURBED_NEWTON_STEPS,
             )
             values = discrete_state.get_mutable_vector(self._values).get_mutable_value()
             values[evaluation] = result.v_star
@@ -376,6 +397,15 @@ class S5fhSynergyClik(LeafSystem):
             servo.GetInputPort("motor_references"),
         )
         return clik
+
+
+def _quality_correction(J_hms, gradient, alpha_q):
+    """control.quality_correction without its argument checks."""
+    dx = J_hms @ gradient
+    norm = math.sqrt(float(dx @ dx))
+    if not (math.isfinite(norm) and norm > control._DIRECTION_EPSILON):
+        return np.zeros(J_hms.shape[0])
+    return dx * (-abs(alpha_q) / norm)
 
 
 def _vector(value, name, size):

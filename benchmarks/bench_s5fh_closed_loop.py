@@ -1,0 +1,119 @@
+"""Closed-loop overhead of the S5FH grasp controllers over the physics.
+
+For a Table II grasp: the wall time of the closed loop as
+s5fh_experiment.run_grasp builds it (servos, set-point ramp, synergy CLIK,
+stand, loggers; no visualization) divided by the wall time of the same
+plant, object and stand replaying the actuation the closed loop applied,
+through a C++ TrajectorySource (zero-order hold at the plant step) —
+measured in the same process, alternating, several repeats, median. Only
+``Simulator.AdvanceTo`` is timed in both. Also the closed loop's real-time
+factor.
+
+    python benchmarks/bench_s5fh_closed_loop.py
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from drake_synergy import s5fh_experiment as ex
+
+
+def _closed_loop(scenario):
+    """(wall time of AdvanceTo, actuation times, actuation (9, k), final
+    object state (13,))."""
+    run = ex.run_grasp(scenario, record_actuation=True)
+    times, u = run.logs["actuation"]
+    t_object, object_state = run.logs["object_state"]
+    if not np.isclose(t_object[-1], scenario.duration):
+        raise RuntimeError("the object log ends before the run")
+    return run.wall_time_s, times, u.T.copy(), object_state[-1].copy()
+
+
+def replay(scenario, times, u):
+    """The same plant, object and stand (ex.add_grasp_plant), the actuation
+    u (9, k) at ``times`` from a C++ zero-order-hold source.
+
+    Returns:
+        (wall time of AdvanceTo (s), final object state (13,)).
+    """
+    builder = DiagramBuilder()
+    physics = ex.add_grasp_plant(builder, scenario, ex.grasp_start(scenario))
+    source = builder.AddSystem(
+        TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, u))
+    )
+    plant = physics.plant
+    builder.Connect(
+        source.get_output_port(), plant.get_actuation_input_port(physics.hand)
+    )
+    simulator = Simulator(builder.Build())
+    start = time.perf_counter()
+    simulator.AdvanceTo(scenario.duration)
+    wall = time.perf_counter() - start
+    plant_context = plant.GetMyContextFromRoot(simulator.get_context())
+    state = plant.GetPositionsAndVelocities(plant_context, physics.instance)
+    return wall, state
+
+
+def overhead(
+    grasp: str = "tripodal",
+    law: str = "centroid_quality",
+    repeats: int = 3,
+    duration=None,
+    *,
+    details: dict | None = None,
+):
+    """(overhead ratio, real-time factor) of a Table II grasp, medians of
+    ``repeats`` alternating closed-loop / replay runs.
+
+    Args:
+        grasp: A scenario of diagrams/s5fh.scenarios.yaml.
+        law: One of s5fh_experiment.LAWS.
+        repeats: Closed-loop / replay pairs (>= 1).
+        duration: Simulated time (s); default the scenario's. A duration
+            that ends before the stand's release moves the release to half
+            the duration.
+        details: If given, filled with the wall times and the largest
+            difference between the closed loop's and the replay's final
+            object states ("object_state_error").
+    """
+    scenario = ex.load_grasp_scenario(grasp, law)
+    if duration is not None:
+        scenario.duration = duration
+        if scenario.support_release_time >= duration:
+            scenario.support_release_time = 0.5 * duration
+    closed, replayed, errors = [], [], []
+    for _ in range(repeats):
+        wall, times, u, x_closed = _closed_loop(scenario)
+        closed.append(wall)
+        wall_replay, x_replay = replay(scenario, times, u)
+        replayed.append(wall_replay)
+        errors.append(float(np.abs(x_closed - x_replay).max()))
+    ratio = float(np.median(np.array(closed) / np.array(replayed)))
+    if details is not None:
+        details.update(
+            closed_s=closed, replay_s=replayed, object_state_error=max(errors)
+        )
+    return ratio, float(scenario.duration / np.median(closed))
+
+
+def main() -> None:
+    for law in ex.LAWS:
+        details = {}
+        ratio, rtf = overhead("tripodal", law, details=details)
+        print(
+            f"tripodal, {law}: overhead {ratio:.2f}, real-time factor {rtf:.2f} "
+            f"(closed loop {np.median(details['closed_s']):.3f} s, replay "
+            f"{np.median(details['replay_s']):.3f} s; replay's final object "
+            f"state within {details['object_state_error']:.1e} of the closed loop)"
+        )
+
+
+if __name__ == "__main__":
+    main()
