@@ -15,7 +15,10 @@ import numpy as np
 
 from drake_synergy import models
 from drake_synergy import s5fh_control as control
-from drake_synergy.systems.s5fh_motor_servo import S5fhMotorServo
+from drake_synergy.systems.s5fh_motor_servo import (
+    S5fhLinearMotorServo,
+    S5fhMotorServo,
+)
 from drake_synergy.systems.s5fh_synergy_clik import S5fhSynergyClik
 
 _SPEC = models.hand_spec("schunk_s5fh")
@@ -84,10 +87,11 @@ def clik_step_cost_us(
     return result
 
 
-def servo_step_cost_us(n: int = 5000) -> float:
+def servo_step_cost_us(n: int = 5000, linear: bool = False) -> float:
     """Median µs of one servo step: actuation, motor positions and motor
-    currents evaluated after a change of the hand state."""
-    dut = S5fhMotorServo()
+    currents evaluated after a change of the hand state (``linear``: the
+    C++-primitive S5fhLinearMotorServo)."""
+    dut = S5fhLinearMotorServo() if linear else S5fhMotorServo()
     context = dut.CreateDefaultContext()
     state_value = dut.GetInputPort("hand_state").FixValue(context, np.zeros(40))
     dut.GetInputPort("motor_references").FixValue(context, np.full(9, 0.3))
@@ -117,6 +121,7 @@ def main() -> None:
         f"({quality['centre_tick']:.1f} µs on the centre solve of a refresh)"
     )
     print(f"S5fhMotorServo: {servo_step_cost_us():.1f} µs/step")
+    print(f"S5fhLinearMotorServo: {servo_step_cost_us(linear=True):.1f} µs/step")
 
 
 if __name__ == "__main__":

@@ -48,6 +48,7 @@ def run(quick: bool = False, progress=print) -> dict:
         bench_mapper,
         bench_reference,
         bench_s5fh,
+        bench_s5fh_closed_loop,
         bench_sipc,
         bench_vstar,
     )
@@ -66,18 +67,26 @@ def run(quick: bool = False, progress=print) -> dict:
     step["S5fhSynergyClik (quality centre tick)"] = clik["centre_tick"]
     step["S5fhSynergyClik (quality on, mean tick)"] = clik["all"]
     step["S5fhMotorServo"] = bench_s5fh.servo_step_cost_us(n)
+    step["S5fhLinearMotorServo"] = bench_s5fh.servo_step_cost_us(n, linear=True)
     progress("closed loop ...")
-    ratio, rtf = bench_closed_loop.overhead(
-        "sipc_ball_manipulation",
-        repeats=1 if quick else 3,
-        duration=1.0 if quick else None,
+    repeats = 1 if quick else 3
+    ratios, rtfs = {}, {}
+    name = "sipc_ball_manipulation"
+    ratios[name], rtfs[name] = bench_closed_loop.overhead(
+        name, repeats=repeats, duration=1.0 if quick else None
     )
+    # One S5FH grasp of Table II under each control law.
+    for law in ("centroid", "centroid_quality"):
+        name = f"s5fh_tripodal_{law}"
+        ratios[name], rtfs[name] = bench_s5fh_closed_loop.overhead(
+            "tripodal", law, repeats=repeats, duration=1.0 if quick else None
+        )
     progress("V* ...")
     vstar_ms, v_star = bench_vstar.solve_ms(20 if quick else 200)
     return {
         "step_cost_us": step,
-        "overhead_ratio": {"sipc_ball_manipulation": ratio},
-        "real_time_factor": {"sipc_ball_manipulation": rtf},
+        "overhead_ratio": ratios,
+        "real_time_factor": rtfs,
         "vstar_solve_ms": vstar_ms,
         "vstar_value": v_star,
         "targets_us": TARGETS_US,

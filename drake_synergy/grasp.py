@@ -30,7 +30,7 @@ from typing import NamedTuple
 import numpy as np
 import scipy.linalg
 
-from drake_synergy import checks
+from drake_synergy import checks, small_linalg
 
 # Regularisation of the contact-force norm in the derivatives of the cost:
 # |lambda_i| is replaced by sqrt(|lambda_i|^2 + eps^2) (N) where its gradient
@@ -519,8 +519,8 @@ def _newton(model, y, tol, max_iter):
         value, gradient, hessian = model.derivatives(y)
         damping = _HESSIAN_DAMPING * max(np.trace(hessian) / h, 1e-300)
         try:
-            step = np.linalg.solve(hessian + damping * eye, -gradient)
-        except np.linalg.LinAlgError:
+            step = small_linalg.solve(hessian + damping * eye, -gradient)
+        except small_linalg.LinAlgError:
             step = -gradient
         decrement = -float(gradient @ step)
         if not (math.isfinite(decrement) and decrement > 0.0):
@@ -656,7 +656,7 @@ def _force_closure_quality(G, E, normals, w, mu, f_min, f_max, k, y0, tol, max_i
     and G E = 0, the parameters in range (callers that validated them once,
     such as a controller's quality refresh, use it on their hot path)."""
     h = E.shape[1]
-    lambda_0 = -np.linalg.lstsq(G, w, rcond=_GRASP_RANK_RTOL)[0]
+    lambda_0 = -small_linalg.lstsq(G, w, _GRASP_RANK_RTOL)
     balanced = np.linalg.norm(G @ lambda_0 + w) <= _EQUILIBRIUM_RTOL * np.linalg.norm(w)
     model = _CostModel(lambda_0, E, normals, mu, f_min, f_max, k)
     if y0 is None:

@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from drake_synergy import checks
+from drake_synergy import checks, small_linalg
 
 # A point counts as enclosed when its squared distance to the centre
 # exceeds the squared radius by at most this fraction of the point set's
@@ -104,6 +104,13 @@ def _ball_through(support):
     return (p0[0] + dx, p0[1] + dy, p0[2] + dz), dx * dx + dy * dy + dz * dz
 
 
+# A point within this fraction of the points' squared extent of the sphere
+# counts as on it (the support reported for the next call's hint), and the
+# rounding allowed on the barycentric weights of a certified support.
+_SUPPORT_TOLERANCE = 1e-9
+_WEIGHT_TOLERANCE = 1e-12
+
+
 def _squared_distance(p, c):
     dx, dy, dz = p[0] - c[0], p[1] - c[1], p[2] - c[2]
     return dx * dx + dy * dy + dz * dz
@@ -163,15 +170,85 @@ def minimum_enclosing_sphere(points):
         is the largest distance from the centre to a point, so every point
         lies in the closed ball.
     """
+    center, radius, _ = minimum_enclosing_sphere_and_support(points)
+    return center, radius
+
+
+def minimum_enclosing_sphere_and_support(points, support_hint=None):
+    """minimum_enclosing_sphere, also returning its support, from a hint.
+
+    The support is the indices of the points on the sphere (2-4 of them, or
+    None when more or fewer touch it). Given the support of a nearby earlier
+    call as ``support_hint``, the sphere through those points is tried
+    first: when its centre lies in their convex hull and it encloses every
+    point it is the minimum enclosing sphere (the optimality condition of
+    the problem), and Welzl's algorithm is skipped. The result does not
+    depend on the hint, only the cost does.
+
+    Returns:
+        (center (3,), radius, support: tuple of indices or None).
+    """
     absolute = checks.points(points).tolist()
     # Work relative to the first point (less cancellation far from the origin).
     ox, oy, oz = absolute[0]
     work = [(x - ox, y - oy, z - oz) for x, y, z in absolute]
     extent2 = sum((max(coord) - min(coord)) ** 2 for coord in zip(*work, strict=True))
-    ball = _move_to_front_welzl(work, len(work), [], _ENCLOSE_TOLERANCE * extent2)
+    tolerance = _ENCLOSE_TOLERANCE * extent2
+    ball = None
+    if support_hint is not None and all(0 <= i < len(work) for i in support_hint):
+        ball = _certified_ball([work[i] for i in support_hint], work, tolerance)
+    if ball is None:
+        ball = _move_to_front_welzl(
+            list(work), len(work), [], _ENCLOSE_TOLERANCE * extent2
+        )
     center = (ball[0][0] + ox, ball[0][1] + oy, ball[0][2] + oz)
     radius2 = max(_squared_distance(p, center) for p in absolute)
-    return np.array(center), math.sqrt(radius2)
+    touching = tuple(
+        i
+        for i, p in enumerate(absolute)
+        if _squared_distance(p, center) >= radius2 - _SUPPORT_TOLERANCE * extent2
+    )
+    support = touching if 2 <= len(touching) <= 4 else None
+    return np.array(center), math.sqrt(radius2), support
+
+
+def _certified_ball(support, points, tolerance):
+    """The ball through ``support`` if it is the minimum enclosing ball of
+    ``points``: its centre in the support's convex hull (barycentric weights
+    >= 0) and every point inside. Else None."""
+    ball = _ball_through(support)
+    if ball is None:
+        return None
+    (cx, cy, cz), r2 = ball
+    p0 = support[0]
+    d = (cx - p0[0], cy - p0[1], cz - p0[2])
+    edges = [(p[0] - p0[0], p[1] - p0[1], p[2] - p0[2]) for p in support[1:]]
+    if len(edges) == 1:
+        weights = (0.5,)
+    elif len(edges) == 2:
+        (ax, ay, az), (bx, by, bz) = edges
+        aa = ax * ax + ay * ay + az * az
+        bb = bx * bx + by * by + bz * bz
+        ab = ax * bx + ay * by + az * bz
+        da = d[0] * ax + d[1] * ay + d[2] * az
+        db = d[0] * bx + d[1] * by + d[2] * bz
+        det = aa * bb - ab * ab
+        weights = ((bb * da - ab * db) / det, (aa * db - ab * da) / det)
+    else:
+        (ax, ay, az), (bx, by, bz), (qx, qy, qz) = edges
+        bxc = (by * qz - bz * qy, bz * qx - bx * qz, bx * qy - by * qx)
+        cxa = (qy * az - qz * ay, qz * ax - qx * az, qx * ay - qy * ax)
+        axb = (ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx)
+        det = ax * bxc[0] + ay * bxc[1] + az * bxc[2]
+        weights = tuple(
+            (d[0] * v[0] + d[1] * v[1] + d[2] * v[2]) / det for v in (bxc, cxa, axb)
+        )
+    if min(weights) < -_WEIGHT_TOLERANCE or sum(weights) > 1.0 + _WEIGHT_TOLERANCE:
+        return None
+    for p in points:
+        if _squared_distance(p, ball[0]) > r2 + tolerance:
+            return None
+    return ball
 
 
 def sphere_motion_matrix(points, center, out=None):
@@ -198,6 +275,13 @@ def sphere_motion_matrix(points, center, out=None):
         out = np.empty((3 * n, 7))
     elif out.shape != (3 * n, 7):
         raise ValueError(f"out must have shape ({3 * n}, 7), got {out.shape}")
+    return _fill_sphere_motion_matrix(points, center, out)
+
+
+def _fill_sphere_motion_matrix(points, center, out):
+    """sphere_motion_matrix without its checks (float arrays of the checked
+    shapes; for a system's per-step use)."""
+    n = points.shape[0]
     d = points - center
     blocks = out.reshape(n, 3, 7)
     blocks[:, :, :3] = _IDENTITY
@@ -269,16 +353,15 @@ def pinv_solve(A, b, damping=1e-6):
     tall = A.shape[0] >= A.shape[1]
     gram = A.T @ A if tall else A @ A.T
     try:
-        L = np.linalg.cholesky(gram)
-    except np.linalg.LinAlgError:
-        L = None
-    if L is not None:
-        pivots = np.diag(L)
-        if (
-            pivots.min() > _FAST_PIVOT_RATIO * pivots.max()
-            and np.isfinite(pivots).all()
+        factor = small_linalg.cholesky(gram)
+    except small_linalg.LinAlgError:
+        factor = None
+    if factor is not None:
+        pivots = factor.diagonal().tolist()
+        if min(pivots) > _FAST_PIVOT_RATIO * max(pivots) and all(
+            map(math.isfinite, pivots)
         ):
-            x = np.linalg.solve(gram, A.T @ b if tall else b)
+            x = small_linalg.cholesky_solve(factor, A.T @ b if tall else b)
             return x if tall else A.T @ x
     return damped_pinv(A, damping) @ b
 
@@ -303,6 +386,12 @@ def sphere_twist(A_h, J_h, S_h, zdot, damping=1e-6):
     J_h = checks.matrix(J_h, "J_h", rows=A_h.shape[0])
     S_h = checks.matrix(S_h, "S_h", rows=J_h.shape[1])
     zdot = checks.vector(zdot, "zdot", S_h.shape[1])
+    return _sphere_twist(A_h, J_h, S_h, zdot, damping)
+
+
+def _sphere_twist(A_h, J_h, S_h, zdot, damping):
+    """sphere_twist without its checks (float arrays of the checked shapes;
+    for a system's per-step use)."""
     return pinv_solve(A_h, J_h @ (S_h @ zdot), damping)
 
 

@@ -34,7 +34,7 @@ import scipy.stats.qmc
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from drake_synergy import grasp, models
+from drake_synergy import grasp, models, small_linalg
 
 # Per-channel current limits of the real hand (A), motor order m1..m9.
 S5FH_CURRENT_LIMITS = np.array(
@@ -52,6 +52,12 @@ _DIRECTION_EPSILON = 1e-12
 DEFAULT_SAFETY_FACTOR = 1.1
 # Newton steps of the perturbed evaluations of quality_gradient (see there).
 PERTURBED_NEWTON_STEPS = 0
+# Newton steps of the CLIK's warm-started centre solve in a gradient
+# refresh (S5fhSynergyClik): started at the previous refresh's optimum, one
+# step tracks V* to ~1e-8 relative for a synergy move of 0.01 rad between
+# refreshes (1e-6 for 0.03 rad; the moves of one 20 ms refresh are smaller)
+# and bounds the tick's cost; Table II's V* change by < 1 %.
+CENTRE_NEWTON_STEPS = 1
 
 
 # --- motor model (eq. (1) and the kineto-static duality) --------------------
@@ -629,13 +635,13 @@ def synergy_internal_force_basis(
         E (3 n_c, r), E^T E = I, with the rank tolerance of
         grasp.internal_force_basis.
     """
-    _, s, Vt = np.linalg.svd(G, full_matrices=False)
+    _, s, Vt = small_linalg.svd(G)
     rows = Vt[: int(np.count_nonzero(s > _GRASP_RANK_RTOL * s[0]))]
     NJ = J - rows.T @ (rows @ J)
     stiffness = contact_stiffness * (NJ.T @ NJ)
     stiffness.flat[:: stiffness.shape[0] + 1] += joint_stiffness
-    P = NJ @ np.linalg.solve(stiffness, S)
-    U, s, _ = np.linalg.svd(P, full_matrices=False)
+    P = NJ @ small_linalg.spd_solve(stiffness, S)
+    U, s, _ = small_linalg.svd(P)
     if s.size == 0 or s[0] == 0.0:
         return np.zeros((P.shape[0], 0))
     return U[:, : int(np.count_nonzero(s > _BASIS_RANK_RTOL * s[0]))]
@@ -790,7 +796,7 @@ def _quality_at(G, internal_forces, normals, model, w, checked=True):
     grasp.force_closure_quality returns with max_iter = 0 (same pseudo-inverse
     and feasibility tests), for the perturbed evaluations of a gradient
     (checked=False: grasp's cost terms without their argument checks)."""
-    lambda_0 = -np.linalg.lstsq(G, w, rcond=_GRASP_RANK_RTOL)[0]
+    lambda_0 = -small_linalg.lstsq(G, w, _GRASP_RANK_RTOL)
     forces = (lambda_0 + internal_forces).reshape(-1, 3)
     if checked:
         grasp.force_closure_cost_terms(

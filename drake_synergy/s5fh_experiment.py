@@ -56,7 +56,7 @@ from drake_synergy.systems.monitors import FingerContactForces, finger_of_body
 from drake_synergy.systems.object_support import ObjectSupport
 from drake_synergy.systems.recorder import SignalRecorder
 from drake_synergy.systems.reference_ramp import ReferenceRamp
-from drake_synergy.systems.s5fh_motor_servo import S5fhMotorServo
+from drake_synergy.systems.s5fh_motor_servo import S5fhLinearMotorServo
 from drake_synergy.systems.s5fh_synergy_clik import S5fhSynergyClik
 
 HAND_NAME = "schunk_s5fh"
@@ -582,7 +582,10 @@ def run_grasp(
     instance, body, X_WP = physics.instance, physics.body, physics.X_WP
 
     # Low level (servos, set-point ramp) and the synergy CLIK.
-    servo = S5fhMotorServo.AddToBuilder(builder=builder, plant=plant, instance=hand)
+    # The servos run at the plant step: the C++ form of the same law.
+    servo = S5fhLinearMotorServo.AddToBuilder(
+        builder=builder, plant=plant, instance=hand
+    )
     gains = scenario.clik
     weight_P = X_WP.rotation().inverse() @ (
         body.default_mass() * plant.gravity_field().gravity_vector()

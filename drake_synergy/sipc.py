@@ -39,6 +39,8 @@ import numpy as np
 import scipy.linalg
 from pydrake.math import RigidTransform, RotationMatrix
 
+from drake_synergy import small_linalg
+
 # A frame is singular when a pair vector, the sum of the pair unit vectors or
 # the (squared-length-normalised) plane normal falls below this fraction of
 # its regular size; the frame and its derivatives are then a finite fallback.
@@ -654,10 +656,11 @@ def task_inertia(J_tot, M=None, *, M_inv=None, regularization=None):
         raise ValueError(
             f"{name} must have shape ({n_theta}, {n_theta}), got {matrix.shape}"
         )
-    # numpy's LAPACK calls: scipy's wrappers cost more than the 10 x 12
-    # algebra itself (the controller refreshes D at every damping period).
+    # LAPACK directly (small_linalg): the wrappers of numpy and scipy cost
+    # more than the 10 x 12 algebra (the controller refreshes D at every
+    # damping period).
     if M is not None:
-        M_inv_Jt = np.linalg.solve(matrix, J_tot.T)
+        M_inv_Jt = small_linalg.spd_solve(matrix, J_tot.T)
     else:
         M_inv_Jt = matrix @ J_tot.T
     mobility = J_tot @ M_inv_Jt
@@ -670,7 +673,7 @@ def task_inertia(J_tot, M=None, *, M_inv=None, regularization=None):
     mu = regularization * np.trace(mobility) / m
     # Guards an all-zero J_tot, where the relative term would vanish too.
     mobility[np.diag_indices(m)] += max(mu, np.finfo(float).tiny)
-    Lambda_x = np.linalg.inv(mobility)
+    Lambda_x = small_linalg.spd_solve(mobility, np.eye(m))
     return 0.5 * (Lambda_x + Lambda_x.T)
 
 
@@ -705,10 +708,10 @@ def double_diagonalization_damping(K_x, Lambda_x, xi=0.7):
     # The generalised problem through the Cholesky factor Lambda_x = L L^T:
     # L^-1 K_x L^-T u = lambda u, V = L^-T U (Lambda_x-orthonormal) and
     # Q = V^T Lambda_x = U^T L^T.
-    L = np.linalg.cholesky(Lambda_x)
-    L_inv = np.linalg.inv(L)
+    L = small_linalg.cholesky(Lambda_x)
+    L_inv = small_linalg.solve(L, np.eye(L.shape[0]))
     C = L_inv @ K_x @ L_inv.T
-    eigenvalues, U = np.linalg.eigh(0.5 * (C + C.T))
+    eigenvalues, U = small_linalg.eigh(0.5 * (C + C.T))
     Q = U.T @ L.T
     # Rounding can leave tiny negative eigenvalues for a PSD K_x.
     gains = 2.0 * xi * np.sqrt(np.clip(eigenvalues, 0.0, None))

@@ -7,6 +7,7 @@ from scipy.spatial.transform import Rotation
 from drake_synergy.mapping import (
     damped_pinv,
     minimum_enclosing_sphere,
+    minimum_enclosing_sphere_and_support,
     robot_joint_velocities,
     scale_factor,
     scaling_matrix,
@@ -297,3 +298,21 @@ def test_robot_joint_velocities_rejects_bad_shapes():
         robot_joint_velocities(J_r, A_r, K_c[:6], twist_h)
     with pytest.raises(ValueError, match="twist_h must have shape"):
         robot_joint_velocities(J_r, A_r, K_c, twist_h[:6])
+
+
+def test_support_hint_changes_only_the_cost():
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        points = rng.normal(size=(5, 3))
+        center, radius, support = minimum_enclosing_sphere_and_support(points)
+        # The support points lie on the sphere, the others inside.
+        distances = np.linalg.norm(points - center, axis=1)
+        assert distances.max() == pytest.approx(radius, rel=1e-12)
+        if support is not None:
+            np.testing.assert_allclose(distances[list(support)], radius, rtol=1e-6)
+        moved = points + 1e-3 * rng.normal(size=points.shape)
+        expected = minimum_enclosing_sphere(moved)
+        for hint in (support, (0, 1), (0, 1, 2, 3), (4, 9)):
+            got = minimum_enclosing_sphere_and_support(moved, hint)
+            np.testing.assert_allclose(got[0], expected[0], atol=1e-12)
+            assert got[1] == pytest.approx(expected[1], rel=1e-12, abs=1e-15)

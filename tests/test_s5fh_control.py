@@ -21,7 +21,10 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from drake_synergy import grasp, kinematics, models
 from drake_synergy import s5fh_control as control
-from drake_synergy.systems.s5fh_motor_servo import S5fhMotorServo
+from drake_synergy.systems.s5fh_motor_servo import (
+    S5fhLinearMotorServo,
+    S5fhMotorServo,
+)
 from drake_synergy.systems.s5fh_synergy_clik import S5fhSynergyClik
 
 SPEC = models.hand_spec("schunk_s5fh")
@@ -312,10 +315,11 @@ def test_quality_gradient_matches_fully_solved_central_differences(calculator):
 # --- S5fhMotorServo -------------------------------------------------------------
 
 
-def test_servo_law_saturation_and_actuation_order():
+@pytest.mark.parametrize("servo_class", [S5fhMotorServo, S5fhLinearMotorServo])
+def test_servo_law_saturation_and_actuation_order(servo_class):
     # A permuted actuation order: every motor must land at its leader's entry.
     order = tuple(reversed(SPEC.actuated_joint_names))
-    dut = S5fhMotorServo(kp=2.0, kd=0.01, actuation_joint_names=order)
+    dut = servo_class(kp=2.0, kd=0.01, actuation_joint_names=order)
     context = dut.CreateDefaultContext()
     m = 0.3 * UPPER
     m_dot = np.linspace(-1, 1, 9)
@@ -339,7 +343,26 @@ def test_servo_law_saturation_and_actuation_order():
             tau_m[k] / SPEC.S_m[SPEC.joint_names.index(leader), k], rel=1e-12
         )
     with pytest.raises(ValueError, match="actuation_joint_names"):
-        S5fhMotorServo(actuation_joint_names=SPEC.joint_names[:9])
+        servo_class(actuation_joint_names=SPEC.joint_names[:9])
+
+
+def test_linear_servo_matches_the_python_servo_and_has_no_integral():
+    rng = np.random.default_rng(3)
+    python, linear = S5fhMotorServo(), S5fhLinearMotorServo()
+    contexts = [dut.CreateDefaultContext() for dut in (python, linear)]
+    names = ("actuation", "motor_positions", "motor_velocities", "motor_currents")
+    for _ in range(20):
+        x = np.concatenate([SPEC.S_m @ rng.uniform(0, UPPER), rng.normal(size=20)])
+        m_d = rng.uniform(-0.5, 1.5, 9) * UPPER  # some beyond the limits
+        outputs = []
+        for dut, context in zip((python, linear), contexts, strict=True):
+            dut.GetInputPort("hand_state").FixValue(context, x)
+            dut.GetInputPort("motor_references").FixValue(context, m_d)
+            outputs.append([dut.GetOutputPort(n).Eval(context) for n in names])
+        for a, b in zip(*outputs, strict=True):
+            np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12)
+    with pytest.raises(ValueError, match="no integral term"):
+        S5fhLinearMotorServo(ki=1.0)
 
 
 def test_servo_integral_term_with_conditional_integration():

@@ -175,8 +175,7 @@ def test_object_support_stand_holds_until_the_release():
         rtol=1e-9,
     )
     context.SetTime(1.0)
-    (applied,) = stand.get_output_port().Eval(stand_context)
-    assert not applied.F_Bq_W.get_coeffs().any()
+    assert stand.get_output_port().Eval(stand_context) == []  # released
 
 
 @pytest.mark.parametrize("name", ex.scenario_names())

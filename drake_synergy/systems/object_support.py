@@ -4,9 +4,7 @@ until it is released, and disturbance forces."""
 from __future__ import annotations
 
 import numpy as np
-from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
-from pydrake.math import RotationMatrix
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
@@ -59,7 +57,10 @@ class ObjectSupport(LeafSystem):
         body = plant.get_body(body_index)
         mass = body.default_mass()
         inertia = body.default_spatial_inertia()
-        self._I_Bcm_B = inertia.Shift(inertia.get_com()).CalcRotationalInertia()
+        self._I_B = (
+            inertia.Shift(inertia.get_com()).CalcRotationalInertia().CopyToFullMatrix3()
+        )
+        self._no_torque = np.zeros(3)
         self._rotation_time_constant = rotation_time_constant
         self._hold_stiffness = hold_stiffness
         self._hold_damping = 2.0 * np.sqrt(hold_stiffness * mass)
@@ -77,6 +78,10 @@ class ObjectSupport(LeafSystem):
             (np.asarray(f, dtype=float), float(start), float(end))
             for f, start, end in disturbances
         ]
+        # The one applied force, refilled at every evaluation.
+        self._applied = ExternallyAppliedSpatialForce()
+        self._applied.body_index = body_index
+        self._applied.p_BoBq_B = self._p_BoBcm
         self.DeclareAbstractOutputPort(
             "spatial_forces",
             lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
@@ -94,17 +99,33 @@ class ObjectSupport(LeafSystem):
 
     def _calc(self, context, output):
         t = context.get_time()
+        supported = t < self._release_time
+        if not supported and not self._disturbances:
+            output.set_value([])  # released: nothing to apply (the common case)
+            return
         force = self.force_at(t)
-        torque = np.zeros(3)
-        if self._state is not None and t < self._release_time:
+        torque = self._no_torque
+        if self._state is not None and supported:
             x = self._state.Eval(context)
             force += self._hold_stiffness * (self._p_hold - x[4:7])
             force -= self._hold_damping * x[10:13]
-            R_WB = RotationMatrix(Quaternion(x[:4] / np.linalg.norm(x[:4])))
-            I_W = self._I_Bcm_B.ReExpress(R_WB).CopyToFullMatrix3()
-            torque = -(I_W @ x[7:10]) / self._rotation_time_constant
-        applied = ExternallyAppliedSpatialForce()
-        applied.body_index = self._body_index
-        applied.p_BoBq_B = self._p_BoBcm
-        applied.F_Bq_W = SpatialForce(torque, force)
-        output.set_value([applied])
+            R_WB = _rotation_from_quaternion(x[:4])
+            I_W = R_WB @ self._I_B @ R_WB.T
+            torque = (I_W @ x[7:10]) * (-1.0 / self._rotation_time_constant)
+        self._applied.F_Bq_W = SpatialForce(torque, force)
+        output.set_value([self._applied])
+
+
+def _rotation_from_quaternion(q):
+    """R of the (not necessarily unit) quaternion [w, x, y, z], as
+    RotationMatrix(Quaternion(q / |q|)) (Python floats: a 3 x 3 from four
+    numbers costs less than the bindings' conversions)."""
+    w, x, y, z = q.tolist()
+    s = 2.0 / (w * w + x * x + y * y + z * z)
+    return np.array(
+        [
+            [1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)],
+            [s * (x * y + w * z), 1.0 - s * (x * x + z * z), s * (y * z - w * x)],
+            [s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y)],
+        ]
+    )

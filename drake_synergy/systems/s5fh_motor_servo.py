@@ -11,7 +11,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem, ValueProducer
+from pydrake.systems.primitives import MatrixGain, Multiplexer, Saturation
 
 from drake_synergy import models
 from drake_synergy import s5fh_control as control
@@ -57,6 +58,78 @@ def state_joint_order(
             key=lambda n: plant.GetJointByName(n, instance).position_start(),
         )
     )
+
+
+class ServoLaw:
+    """The validated parameters and index maps of the S5FH servo law (see
+    S5fhMotorServo for the arguments), shared by its two implementations."""
+
+    def __init__(
+        self,
+        *,
+        hand=None,
+        kp=None,
+        kd=None,
+        ki=0.0,
+        current_limits=None,
+        torque_constants=None,
+        state_joint_names=None,
+        actuation_joint_names=None,
+    ):
+        hand = hand if hand is not None else models.hand_spec("schunk_s5fh")
+        n_m = len(hand.motor_names)
+        default_kp, default_kd = control.default_servo_gains(hand)
+        self.kp = _per_motor(default_kp if kp is None else kp, "kp", n_m)
+        self.kd = _per_motor(default_kd if kd is None else kd, "kd", n_m)
+        self.ki = _per_motor(ki, "ki", n_m)
+        limits = (
+            control.S5FH_CURRENT_LIMITS if current_limits is None else current_limits
+        )
+        current_limits = _per_motor(limits, "current_limits", n_m, positive=True)
+        if torque_constants is None:
+            torque_constants = control.torque_constants(hand, current_limits)
+        self.k_t = _per_motor(torque_constants, "torque_constants", n_m, positive=True)
+        self.torque_limits = self.k_t * current_limits
+        self.ratios = control.leader_ratios(hand)
+        n_q = len(hand.joint_names)
+        state_names = tuple(state_joint_names or hand.joint_names)
+        actuation_names = tuple(actuation_joint_names or hand.actuated_joint_names)
+        if sorted(state_names) != sorted(hand.joint_names):
+            raise ValueError(
+                f"state_joint_names must be a permutation of {list(hand.joint_names)}"
+                f", got {list(state_names)}"
+            )
+        if sorted(actuation_names) != sorted(hand.motor_joint_names):
+            raise ValueError(
+                "actuation_joint_names must be a permutation of the leader "
+                f"joints {list(hand.motor_joint_names)}, got {list(actuation_names)}"
+            )
+        # Index in hand_state of each motor's leader position / velocity, and
+        # of each motor in the actuation vector (mapped by joint name).
+        self.q_index = np.array([state_names.index(n) for n in hand.motor_joint_names])
+        self.v_index = n_q + self.q_index
+        self.actuation_index = np.array(
+            [actuation_names.index(n) for n in hand.motor_joint_names]
+        )
+        self.hand = hand
+        self.n_q, self.n_m = n_q, n_m
+
+    def motor_maps(self):
+        """(P_q, P_v), each (n_m, 2 n_q): m = P_q x and ṁ = P_v x for the
+        hand state x (m_k = q_lk / S_m[l_k, k])."""
+        P_q = np.zeros((self.n_m, 2 * self.n_q))
+        P_v = np.zeros((self.n_m, 2 * self.n_q))
+        motors = np.arange(self.n_m)
+        P_q[motors, self.q_index] = 1.0 / self.ratios
+        P_v[motors, self.v_index] = 1.0 / self.ratios
+        return P_q, P_v
+
+    def actuation_map(self):
+        """(n_m, n_m): actuation = A tau_m (u_k = tau_m,k / S_m[l_k, k] at
+        the actuator of motor k's leader joint)."""
+        A = np.zeros((self.n_m, self.n_m))
+        A[self.actuation_index, np.arange(self.n_m)] = 1.0 / self.ratios
+        return A
 
 
 class S5fhMotorServo(LeafSystem):
@@ -124,42 +197,22 @@ class S5fhMotorServo(LeafSystem):
         actuation_joint_names: Sequence[str] | None = None,
     ):
         super().__init__()
-        hand = hand if hand is not None else models.hand_spec("schunk_s5fh")
-        n_m = len(hand.motor_names)
-        default_kp, default_kd = control.default_servo_gains(hand)
-        self._kp = _per_motor(default_kp if kp is None else kp, "kp", n_m)
-        self._kd = _per_motor(default_kd if kd is None else kd, "kd", n_m)
-        self._ki = _per_motor(ki, "ki", n_m)
-        limits = (
-            control.S5FH_CURRENT_LIMITS if current_limits is None else current_limits
+        law = ServoLaw(
+            hand=hand,
+            kp=kp,
+            kd=kd,
+            ki=ki,
+            current_limits=current_limits,
+            torque_constants=torque_constants,
+            state_joint_names=state_joint_names,
+            actuation_joint_names=actuation_joint_names,
         )
-        self._current_limits = _per_motor(limits, "current_limits", n_m, positive=True)
-        if torque_constants is None:
-            torque_constants = control.torque_constants(hand, self._current_limits)
-        self._k_t = _per_motor(torque_constants, "torque_constants", n_m, positive=True)
-        self._torque_limits = self._k_t * self._current_limits
-        self._ratios = control.leader_ratios(hand)
-
-        n_q = len(hand.joint_names)
-        state_names = tuple(state_joint_names or hand.joint_names)
-        actuation_names = tuple(actuation_joint_names or hand.actuated_joint_names)
-        if sorted(state_names) != sorted(hand.joint_names):
-            raise ValueError(
-                f"state_joint_names must be a permutation of {list(hand.joint_names)}"
-                f", got {list(state_names)}"
-            )
-        if sorted(actuation_names) != sorted(hand.motor_joint_names):
-            raise ValueError(
-                "actuation_joint_names must be a permutation of the leader "
-                f"joints {list(hand.motor_joint_names)}, got {list(actuation_names)}"
-            )
-        # Index in hand_state of each motor's leader position / velocity, and
-        # of each motor in the actuation vector (mapped by joint name).
-        self._q_index = np.array([state_names.index(n) for n in hand.motor_joint_names])
-        self._v_index = n_q + self._q_index
-        self._actuation_index = np.array(
-            [actuation_names.index(n) for n in hand.motor_joint_names]
-        )
+        self._kp, self._kd, self._ki = law.kp, law.kd, law.ki
+        self._k_t, self._torque_limits = law.k_t, law.torque_limits
+        self._ratios = law.ratios
+        self._q_index, self._v_index = law.q_index, law.v_index
+        self._actuation_index = law.actuation_index
+        n_q, n_m = law.n_q, law.n_m
 
         self._state_port = self.DeclareVectorInputPort("hand_state", 2 * n_q)
         self._reference_port = self.DeclareVectorInputPort("motor_references", n_m)
@@ -299,6 +352,121 @@ class S5fhMotorServo(LeafSystem):
         servo = builder.AddNamedSystem(
             name,
             S5fhMotorServo(
+                hand=hand,
+                state_joint_names=state_joint_order(plant, instance, hand),
+                actuation_joint_names=actuation_joint_order(plant, instance),
+                **kwargs,
+            ),
+        )
+        builder.Connect(
+            plant.get_state_output_port(instance), servo.GetInputPort("hand_state")
+        )
+        builder.Connect(
+            servo.GetOutputPort("actuation"),
+            plant.get_actuation_input_port(instance),
+        )
+        return servo
+
+
+class S5fhLinearMotorServo(Diagram):
+    """S5fhMotorServo's PD law (ki = 0) built from Drake's C++ primitives.
+
+    .. pydrake_system::
+
+        name: S5fhLinearMotorServo
+        input_ports:
+        - hand_state
+        - motor_references
+        output_ports:
+        - actuation
+        - motor_positions
+        - motor_velocities
+        - motor_currents
+
+    The same ports, arguments (without ki and integral_period) and law as
+    S5fhMotorServo: tau_m = kp (m_d - m) - kd ṁ saturated at k_t c_max, the
+    leader torques tau_m / S_m[l_k, k] as actuation, c = tau_m / k_t. Without
+    an integral term the law is a linear map of [hand_state;
+    motor_references] followed by a saturation, so MatrixGain and Saturation
+    compute it with no Python call at the plant step (the Python servo's
+    evaluation at every step costs more than the rest of its diagram). Its
+    outputs are finite whenever its inputs are (a linear map and a clip);
+    the references come from systems that refuse non-finite commands.
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__()
+        law = ServoLaw(**kwargs)
+        if np.any(law.ki > 0):
+            raise ValueError(
+                "S5fhLinearMotorServo has no integral term (ki must be 0); use "
+                "S5fhMotorServo"
+            )
+        self.law = law
+        P_q, P_v = law.motor_maps()
+        n_x, n_m = 2 * law.n_q, law.n_m
+        builder = DiagramBuilder()
+        mux = builder.AddNamedSystem("state_and_references", Multiplexer([n_x, n_m]))
+        # tau = kp (m_d - P_q x) - kd P_v x = [-(kp P_q + kd P_v), kp] [x; m_d].
+        torque_map = np.hstack(
+            [-(law.kp[:, None] * P_q + law.kd[:, None] * P_v), np.diag(law.kp)]
+        )
+        torque = builder.AddNamedSystem("pd_torque", MatrixGain(torque_map))
+        limit = builder.AddNamedSystem(
+            "current_limit", Saturation(-law.torque_limits, law.torque_limits)
+        )
+        actuation = builder.AddNamedSystem(
+            "leader_torques", MatrixGain(law.actuation_map())
+        )
+        currents = builder.AddNamedSystem("currents", MatrixGain(np.diag(1 / law.k_t)))
+        positions = builder.AddNamedSystem("motor_positions", MatrixGain(P_q))
+        velocities = builder.AddNamedSystem("motor_velocities", MatrixGain(P_v))
+        builder.Connect(mux.get_output_port(), torque.get_input_port())
+        builder.Connect(torque.get_output_port(), limit.get_input_port())
+        builder.Connect(limit.get_output_port(), actuation.get_input_port())
+        builder.Connect(limit.get_output_port(), currents.get_input_port())
+        builder.ExportInput(mux.get_input_port(0), "hand_state")
+        builder.ConnectInput("hand_state", positions.get_input_port())
+        builder.ConnectInput("hand_state", velocities.get_input_port())
+        builder.ExportInput(mux.get_input_port(1), "motor_references")
+        builder.ExportOutput(actuation.get_output_port(), "actuation")
+        builder.ExportOutput(positions.get_output_port(), "motor_positions")
+        builder.ExportOutput(velocities.get_output_port(), "motor_velocities")
+        builder.ExportOutput(currents.get_output_port(), "motor_currents")
+        builder.BuildInto(self)
+
+    @property
+    def kp(self) -> np.ndarray:
+        return self.law.kp.copy()
+
+    @property
+    def kd(self) -> np.ndarray:
+        return self.law.kd.copy()
+
+    @property
+    def torque_constants(self) -> np.ndarray:
+        return self.law.k_t.copy()
+
+    @property
+    def torque_limits(self) -> np.ndarray:
+        """k_t c_max (N m per motor radian)."""
+        return self.law.torque_limits.copy()
+
+    @staticmethod
+    def AddToBuilder(
+        *,
+        builder,
+        plant: MultibodyPlant,
+        instance: ModelInstanceIndex,
+        hand: models.HandSpec | None = None,
+        name: str = "s5fh_motor_servo",
+        **kwargs,
+    ) -> S5fhLinearMotorServo:
+        """As S5fhMotorServo.AddToBuilder."""
+        hand = hand if hand is not None else models.hand_spec("schunk_s5fh")
+        servo = builder.AddNamedSystem(
+            name,
+            S5fhLinearMotorServo(
                 hand=hand,
                 state_joint_names=state_joint_order(plant, instance, hand),
                 actuation_joint_names=actuation_joint_order(plant, instance),

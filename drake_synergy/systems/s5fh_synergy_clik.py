@@ -57,9 +57,10 @@ class S5fhSynergyClik(LeafSystem):
     by central differences. The 2 n_s + 1 evaluations of one refresh are
     spread over as many consecutive ticks (one a tick, all about the sigma
     of the refresh's first tick, so the difference quotient is exact), which
-    bounds the cost of any tick: the centre is solved (warm-started from the
-    previous refresh), the 2 n_s perturbed postures are evaluated at its
-    optimal internal forces (the envelope theorem, see
+    bounds the cost of any tick: the centre is solved (fully at the first
+    refresh, then by control.CENTRE_NEWTON_STEPS Newton steps from the
+    previous refresh's optimum), the 2 n_s perturbed postures are evaluated
+    at its optimal internal forces (the envelope theorem, see
     s5fh_control.quality_gradient). dx_q uses the latest gradient with the
     current J_hms. ``quality`` is V* at that sigma (NaN before the first
     refresh or with alpha_q = 0, when V is never evaluated).
@@ -338,15 +339,20 @@ class S5fhSynergyClik(LeafSystem):
             if evaluation > 0:
                 coordinate, sign = divmod(evaluation - 1, 2)
                 point[coordinate] += self._h if sign == 0 else -self._h
-            # All-zero forces: no centre solved yet, use the solver's start.
-            # The perturbed points are evaluated at the centre's optimal
-            # internal forces, with control.PERTURBED_NEWTON_STEPS solver
-            # steps (the envelope theorem, see control.quality_gradient).
-            result = self._evaluate_quality(
-                point,
-                warm if warm.any() else None,
-                50 if evaluation == 0 else control.PERTURBED_NEWTON_STEPS,
-            )
+            # All-zero forces: no centre solved yet, use the solver's start
+            # and solve fully. Later centres start from the previous
+            # refresh's optimum, which moves little in one quality period:
+            # control.CENTRE_NEWTON_STEPS steps track it (and bound the
+            # tick's cost). The perturbed points are evaluated at the
+            # centre's internal forces, with control.PERTURBED_NEWTON_STEPS
+            # solver steps (the envelope theorem, see
+            # control.quality_gradient).
+            solved = warm.any()
+            if evaluation == 0:
+                steps = control.CENTRE_NEWTON_STEPS if solved else 50
+            else:
+                steps = control.PERTURBED_NEWTON_STEPS
+            result = self._evaluate_quality(point, warm if solved else None, steps)
             values = discrete_state.get_mutable_vector(self._values).get_mutable_value()
             values[evaluation] = result.v_star
             if evaluation == 0:

@@ -117,6 +117,9 @@ class VirtualSphereMapper(LeafSystem):
         self._synergies = synergies
         self._damping = damping
         self._human = _HandCalculator(human)
+        # A_h's buffer: the mapping reads it only while computing its twist.
+        self._A_h = np.empty((3 * human.num_fingers, 7))
+        self._support_hint = None
         self._robot = _HandCalculator(robot) if robot is not None else None
         R = (R_robot_human or RotationMatrix()).matrix()
         # Rotates [o_dot; omega; rdot_rel] from the human to the robot palm.
@@ -172,7 +175,12 @@ class VirtualSphereMapper(LeafSystem):
         q_h = self._synergies.positions(z)
         self._human.set_positions(q_h)
         tips = self._human.tips()
-        center, radius = mapping.minimum_enclosing_sphere(tips)
+        # The last sphere's support as a hint: a pure speed-up (the result
+        # is the minimum enclosing sphere whatever the hint), so it may live
+        # outside the Context.
+        center, radius, self._support_hint = (
+            mapping.minimum_enclosing_sphere_and_support(tips, self._support_hint)
+        )
         return q_h, tips, center, radius
 
     def _robot_sphere(self, robot_state):
@@ -192,8 +200,10 @@ class VirtualSphereMapper(LeafSystem):
         z = self._z_port.Eval(context)
         zdot = self._zdot_port.Eval(context)
         q_h, tips, center, radius = self._human_sphere(z)
-        A_h = mapping.sphere_motion_matrix(tips, center)
-        twist = mapping.sphere_twist(
+        # The unchecked forms: the shapes are fixed by construction and the
+        # inputs' are checked by their ports.
+        A_h = mapping._fill_sphere_motion_matrix(tips, center, self._A_h)
+        twist = mapping._sphere_twist(
             A_h, self._human.jacobian(), self._synergies.S, zdot, self._damping
         )
         result = _MappedSphere(q_h=q_h, center=center, radius=radius, twist=twist)
