@@ -84,10 +84,14 @@ def test_bench_quick_writes_the_documented_figures(tmp_path, capsys):
     }
     assert all(v > 0 for v in data["step_cost_us"].values())
     # The closed loops cost more than replaying their actuation.
-    assert set(data["overhead_ratio"]) == set(data["real_time_factor"]) == {
-        "sipc_ball_manipulation",
-        "s5fh_tripodal_centroid",
-        "s5fh_tripodal_centroid_quality",
-    }
+    assert (
+        set(data["overhead_ratio"])
+        == set(data["real_time_factor"])
+        == {
+            "sipc_ball_manipulation",
+            "s5fh_tripodal_centroid",
+            "s5fh_tripodal_centroid_quality",
+        }
+    )
     assert all(ratio > 1.0 for ratio in data["overhead_ratio"].values())
     assert "SipcController" in capsys.readouterr().out
