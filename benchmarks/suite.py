@@ -13,6 +13,7 @@ TARGETS_US = {
     "SipcController": 150.0,
     "S5fhSynergyClik": 150.0,
     "S5fhSynergyClik (quality tick)": 400.0,
+    "S5fhSynergyClik (quality centre tick)": 400.0,
 }
 
 
@@ -95,19 +96,21 @@ def run(quick: bool = False, progress=print) -> dict:
 
 
 def format_table(results: dict) -> str:
-    lines = [f"{'system':42s} {'µs/step':>9s} {'target':>8s}"]
+    width = 48
+    lines = [f"{'figure':{width}s} {'value':>9s} {'target':>8s}"]
     for name, value in results["step_cost_us"].items():
         target = TARGETS_US.get(name)
+        label = f"{name} (µs/step)"
         lines.append(
-            f"{name:42s} {value:9.1f} {'' if target is None else f'{target:8.0f}'}"
+            f"{label:{width}s} {value:9.1f} "
+            f"{'' if target is None else f'{target:8.0f}'}"
         )
     for name, value in results["overhead_ratio"].items():
-        lines.append(f"overhead ratio {name:27s} {value:9.2f} {1.3:8.1f}")
+        lines.append(f"{'overhead ratio ' + name:{width}s} {value:9.2f} {1.3:8.1f}")
     for name, value in results["real_time_factor"].items():
-        lines.append(f"real-time factor {name:25s} {value:9.2f} {2.0:8.1f}")
-    lines.append(
-        f"{'V* solve (ms), 5 contacts, 4 synergies':42s} "
-        f"{results['vstar_solve_ms']:9.2f} {2.0:8.1f}"
-    )
+        label = "real-time factor " + name
+        lines.append(f"{label:{width}s} {value:9.2f} {2.0:8.1f}")
+    label = "V* solve (ms), 5 contacts, 4 synergies"
+    lines.append(f"{label:{width}s} {results['vstar_solve_ms']:9.2f} {2.0:8.1f}")
     lines.append(f"machine: {results['machine']}")
     return "\n".join(lines)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
@@ -63,14 +65,16 @@ class FingerForces:
         self.num_fingers = spec.num_fingers
 
     def __call__(self, results: ContactResults) -> np.ndarray:
-        forces = np.zeros(self.num_fingers)
+        forces = [0.0] * self.num_fingers
+        finger_of, target = self._finger_of, self._object
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
             a, b = info.bodyA_index(), info.bodyB_index()
-            other = b if a == self._object else a if b == self._object else None
-            if other is not None and other in self._finger_of:
-                forces[self._finger_of[other]] += np.linalg.norm(info.contact_force())
-        return forces
+            other = b if a == target else a if b == target else None
+            finger = finger_of.get(other)
+            if finger is not None:
+                forces[finger] += math.hypot(*info.contact_force())
+        return np.array(forces)
 
 
 class FingerContactForces(LeafSystem):
