@@ -161,3 +161,34 @@ def test_controllers_refuse_to_command_nan(which):
     pattern = rf"my_{which}\.(actuation|hand_state).*t = 0\.2500"
     with pytest.raises(NonFiniteCommandError, match=pattern):
         dut.GetOutputPort("actuation").Eval(context)
+
+
+def test_s5fh_clik_refuses_a_non_finite_motor_reading():
+    """The S5FH's C++ servos pass their inputs on; the CLIK that feeds them
+    stops the run on a broken motor reading."""
+    from drake_synergy import s5fh_synergies
+    from drake_synergy.systems.finite_guard import NonFiniteCommandError
+    from drake_synergy.systems.s5fh_synergy_clik import S5fhSynergyClik
+
+    S_s, m_bar, _ = s5fh_synergies.load_s5fh_synergies()
+    dut = S5fhSynergyClik(
+        synergies_S_s=S_s,
+        motor_mean=m_bar,
+        x_d=np.zeros(15),
+        employed=[True] * 5,
+        k=100.0,
+        alpha_c=0.01,
+        alpha_q=0.0,
+        period=1e-3,
+    )
+    dut.set_name("my_clik")
+    context = dut.CreateDefaultContext()
+    m = np.full(9, 0.1)
+    m[2] = np.inf
+    dut.GetInputPort("motor_positions").FixValue(context, m)
+    dut.GetInputPort("motor_currents").FixValue(context, np.zeros(9))
+    context.SetTime(0.5)
+    with pytest.raises(
+        NonFiniteCommandError, match=r"my_clik\.motor_positions.*t = 0\.5000"
+    ):
+        dut.EvalUniquePeriodicDiscreteUpdate(context)

@@ -12,6 +12,7 @@ from pydrake.systems.framework import LeafSystem
 
 from drake_synergy import models
 from drake_synergy import s5fh_control as control
+from drake_synergy.systems.finite_guard import check_finite
 
 # Default current thresholds c_d, as a fraction of the current limits.
 DEFAULT_THRESHOLD_FRACTION = 0.5
@@ -270,6 +271,12 @@ class S5fhSynergyClik(LeafSystem):
     def _update(self, context, discrete_state):
         state = context.get_discrete_state()
         m = self._motor_positions.Eval(context)
+        # The references drive the servos, which may have no check of their
+        # own (S5fhLinearMotorServo): a NaN/Inf reading, e.g. from a broken
+        # joint sensor, stops the run here (m . m is finite iff every entry
+        # is; an overflow only costs the full check, which then passes).
+        if not math.isfinite(m @ m):
+            check_finite(m, system=self, port="motor_positions", context=context)
         c = self._motor_currents.Eval(context)
         kinematics = self._kinematics
         kinematics.set_motors(m)
@@ -315,6 +322,8 @@ class S5fhSynergyClik(LeafSystem):
         np.maximum(m_free, self._lower, out=m_free)
         np.minimum(m_free, self._upper, out=m_free)
         m_d = np.where(frozen, m_d_previous, m_free)
+        if not math.isfinite(m_d @ m_d):
+            check_finite(m_d, system=self, port="motor_references", context=context)
 
         discrete_state.set_value(self._sigma, sigma_new)
         discrete_state.set_value(self._m_d, m_d)
