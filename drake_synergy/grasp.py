@@ -341,8 +341,9 @@ def force_closure_penalty_derivatives(sigma, k=0.01):
 
 
 def _cost_terms(forces, normals, inv_sqrt, f_min, f_max, out):
-    norms = np.sqrt(np.einsum("ij,ij->i", forces, forces))
-    normal_forces = np.einsum("ij,ij->i", forces, normals)
+    # (a * b).sum(axis=1): cheaper than einsum on a few contacts.
+    norms = np.sqrt((forces * forces).sum(axis=1))
+    normal_forces = (forces * normals).sum(axis=1)
     out[:, 0] = f_min - normal_forces
     out[:, 1] = norms - f_max
     out[:, 2] = norms * inv_sqrt - normal_forces
@@ -419,7 +420,11 @@ class _CostModel:
         self.abc = penalty_coefficients(k)
         # n_i^T E_i and E_i^T E_i do not depend on y.
         self.normal_rows = np.einsum("ci,cih->ch", normals, self.E3)
-        self.block_grams = np.einsum("cih,cik->chk", self.E3, self.E3)
+        # As (n_c, h * h), for one matmul with the curvatures.
+        self.block_grams = np.einsum("cih,cik->chk", self.E3, self.E3).reshape(
+            n_contacts, h * h
+        )
+        self.h = h
         self.sigma = np.empty((n_contacts, 3))
         self.gradient_rows = np.empty((n_contacts, 3, h))
 
@@ -435,10 +440,10 @@ class _CostModel:
     def derivatives(self, y):
         """Returns (V, gradient (h,), Hessian (h, h)) at y."""
         forces = self.forces(y)
-        squared = np.einsum("ij,ij->i", forces, forces)
+        squared = (forces * forces).sum(axis=1)
         norms = np.sqrt(squared)
         norms_eps = np.sqrt(squared + _NORM_EPSILON**2)
-        normal_forces = np.einsum("ij,ij->i", forces, self.normals)
+        normal_forces = (forces * self.normals).sum(axis=1)
         sigma = self.sigma
         sigma[:, 0] = self.f_min - normal_forces
         sigma[:, 1] = norms - self.f_max
@@ -446,17 +451,17 @@ class _CostModel:
         value, first, second = _penalty_derivatives(sigma, self.k, *self.abc)
 
         # Rows of d sigma_ij / d y: -n_i^T E_i, u_i^T E_i, c u_i^T E_i - n_i^T E_i.
-        unit_rows = np.einsum("ci,cih->ch", forces / norms_eps[:, None], self.E3)
+        unit_rows = ((forces / norms_eps[:, None])[:, None, :] @ self.E3)[:, 0, :]
         rows = self.gradient_rows
         np.negative(self.normal_rows, out=rows[:, 0])
         rows[:, 1] = unit_rows
         np.subtract(self.c * unit_rows, self.normal_rows, out=rows[:, 2])
 
-        gradient = np.einsum("cj,cjh->h", first, rows)
         flat = rows.reshape(-1, rows.shape[2])
+        gradient = first.reshape(-1) @ flat
         hessian = (flat.T * second.reshape(-1)) @ flat
         curvature = (first[:, 1] + self.c * first[:, 2]) / norms_eps
-        hessian += np.tensordot(curvature, self.block_grams, axes=1)
+        hessian += (curvature @ self.block_grams).reshape(self.h, self.h)
         hessian -= (unit_rows.T * curvature) @ unit_rows
         return float(value.sum()), gradient, hessian
 
@@ -657,7 +662,8 @@ def _force_closure_quality(G, E, normals, w, mu, f_min, f_max, k, y0, tol, max_i
     such as a controller's quality refresh, use it on their hot path)."""
     h = E.shape[1]
     lambda_0 = -small_linalg.lstsq(G, w, _GRASP_RANK_RTOL)
-    balanced = np.linalg.norm(G @ lambda_0 + w) <= _EQUILIBRIUM_RTOL * np.linalg.norm(w)
+    residual = G @ lambda_0 + w
+    balanced = math.sqrt(residual @ residual) <= _EQUILIBRIUM_RTOL * math.sqrt(w @ w)
     model = _CostModel(lambda_0, E, normals, mu, f_min, f_max, k)
     if y0 is None:
         target = math.sqrt(max(f_min, 1e-3 * f_max) * f_max)

@@ -748,10 +748,10 @@ class _QualityEvaluator:
         kinematics.set_motors(self.S_s @ sigma + self.motor_mean)
         points = kinematics.tips()[self.fingers]
         J = kinematics.joint_jacobian()[self.rows]
-        center = points.mean(axis=0)
+        center = points.sum(axis=0) * (1.0 / len(points))
         G = _grasp_matrix(points, center)
         inward = center - points
-        normals = inward / np.linalg.norm(inward, axis=1)[:, None]
+        normals = inward / np.sqrt((inward * inward).sum(axis=1))[:, None]
         E = synergy_internal_force_basis(
             G, J, self.S, model.contact_stiffness, model.joint_stiffness
         )
@@ -812,7 +812,8 @@ def _quality_at(G, internal_forces, normals, model, w, checked=True):
     )
     a, b, c = grasp.penalty_coefficients(model.margin)
     v = float(grasp._penalty(terms, model.margin, a, b, c).sum())
-    balanced = np.linalg.norm(G @ lambda_0 + w) <= _EQUILIBRIUM_RTOL * np.linalg.norm(w)
+    residual = G @ lambda_0 + w
+    balanced = math.sqrt(residual @ residual) <= _EQUILIBRIUM_RTOL * math.sqrt(w @ w)
     return SynergyQuality(v, internal_forces, bool(balanced and np.all(terms < 0.0)))
 
 
