@@ -36,10 +36,12 @@ import time
 import numpy as np
 import scipy.optimize
 from pydrake.common.schema import Transform
+from pydrake.common.value import AbstractValue
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
+    ContactResults,
     MultibodyPlantConfig,
 )
 from pydrake.multibody.tree import JacobianWrtVariable
@@ -52,7 +54,7 @@ from drake_synergy.grasp_postures import GRASP_TYPES
 from drake_synergy.hand_definitions import TIP_RADII
 from drake_synergy.object_definitions import object_def
 from drake_synergy.scenarios import top_level_keys
-from drake_synergy.systems.monitors import FingerContactForces, finger_of_body
+from drake_synergy.systems.monitors import FingerForces, finger_of_body
 from drake_synergy.systems.object_support import ObjectSupport
 from drake_synergy.systems.recorder import SignalRecorder
 from drake_synergy.systems.reference_ramp import ReferenceRamp
@@ -636,10 +638,15 @@ def run_grasp(
         ("object_state", plant.get_state_output_port(instance)),
     ):
         recorder.record(builder, port, name)
-    contacts = FingerContactForces.AddToBuilder(
-        builder=builder, plant=plant, hand_instance=hand, spec=spec, object_body=body
+    recorder.record(
+        builder,
+        plant.get_contact_results_output_port(),
+        "finger_forces",
+        to_vector=FingerForces(
+            plant=plant, hand_instance=hand, spec=spec, object_body=body
+        ),
+        model_value=AbstractValue.Make(ContactResults()),
     )
-    recorder.record(builder, contacts.get_output_port(), "finger_forces")
     if record_actuation:
         _log(
             builder,
