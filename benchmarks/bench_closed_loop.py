@@ -16,15 +16,13 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_synergy import kinematics, models, scenarios
-from drake_synergy.builders import make_diagram, object_start_pose
-from drake_synergy.systems.object_support import ObjectSupport
+from drake_synergy import scenarios
+from drake_synergy.builders import add_scenario_physics, make_diagram
 
 
 def _closed_loop(scenario):
@@ -41,37 +39,13 @@ def _closed_loop(scenario):
 def _replay(scenario, times, u):
     """The same plant, object and support, the actuation from a C++ source."""
     builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlant(scenario.plant_config, builder)
-    spec = models.hand_spec(scenario.hand)
-    X_WP = scenario.X_WP.GetDeterministicValue()
-    hand = models.add_hand(plant, scenario.hand, X_WP)
-    obj = scenario.object
-    instance = models.add_object(
-        plant,
-        obj.name,
-        object_start_pose(scenario),
-        scale=obj.scale,
-        friction=obj.friction,
-    )
-    plant.Finalize()
-    q0 = np.asarray(
-        scenario.initial_positions or np.zeros(len(spec.independent_joint_names))
-    )
-    kinematics.set_default_hand_positions(plant, spec, hand, q0)
+    physics = add_scenario_physics(builder, scenario)
     source = builder.AddSystem(
         TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, u))
     )
-    builder.Connect(source.get_output_port(), plant.get_actuation_input_port(hand))
-    body = plant.GetBodyByName(obj.name, instance)
-    support = builder.AddSystem(
-        ObjectSupport(
-            plant=plant,
-            body_index=body.index(),
-            release_time=scenario.support_release_time,
-        )
-    )
     builder.Connect(
-        support.get_output_port(), plant.get_applied_spatial_force_input_port()
+        source.get_output_port(),
+        physics.plant.get_actuation_input_port(physics.hand_instance),
     )
     simulator = Simulator(builder.Build())
     simulator.Initialize()

@@ -12,10 +12,9 @@ import dataclasses
 from pathlib import Path
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.geometry import Role
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import AddMultibodyPlant, ContactResults, MultibodyPlant
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder, PortDataType
 from pydrake.systems.primitives import VectorLogSink, ZeroOrderHold
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
@@ -130,6 +129,57 @@ def object_start_pose(scenario: Scenario) -> RigidTransform:
     )
 
 
+@dataclasses.dataclass
+class ScenarioPhysics:
+    """What add_scenario_physics adds."""
+
+    plant: MultibodyPlant
+    scene_graph: object
+    hand_instance: object
+    object_body: object
+
+
+def add_scenario_physics(builder, scenario: Scenario) -> ScenarioPhysics:
+    """The scenario's physics, everything of make_diagram but the pipeline:
+    the SAP plant (coupled joints need it) and its SceneGraph, the robot hand
+    welded at X_WP at its initial positions, the object at its start pose,
+    and the object's support and disturbances wired to the plant. The
+    plant's actuation input is left for the caller."""
+    spec = models.hand_spec(scenario.hand)
+    plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
+    hand = models.add_hand(plant, scenario.hand, scenario.X_WP.GetDeterministicValue())
+    obj = scenario.object
+    object_instance = models.add_object(
+        plant,
+        obj.name,
+        object_start_pose(scenario),
+        scale=obj.scale,
+        friction=obj.friction,
+        mass=obj.mass,
+    )
+    plant.Finalize()
+    object_body = plant.GetBodyByName(obj.name, object_instance)
+    q0 = np.asarray(
+        scenario.initial_positions or np.zeros(len(spec.independent_joint_names))
+    )
+    kinematics.set_default_hand_positions(plant, spec, hand, q0)
+    # The support (gravity cancelled until release) and the disturbances.
+    support = builder.AddNamedSystem(
+        "object_support",
+        ObjectSupport(
+            plant=plant,
+            body_index=object_body.index(),
+            release_time=scenario.support_release_time,
+            disturbances=[(d.force, d.start, d.end) for d in scenario.disturbances],
+        ),
+    )
+    builder.Connect(
+        support.GetOutputPort("spatial_forces"),
+        plant.get_applied_spatial_force_input_port(),
+    )
+    return ScenarioPhysics(plant, scene_graph, hand, object_body)
+
+
 def _check_object_clear_of_hand(diagram, plant, scene_graph, scenario) -> None:
     """Raises before any simulation if the object starts inside the hand."""
     context = diagram.CreateDefaultContext()
@@ -174,22 +224,11 @@ def make_diagram(
     spec = models.hand_spec(scenario.hand)
     X_WP = scenario.X_WP.GetDeterministicValue()
 
-    # 1. The simulation plant (SAP: coupled joints) and its SceneGraph.
-    plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
-
-    # 2. The robot hand, welded at X_WP, and the object at its start pose.
-    hand = models.add_hand(plant, scenario.hand, X_WP)
-    obj = scenario.object
-    X_WO0 = object_start_pose(scenario)
-    object_instance = models.add_object(
-        plant, obj.name, X_WO0, scale=obj.scale, friction=obj.friction, mass=obj.mass
-    )
-    plant.Finalize()
-    object_body = plant.GetBodyByName(obj.name, object_instance)
-    q0 = np.asarray(
-        scenario.initial_positions or np.zeros(len(spec.independent_joint_names))
-    )
-    kinematics.set_default_hand_positions(plant, spec, hand, q0)
+    # 1.-2. The simulation plant with the hand, the object and its support.
+    physics = add_scenario_physics(builder, scenario)
+    plant, scene_graph = physics.plant, physics.scene_graph
+    hand, object_body = physics.hand_instance, physics.object_body
+    object_instance = object_body.model_instance()
 
     # 3. The paradigmatic hand: a kinematic plant in the same SceneGraph,
     #    posed from the mapper's joint positions (no proximity geometry, or
@@ -381,39 +420,18 @@ def make_diagram(
         )
         builder.Connect(actuation, actuation_log.get_input_port())
 
-    # 7. Support (gravity cancelled until release) and disturbances.
-    support = builder.AddNamedSystem(
-        "object_support",
-        ObjectSupport(
-            plant=plant,
-            body_index=object_body.index(),
-            release_time=scenario.support_release_time,
-            disturbances=[(d.force, d.start, d.end) for d in scenario.disturbances],
-        ),
-    )
-    builder.Connect(
-        support.GetOutputPort("spatial_forces"),
-        plant.get_applied_spatial_force_input_port(),
-    )
-
-    # 8. The other logs.
+    # 7. The other logs.
     recorder.record(
         builder, plant.get_state_output_port(object_instance), "object_state"
     )
     recorder.record(builder, true_hand_state, "hand_state")
     recorder.record(builder, source.GetOutputPort("z"), "z")
     recorder.record(builder, mapper.GetOutputPort("sphere"), "sphere")
-    recorder.record(
-        builder,
-        plant.get_contact_results_output_port(),
-        "finger_forces",
-        to_vector=FingerForces(
-            plant=plant, hand_instance=hand, spec=spec, object_body=object_body
-        ),
-        model_value=AbstractValue.Make(ContactResults()),
-    )
+    FingerForces(
+        plant=plant, hand_instance=hand, spec=spec, object_body=object_body
+    ).record(recorder, builder)
 
-    # 9. Visualization: both hands, contact forces and the overlay.
+    # 8. Visualization: both hands, contact forces and the overlay.
     visualizer = None
     if meshcat is not None:
         visualizer = replay.add_visualization(

@@ -655,15 +655,22 @@ def force_closure_quality(
     )
 
 
+def _balancing_forces(G, w):
+    """lambda_0 = -G^+ w, the least-squares contact forces that balance the
+    load w, and whether they do (|G lambda_0 + w| within _EQUILIBRIUM_RTOL)."""
+    lambda_0 = -small_linalg.lstsq(G, w, _GRASP_RANK_RTOL)
+    residual = G @ lambda_0 + w
+    balanced = math.sqrt(residual @ residual) <= _EQUILIBRIUM_RTOL * math.sqrt(w @ w)
+    return lambda_0, balanced
+
+
 def _force_closure_quality(G, E, normals, w, mu, f_min, f_max, k, y0, tol, max_iter):
     """force_closure_quality without its argument checks: the arrays must
     already be float arrays of the checked shapes, finite, with unit normals
     and G E = 0, the parameters in range (callers that validated them once,
     such as a controller's quality refresh, use it on their hot path)."""
     h = E.shape[1]
-    lambda_0 = -small_linalg.lstsq(G, w, _GRASP_RANK_RTOL)
-    residual = G @ lambda_0 + w
-    balanced = math.sqrt(residual @ residual) <= _EQUILIBRIUM_RTOL * math.sqrt(w @ w)
+    lambda_0, balanced = _balancing_forces(G, w)
     model = _CostModel(lambda_0, E, normals, mu, f_min, f_max, k)
     if y0 is None:
         target = math.sqrt(max(f_min, 1e-3 * f_max) * f_max)

@@ -636,7 +636,7 @@ def synergy_internal_force_basis(
         grasp.internal_force_basis.
     """
     _, s, Vt = small_linalg.svd(G)
-    rows = Vt[: int(np.count_nonzero(s > _GRASP_RANK_RTOL * s[0]))]
+    rows = Vt[: int(np.count_nonzero(s > grasp._GRASP_RANK_RTOL * s[0]))]
     NJ = J - rows.T @ (rows @ J)
     stiffness = contact_stiffness * (NJ.T @ NJ)
     stiffness.flat[:: stiffness.shape[0] + 1] += joint_stiffness
@@ -644,13 +644,7 @@ def synergy_internal_force_basis(
     U, s, _ = small_linalg.svd(P)
     if s.size == 0 or s[0] == 0.0:
         return np.zeros((P.shape[0], 0))
-    return U[:, : int(np.count_nonzero(s > _BASIS_RANK_RTOL * s[0]))]
-
-
-# Rank tolerances of grasp.synergy_internal_forces and
-# grasp.internal_force_basis.
-_GRASP_RANK_RTOL = 1e-12
-_BASIS_RANK_RTOL = math.sqrt(np.finfo(float).eps)
+    return U[:, : int(np.count_nonzero(s > grasp._BASIS_RANK_RTOL * s[0]))]
 
 
 def _grasp_matrix(points, center):
@@ -796,7 +790,7 @@ def _quality_at(G, internal_forces, normals, model, w, checked=True):
     grasp.force_closure_quality returns with max_iter = 0 (same pseudo-inverse
     and feasibility tests), for the perturbed evaluations of a gradient
     (checked=False: grasp's cost terms without their argument checks)."""
-    lambda_0 = -small_linalg.lstsq(G, w, _GRASP_RANK_RTOL)
+    lambda_0, balanced = grasp._balancing_forces(G, w)
     forces = (lambda_0 + internal_forces).reshape(-1, 3)
     if checked:
         grasp.force_closure_cost_terms(
@@ -812,13 +806,7 @@ def _quality_at(G, internal_forces, normals, model, w, checked=True):
     )
     a, b, c = grasp.penalty_coefficients(model.margin)
     v = float(grasp._penalty(terms, model.margin, a, b, c).sum())
-    residual = G @ lambda_0 + w
-    balanced = math.sqrt(residual @ residual) <= _EQUILIBRIUM_RTOL * math.sqrt(w @ w)
     return SynergyQuality(v, internal_forces, bool(balanced and np.all(terms < 0.0)))
-
-
-# Relative wrench residual of grasp.force_closure_quality's feasibility test.
-_EQUILIBRIUM_RTOL = 1e-8
 
 
 def quality_gradient(

@@ -36,12 +36,10 @@ import time
 import numpy as np
 import scipy.optimize
 from pydrake.common.schema import Transform
-from pydrake.common.value import AbstractValue
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
-    ContactResults,
     MultibodyPlantConfig,
 )
 from pydrake.multibody.tree import JacobianWrtVariable
@@ -638,14 +636,8 @@ def run_grasp(
         ("object_state", plant.get_state_output_port(instance)),
     ):
         recorder.record(builder, port, name)
-    recorder.record(
-        builder,
-        plant.get_contact_results_output_port(),
-        "finger_forces",
-        to_vector=FingerForces(
-            plant=plant, hand_instance=hand, spec=spec, object_body=body
-        ),
-        model_value=AbstractValue.Make(ContactResults()),
+    FingerForces(plant=plant, hand_instance=hand, spec=spec, object_body=body).record(
+        recorder, builder
     )
     if record_actuation:
         _log(

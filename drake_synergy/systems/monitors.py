@@ -1,4 +1,4 @@
-"""Small systems that turn the diagram's signals into loggable vectors."""
+"""Turning the diagrams' signals into loggable vectors."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_synergy import models
+from drake_synergy.systems.recorder import pose_to_vector
 
 
 class PoseToVector(LeafSystem):
@@ -33,10 +34,7 @@ class PoseToVector(LeafSystem):
         self.DeclareVectorOutputPort("vector", BasicVector(7), self._calc)
 
     def _calc(self, context, output):
-        X = self._input.Eval(context)
-        output.SetFromVector(
-            np.concatenate([X.translation(), X.rotation().ToQuaternion().wxyz()])
-        )
+        output.SetFromVector(pose_to_vector(self._input.Eval(context)))
 
 
 def finger_of_body(body_name: str, spec: models.HandSpec) -> int | None:
@@ -62,7 +60,19 @@ class FingerForces:
             if finger is not None:
                 self._finger_of[index] = finger
         self._object = object_body.index()
+        self._contact_results = plant.get_contact_results_output_port()
         self.num_fingers = spec.num_fingers
+
+    def record(self, recorder, builder, name: str = "finger_forces"):
+        """Has ``recorder`` (a SignalRecorder) log these forces from the
+        plant's contact results as the signal ``name``."""
+        return recorder.record(
+            builder,
+            self._contact_results,
+            name,
+            to_vector=self,
+            model_value=AbstractValue.Make(ContactResults()),
+        )
 
     def __call__(self, results: ContactResults) -> np.ndarray:
         forces = [0.0] * self.num_fingers
@@ -75,51 +85,3 @@ class FingerForces:
             if finger is not None:
                 forces[finger] += math.hypot(*info.contact_force())
         return np.array(forces)
-
-
-class FingerContactForces(LeafSystem):
-    """Per-finger contact force magnitude between the hand and the object.
-
-    .. pydrake_system::
-
-        name: FingerContactForces
-        input_ports:
-        - contact_results
-        output_ports:
-        - finger_forces
-
-    ``finger_forces`` (n_fingers, N) sums |f| of the point contacts between
-    each finger's links and the object body (0 where a finger does not touch).
-    """
-
-    def __init__(self, *, plant, hand_instance, spec: models.HandSpec, object_body):
-        super().__init__()
-        self._forces = FingerForces(
-            plant=plant, hand_instance=hand_instance, spec=spec, object_body=object_body
-        )
-        self._input = self.DeclareAbstractInputPort(
-            "contact_results", AbstractValue.Make(ContactResults())
-        )
-        self.DeclareVectorOutputPort(
-            "finger_forces", BasicVector(spec.num_fingers), self._calc
-        )
-
-    def _calc(self, context, output):
-        output.SetFromVector(self._forces(self._input.Eval(context)))
-
-    @staticmethod
-    def AddToBuilder(*, builder, plant, hand_instance, spec, object_body):
-        """Adds the monitor fed by the plant's contact results."""
-        contacts = builder.AddNamedSystem(
-            "finger_contact_forces",
-            FingerContactForces(
-                plant=plant,
-                hand_instance=hand_instance,
-                spec=spec,
-                object_body=object_body,
-            ),
-        )
-        builder.Connect(
-            plant.get_contact_results_output_port(), contacts.get_input_port()
-        )
-        return contacts

@@ -132,7 +132,66 @@ class ServoLaw:
         return A
 
 
-class S5fhMotorServo(LeafSystem):
+class _ServoAccessors:
+    """The gains and limits of a servo that keeps its ServoLaw as ``law``,
+    and its wiring into a diagram (shared by both implementations)."""
+
+    law: ServoLaw
+
+    @property
+    def kp(self) -> np.ndarray:
+        return self.law.kp.copy()
+
+    @property
+    def kd(self) -> np.ndarray:
+        return self.law.kd.copy()
+
+    @property
+    def torque_constants(self) -> np.ndarray:
+        return self.law.k_t.copy()
+
+    @property
+    def torque_limits(self) -> np.ndarray:
+        """k_t c_max (N m per motor radian)."""
+        return self.law.torque_limits.copy()
+
+    @classmethod
+    def AddToBuilder(
+        cls,
+        *,
+        builder,
+        plant: MultibodyPlant,
+        instance: ModelInstanceIndex,
+        hand: models.HandSpec | None = None,
+        name: str = "s5fh_motor_servo",
+        **kwargs,
+    ):
+        """Adds a servo for the hand ``instance`` of ``plant`` and wires it:
+        plant state of the instance -> hand_state, actuation -> the
+        instance's actuation input. The state and actuation orders are read
+        from the plant by joint name. Other keyword arguments go to the
+        constructor."""
+        hand = hand if hand is not None else models.hand_spec("schunk_s5fh")
+        servo = builder.AddNamedSystem(
+            name,
+            cls(
+                hand=hand,
+                state_joint_names=state_joint_order(plant, instance, hand),
+                actuation_joint_names=actuation_joint_order(plant, instance),
+                **kwargs,
+            ),
+        )
+        builder.Connect(
+            plant.get_state_output_port(instance), servo.GetInputPort("hand_state")
+        )
+        builder.Connect(
+            servo.GetOutputPort("actuation"),
+            plant.get_actuation_input_port(instance),
+        )
+        return servo
+
+
+class S5fhMotorServo(_ServoAccessors, LeafSystem):
     """Position servos of the S5FH's 9 motors, torques limited by the
     motors' current limits.
 
@@ -207,6 +266,7 @@ class S5fhMotorServo(LeafSystem):
             state_joint_names=state_joint_names,
             actuation_joint_names=actuation_joint_names,
         )
+        self.law = law
         self._kp, self._kd, self._ki = law.kp, law.kd, law.ki
         self._k_t, self._torque_limits = law.k_t, law.torque_limits
         self._ratios = law.ratios
@@ -314,61 +374,8 @@ class S5fhMotorServo(LeafSystem):
 
         return calc
 
-    # --- accessors -----------------------------------------------------------
 
-    @property
-    def kp(self) -> np.ndarray:
-        return self._kp.copy()
-
-    @property
-    def kd(self) -> np.ndarray:
-        return self._kd.copy()
-
-    @property
-    def torque_constants(self) -> np.ndarray:
-        return self._k_t.copy()
-
-    @property
-    def torque_limits(self) -> np.ndarray:
-        """k_t c_max (N m per motor radian)."""
-        return self._torque_limits.copy()
-
-    @staticmethod
-    def AddToBuilder(
-        *,
-        builder,
-        plant: MultibodyPlant,
-        instance: ModelInstanceIndex,
-        hand: models.HandSpec | None = None,
-        name: str = "s5fh_motor_servo",
-        **kwargs,
-    ) -> S5fhMotorServo:
-        """Adds a servo for the hand ``instance`` of ``plant`` and wires it:
-        plant state of the instance -> hand_state, actuation -> the
-        instance's actuation input. The state and actuation orders are read
-        from the plant by joint name. Other keyword arguments go to the
-        constructor."""
-        hand = hand if hand is not None else models.hand_spec("schunk_s5fh")
-        servo = builder.AddNamedSystem(
-            name,
-            S5fhMotorServo(
-                hand=hand,
-                state_joint_names=state_joint_order(plant, instance, hand),
-                actuation_joint_names=actuation_joint_order(plant, instance),
-                **kwargs,
-            ),
-        )
-        builder.Connect(
-            plant.get_state_output_port(instance), servo.GetInputPort("hand_state")
-        )
-        builder.Connect(
-            servo.GetOutputPort("actuation"),
-            plant.get_actuation_input_port(instance),
-        )
-        return servo
-
-
-class S5fhLinearMotorServo(Diagram):
+class S5fhLinearMotorServo(_ServoAccessors, Diagram):
     """S5fhMotorServo's PD law (ki = 0) built from Drake's C++ primitives.
 
     .. pydrake_system::
@@ -434,50 +441,3 @@ class S5fhLinearMotorServo(Diagram):
         builder.ExportOutput(velocities.get_output_port(), "motor_velocities")
         builder.ExportOutput(currents.get_output_port(), "motor_currents")
         builder.BuildInto(self)
-
-    @property
-    def kp(self) -> np.ndarray:
-        return self.law.kp.copy()
-
-    @property
-    def kd(self) -> np.ndarray:
-        return self.law.kd.copy()
-
-    @property
-    def torque_constants(self) -> np.ndarray:
-        return self.law.k_t.copy()
-
-    @property
-    def torque_limits(self) -> np.ndarray:
-        """k_t c_max (N m per motor radian)."""
-        return self.law.torque_limits.copy()
-
-    @staticmethod
-    def AddToBuilder(
-        *,
-        builder,
-        plant: MultibodyPlant,
-        instance: ModelInstanceIndex,
-        hand: models.HandSpec | None = None,
-        name: str = "s5fh_motor_servo",
-        **kwargs,
-    ) -> S5fhLinearMotorServo:
-        """As S5fhMotorServo.AddToBuilder."""
-        hand = hand if hand is not None else models.hand_spec("schunk_s5fh")
-        servo = builder.AddNamedSystem(
-            name,
-            S5fhLinearMotorServo(
-                hand=hand,
-                state_joint_names=state_joint_order(plant, instance, hand),
-                actuation_joint_names=actuation_joint_order(plant, instance),
-                **kwargs,
-            ),
-        )
-        builder.Connect(
-            plant.get_state_output_port(instance), servo.GetInputPort("hand_state")
-        )
-        builder.Connect(
-            servo.GetOutputPort("actuation"),
-            plant.get_actuation_input_port(instance),
-        )
-        return servo
