@@ -11,7 +11,8 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_synergy import kinematics, models, replay
+from drake_synergy import replay
+from drake_synergy.hands import kinematics, models
 
 # Palm poses that put the three hands side by side, 0.3 m apart, fingers
 # along +y (the DLR Hand II's fingers point along its palm's z).

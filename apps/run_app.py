@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from drake_synergy import runs, scenarios
+from drake_synergy.experiments.salvietti import runs, scenarios
 
 DEFAULT_SCENARIO = "sipc_ball_manipulation"
 # Longest interactive session without --duration (s of simulated time).

@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_synergy import grasp_postures, s5fh_synergies
+from drake_synergy.s5fh import synergies as s5fh_synergies
+from drake_synergy.synergies import grasp_postures
 
 WHICH = ("paradigmatic", "s5fh")
 

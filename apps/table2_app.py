@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_synergy import replay, s5fh_experiment
+from drake_synergy import replay
+from drake_synergy.experiments.ficuciello import experiment as s5fh_experiment
 
 # The documented fields of every JSON row (with their types); each row
 # also carries the run's other metrics (s5fh_experiment.grasp_metrics).
@@ -193,7 +194,7 @@ def run(args: argparse.Namespace) -> int:
         print_summary(rows)
     print(f"{len(rows)} runs in {time.perf_counter() - start:.1f} s wall time")
     if args.plots:
-        from drake_synergy.plots import write_sigma_plots
+        from drake_synergy.experiments.salvietti.plots import write_sigma_plots
 
         Path(args.plots).mkdir(parents=True, exist_ok=True)
         write_sigma_plots(Path(args.plots), runs)

@@ -10,7 +10,8 @@ import json
 
 import numpy as np
 
-from drake_synergy import replay, trials
+from drake_synergy import replay
+from drake_synergy.experiments.salvietti import trials
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -21,8 +21,11 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_synergy import scenarios
-from drake_synergy.builders import add_scenario_physics, make_diagram
+from drake_synergy.experiments.salvietti import scenarios
+from drake_synergy.experiments.salvietti.diagram import (
+    add_scenario_physics,
+    make_diagram,
+)
 
 
 def _closed_loop(scenario):

@@ -10,7 +10,8 @@ import time
 
 import numpy as np
 
-from drake_synergy import models, synergies
+from drake_synergy.hands import models
+from drake_synergy.synergies import basis as synergies
 from drake_synergy.systems.virtual_sphere_mapper import VirtualSphereMapper
 
 

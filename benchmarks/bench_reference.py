@@ -11,7 +11,7 @@ import time
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
-from drake_synergy import kinematics, models
+from drake_synergy.hands import kinematics, models
 from drake_synergy.systems.sphere_to_sipc_reference import SphereToSipcReference
 
 

@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 
-from drake_synergy import models
-from drake_synergy import s5fh_control as control
+from drake_synergy.hands import models
+from drake_synergy.s5fh import control
 from drake_synergy.systems.s5fh_motor_servo import (
     S5fhLinearMotorServo,
     S5fhMotorServo,

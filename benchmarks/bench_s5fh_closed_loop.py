@@ -22,7 +22,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_synergy import s5fh_experiment as ex
+from drake_synergy.experiments.ficuciello import experiment as ex
 
 
 def _closed_loop(scenario):

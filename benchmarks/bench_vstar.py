@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from drake_synergy import grasp
+from drake_synergy.grasp import analysis as grasp
 
 
 def five_contact_grasp(seed: int = 0):

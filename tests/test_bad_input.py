@@ -5,9 +5,10 @@ import numpy as np
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
 
-from drake_synergy import kinematics, models, scenarios
 from drake_synergy.apps import main as cli
-from drake_synergy.synergies import load_synergies
+from drake_synergy.experiments.salvietti import scenarios
+from drake_synergy.hands import kinematics, models
+from drake_synergy.synergies.basis import load_synergies
 
 # (id, extra CLI arguments of `drake-synergy run`, expected words).
 RUN_CASES = [
@@ -166,7 +167,7 @@ def test_controllers_refuse_to_command_nan(which):
 def test_s5fh_clik_refuses_a_non_finite_motor_reading():
     """The S5FH's C++ servos pass their inputs on; the CLIK that feeds them
     stops the run on a broken motor reading."""
-    from drake_synergy import s5fh_synergies
+    from drake_synergy.s5fh import synergies as s5fh_synergies
     from drake_synergy.systems.finite_guard import NonFiniteCommandError
     from drake_synergy.systems.s5fh_synergy_clik import S5fhSynergyClik
 

@@ -9,9 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_synergy import grasp_postures, models
 from drake_synergy.apps import synergies_app
-from drake_synergy.synergies import (
+from drake_synergy.hands import models
+from drake_synergy.synergies import grasp_postures
+from drake_synergy.synergies.basis import (
     PARADIGMATIC_JOINT_NAMES,
     default_paradigmatic,
     pca,

@@ -8,7 +8,7 @@ import pytest
 from scipy.optimize import minimize_scalar
 from scipy.spatial.transform import Rotation
 
-from drake_synergy.grasp import (
+from drake_synergy.grasp.analysis import (
     ForceClosureQuality,
     contact_polygon_area,
     default_normals,

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from drake_synergy.mapping import (
+from drake_synergy.object_mapping.virtual_sphere import (
     damped_pinv,
     minimum_enclosing_sphere,
     minimum_enclosing_sphere_and_support,

@@ -17,7 +17,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
 import drake_synergy
-from drake_synergy import hand_definitions, kinematics, models, object_definitions
+from drake_synergy.hands import hand_definitions, kinematics, models, object_definitions
 
 MM = 1e-3
 DEG = np.pi / 180

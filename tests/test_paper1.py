@@ -7,8 +7,9 @@ import browser  # tests/browser.py
 import numpy as np
 import pytest
 
-from drake_synergy import replay, runs, scenarios
+from drake_synergy import replay
 from drake_synergy.apps import main as cli
+from drake_synergy.experiments.salvietti import runs, scenarios
 
 NAMES = scenarios.scenario_names()
 

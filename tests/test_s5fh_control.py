@@ -19,8 +19,9 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from drake_synergy import grasp, kinematics, models
-from drake_synergy import s5fh_control as control
+from drake_synergy.grasp import analysis as grasp
+from drake_synergy.hands import kinematics, models
+from drake_synergy.s5fh import control
 from drake_synergy.systems.s5fh_motor_servo import (
     S5fhLinearMotorServo,
     S5fhMotorServo,
@@ -239,7 +240,7 @@ def test_jacobian_norm_bound_dominates_brute_force(calculator):
 
 
 def _reference_quality(calculator, sigma, S_s, m_bar, employed, model):
-    """V* built step by step from drake_synergy.grasp (the general solves)."""
+    """V* built step by step from drake_synergy.grasp.analysis (the general solves)."""
     calculator.set_motors(S_s @ sigma + m_bar)
     points = calculator.tips()[employed]
     J = calculator.joint_jacobian()[np.repeat(employed, 3)]

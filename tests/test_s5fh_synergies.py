@@ -11,8 +11,10 @@ import numpy as np
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
 
-from drake_synergy import grasp_postures, models, s5fh_synergies
 from drake_synergy.apps import synergies_app
+from drake_synergy.hands import models
+from drake_synergy.s5fh import synergies as s5fh_synergies
+from drake_synergy.synergies import grasp_postures
 
 DATA = Path(str(importlib.resources.files("drake_synergy"))) / "data"
 FILES = (

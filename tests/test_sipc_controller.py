@@ -28,8 +28,8 @@ from pydrake.systems.primitives import (
     LogVectorOutput,
 )
 
-from drake_synergy import kinematics, models
-from drake_synergy.sipc import (
+from drake_synergy.hands import kinematics, models
+from drake_synergy.object_mapping.sipc import (
     SipcParams,
     connection_potential,
     joint_damping_matrix,

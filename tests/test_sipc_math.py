@@ -10,7 +10,7 @@ from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RigidTransform, RotationMatrix
 
-from drake_synergy.sipc import (
+from drake_synergy.object_mapping.sipc import (
     SipcParams,
     connection_potential,
     double_diagonalization_damping,

@@ -8,7 +8,9 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 
-from drake_synergy import kinematics, mapping, models, sipc
+from drake_synergy.hands import kinematics, models
+from drake_synergy.object_mapping import sipc
+from drake_synergy.object_mapping import virtual_sphere as mapping
 from drake_synergy.systems.sphere_to_sipc_reference import (
     SphereToSipcReference,
     quaternion_step,

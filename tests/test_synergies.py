@@ -6,7 +6,7 @@ import pytest
 import scipy.io
 from scipy.linalg import subspace_angles
 
-from drake_synergy.synergies import (
+from drake_synergy.synergies.basis import (
     PARADIGMATIC_JOINT_NAMES,
     SynergyBasis,
     load_synergies,

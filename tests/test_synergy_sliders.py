@@ -6,7 +6,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from drake_synergy import replay, runs, scenarios
+from drake_synergy import replay
+from drake_synergy.experiments.salvietti import runs, scenarios
 from drake_synergy.systems.synergy_sliders import SynergySliders, rate_limited_step
 
 
@@ -72,7 +73,7 @@ def test_bad_arguments(meshcat, kwargs, field):
 
 def test_sliders_need_a_meshcat():
     scenario = scenarios.load_scenario("sipc_ball_grasp")
-    from drake_synergy.builders import make_diagram
+    from drake_synergy.experiments.salvietti.diagram import make_diagram
 
     with pytest.raises(ValueError, match="sliders=True needs a meshcat"):
         make_diagram(scenario, sliders=True)

@@ -8,7 +8,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from drake_synergy.profiles import (
+from drake_synergy.synergies.profiles import (
     Knots,
     Ramp,
     Sinusoid,

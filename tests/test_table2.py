@@ -12,12 +12,14 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from drake_synergy import models, s5fh_control, s5fh_synergies
-from drake_synergy import s5fh_experiment as ex
 from drake_synergy.apps import main as cli
 from drake_synergy.apps import table2_app
-from drake_synergy.grasp_postures import GRASP_TYPES
-from drake_synergy.object_definitions import object_def
+from drake_synergy.experiments.ficuciello import experiment as ex
+from drake_synergy.hands import models
+from drake_synergy.hands.object_definitions import object_def
+from drake_synergy.s5fh import control as s5fh_control
+from drake_synergy.s5fh import synergies as s5fh_synergies
+from drake_synergy.synergies.grasp_postures import GRASP_TYPES
 from drake_synergy.systems.object_support import ObjectSupport
 from drake_synergy.systems.reference_ramp import ReferenceRamp
 

@@ -6,8 +6,8 @@ import json
 import numpy as np
 import pytest
 
-from drake_synergy import scenarios, trials
 from drake_synergy.apps import main as cli
+from drake_synergy.experiments.salvietti import scenarios, trials
 
 SHORT = ("duration=1.0",)
 
@@ -36,7 +36,7 @@ def test_a_varied_ball_starts_clear_of_the_fingers():
         varied = trials.apply_variant(scenario, variant)
         assert varied.object.scale == pytest.approx(variant.scale)
         # make_diagram raises on an interpenetrating start; it builds.
-        from drake_synergy.builders import make_diagram
+        from drake_synergy.experiments.salvietti.diagram import make_diagram
 
         make_diagram(varied)
 

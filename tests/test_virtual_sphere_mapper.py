@@ -14,9 +14,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
-from drake_synergy import kinematics, mapping, models
-from drake_synergy.profiles import Sinusoid
-from drake_synergy.synergies import load_synergies
+from drake_synergy.hands import kinematics, models
+from drake_synergy.object_mapping import virtual_sphere as mapping
+from drake_synergy.synergies.basis import load_synergies
+from drake_synergy.synergies.profiles import Sinusoid
 from drake_synergy.systems.synergy_source import SynergySource
 from drake_synergy.systems.virtual_sphere_mapper import VirtualSphereMapper
 
@@ -34,7 +35,7 @@ def _santello(n=2):
 
 
 def _default(n=2):
-    from drake_synergy import synergies
+    from drake_synergy.synergies import basis as synergies
 
     if not hasattr(synergies, "default_paradigmatic"):
         pytest.skip("default synergies not available")
@@ -174,7 +175,7 @@ def test_eq5_robot_tips_follow_the_scaled_sphere_motion(robot_name):
 
 
 def test_mapper_rejects_a_basis_of_another_hand():
-    from drake_synergy.synergies import SynergyBasis
+    from drake_synergy.synergies.basis import SynergyBasis
 
     basis = SynergyBasis(np.ones((3, 1)), np.zeros(3), ("a", "b", "c"))
     with pytest.raises(ValueError, match="paradigmatic hand's joints"):

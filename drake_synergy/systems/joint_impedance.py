@@ -8,7 +8,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_synergy import kinematics, models
+from drake_synergy.hands import kinematics, models
 from drake_synergy.systems.finite_guard import check_finite
 
 

@@ -10,7 +10,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_synergy import models
+from drake_synergy.hands import models
 from drake_synergy.systems.recorder import pose_to_vector
 
 

@@ -11,7 +11,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import LeafSystem
 
-from drake_synergy import kinematics, models
+from drake_synergy.hands import kinematics, models
 
 _ROOT = "/synergy"
 _AXIS_COLORS = (Rgba(0.9, 0.1, 0.1, 1), Rgba(0.1, 0.8, 0.1, 1), Rgba(0.1, 0.2, 0.9, 1))

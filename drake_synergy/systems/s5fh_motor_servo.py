@@ -14,8 +14,8 @@ from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem, ValueProducer
 from pydrake.systems.primitives import MatrixGain, Multiplexer, Saturation
 
-from drake_synergy import models
-from drake_synergy import s5fh_control as control
+from drake_synergy.hands import models
+from drake_synergy.s5fh import control
 from drake_synergy.systems.finite_guard import check_finite
 
 # Rows of the servo's cached evaluation.

@@ -10,8 +10,8 @@ import math
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from drake_synergy import models
-from drake_synergy import s5fh_control as control
+from drake_synergy.hands import models
+from drake_synergy.s5fh import control
 from drake_synergy.systems.finite_guard import check_finite
 
 # Default current thresholds c_d, as a fraction of the current limits.

@@ -23,9 +23,9 @@ from pydrake.multibody.plant import (
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from drake_synergy.kinematics import coupling_matrix
-from drake_synergy.models import HandSpec, make_parser
-from drake_synergy.sipc import (
+from drake_synergy.hands.kinematics import coupling_matrix
+from drake_synergy.hands.models import HandSpec, make_parser
+from drake_synergy.object_mapping.sipc import (
     SipcParams,
     joint_damping_matrix,
     object_frame,

@@ -9,7 +9,9 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_synergy import kinematics, mapping, models, sipc
+from drake_synergy.hands import kinematics, models
+from drake_synergy.object_mapping import sipc
+from drake_synergy.object_mapping import virtual_sphere as mapping
 
 
 def quaternion_step(wxyz: np.ndarray, omega_W: np.ndarray, dt: float) -> np.ndarray:

@@ -2,7 +2,7 @@
 
 from pydrake.systems.framework import LeafSystem
 
-from drake_synergy.profiles import make_evaluator
+from drake_synergy.synergies.profiles import make_evaluator
 
 
 class SynergySource(LeafSystem):

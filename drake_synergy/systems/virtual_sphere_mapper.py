@@ -11,8 +11,9 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from drake_synergy import kinematics, mapping, models
-from drake_synergy.synergies import SynergyBasis
+from drake_synergy.hands import kinematics, models
+from drake_synergy.object_mapping import virtual_sphere as mapping
+from drake_synergy.synergies.basis import SynergyBasis
 
 
 @dataclasses.dataclass

@@ -47,11 +47,15 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
-from drake_synergy import grasp, models, replay, s5fh_control, s5fh_synergies
-from drake_synergy.grasp_postures import GRASP_TYPES
-from drake_synergy.hand_definitions import TIP_RADII
-from drake_synergy.object_definitions import object_def
-from drake_synergy.scenarios import top_level_keys
+from drake_synergy import replay
+from drake_synergy.experiments.salvietti.scenarios import top_level_keys
+from drake_synergy.grasp import analysis as grasp
+from drake_synergy.hands import models
+from drake_synergy.hands.hand_definitions import TIP_RADII
+from drake_synergy.hands.object_definitions import object_def
+from drake_synergy.s5fh import control as s5fh_control
+from drake_synergy.s5fh import synergies as s5fh_synergies
+from drake_synergy.synergies.grasp_postures import GRASP_TYPES
 from drake_synergy.systems.monitors import FingerForces, finger_of_body
 from drake_synergy.systems.object_support import ObjectSupport
 from drake_synergy.systems.recorder import SignalRecorder

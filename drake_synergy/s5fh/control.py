@@ -34,7 +34,9 @@ import scipy.stats.qmc
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from drake_synergy import grasp, models, small_linalg
+from drake_synergy import small_linalg
+from drake_synergy.grasp import analysis as grasp
+from drake_synergy.hands import models
 
 # Per-channel current limits of the real hand (A), motor order m1..m9.
 S5FH_CURRENT_LIMITS = np.array(

@@ -15,8 +15,8 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from drake_synergy import replay
-from drake_synergy.builders import BuiltDiagram, make_diagram
-from drake_synergy.scenarios import Scenario, Sipc
+from drake_synergy.experiments.salvietti.diagram import BuiltDiagram, make_diagram
+from drake_synergy.experiments.salvietti.scenarios import Scenario, Sipc
 
 # Documented fields of the metrics JSON (name: meaning).
 METRIC_FIELDS = {
@@ -191,7 +191,7 @@ def run_scenario(
         replay.set_camera_for_scene(meshcat, built, scenario)
         replay.export_html(meshcat, html)
     if plots is not None:
-        from drake_synergy import plots as plotting
+        from drake_synergy.experiments.salvietti import plots as plotting
 
         plots.mkdir(parents=True, exist_ok=True)
         plotting.write_plots(plots, scenario, built, logs)

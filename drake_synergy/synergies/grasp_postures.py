@@ -28,10 +28,10 @@ from pydrake.multibody.tree import JacobianWrtVariable, ModelInstanceIndex
 from pydrake.systems.framework import Context
 from scipy.optimize import least_squares
 
-from drake_synergy import kinematics, models
-from drake_synergy.hand_definitions import TIP_RADII
+from drake_synergy.hands import kinematics, models
+from drake_synergy.hands.hand_definitions import TIP_RADII
 from drake_synergy.replay import write_atomically
-from drake_synergy.synergies import PARADIGMATIC_JOINT_NAMES, SynergyBasis, pca
+from drake_synergy.synergies.basis import PARADIGMATIC_JOINT_NAMES, SynergyBasis, pca
 
 GRASP_TYPES = (
     "bipodal",

@@ -337,7 +337,7 @@ def _shipped_data_file(name):
     if installed.is_file():
         return installed
     # A source checkout on PYTHONPATH: the same folder beside this module.
-    return Path(__file__).resolve().parent / "data" / name
+    return Path(__file__).resolve().parents[1] / "data" / name
 
 
 def _comment_lines(path):

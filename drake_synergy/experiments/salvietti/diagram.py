@@ -19,9 +19,11 @@ from pydrake.systems.framework import DiagramBuilder, PortDataType
 from pydrake.systems.primitives import VectorLogSink, ZeroOrderHold
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
-from drake_synergy import kinematics, models, replay, synergies
-from drake_synergy.profiles import make_evaluator
-from drake_synergy.scenarios import Scenario, Sipc, validate
+from drake_synergy import replay
+from drake_synergy.experiments.salvietti.scenarios import Scenario, Sipc, validate
+from drake_synergy.hands import kinematics, models
+from drake_synergy.synergies import basis as synergies
+from drake_synergy.synergies.profiles import make_evaluator
 from drake_synergy.systems.actuation_cut import ActuationCut
 from drake_synergy.systems.joint_impedance import (
     JointImpedanceController,

@@ -15,9 +15,10 @@ from pydrake.common.schema import Transform
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
-from drake_synergy import models, profiles
-from drake_synergy.profiles import Knots, Ramp, Sinusoid
-from drake_synergy.sipc import SipcParams
+from drake_synergy.hands import models
+from drake_synergy.object_mapping.sipc import SipcParams
+from drake_synergy.synergies import profiles
+from drake_synergy.synergies.profiles import Knots, Ramp, Sinusoid
 
 
 @dataclasses.dataclass
@@ -269,7 +270,7 @@ def validate(scenario: Scenario) -> None:
     if not (isinstance(scenario.num_synergies, int) and scenario.num_synergies >= 1):
         _fail("num_synergies", "an integer >= 1", scenario.num_synergies)
     if scenario.synergies == "default":
-        from drake_synergy.synergies import default_paradigmatic_size
+        from drake_synergy.synergies.basis import default_paradigmatic_size
 
         size = default_paradigmatic_size()
         if scenario.num_synergies > size:

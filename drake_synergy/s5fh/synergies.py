@@ -41,9 +41,10 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from scipy.optimize import least_squares
 
-from drake_synergy import grasp_postures, kinematics, models
+from drake_synergy.hands import kinematics, models
 from drake_synergy.replay import write_atomically
-from drake_synergy.synergies import SynergyBasis, pca
+from drake_synergy.synergies import grasp_postures
+from drake_synergy.synergies.basis import SynergyBasis, pca
 
 HAND_NAME = "schunk_s5fh"
 MOTOR_GRASPS_FILE = "s5fh_motor_grasps.csv"
@@ -585,7 +586,7 @@ def data_file(name: str) -> Path:
     if installed.is_file():
         return installed
     # A source checkout on PYTHONPATH: the folder beside this module.
-    return Path(__file__).resolve().parent / "data" / name
+    return Path(__file__).resolve().parents[1] / "data" / name
 
 
 @functools.cache

@@ -18,8 +18,8 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 
-from drake_synergy.hand_definitions import S5FH_LEADERS, S5FH_S_M
-from drake_synergy.object_definitions import OBJECTS, object_sdf
+from drake_synergy.hands.hand_definitions import S5FH_LEADERS, S5FH_S_M
+from drake_synergy.hands.object_definitions import OBJECTS, object_sdf
 
 PACKAGE_NAME = "drake_synergy"
 HAND_NAMES = ("paradigmatic_hand", "dlr_hand_ii", "schunk_s5fh")
@@ -107,7 +107,7 @@ def data_folder(name: str) -> Path:
         return installed
     # A source checkout on PYTHONPATH, or an editable install: the top-level
     # folders that the wheel maps into the package.
-    return Path(__file__).resolve().parents[1] / name
+    return Path(__file__).resolve().parents[2] / name
 
 
 def _urdf_root() -> Path:

@@ -13,10 +13,11 @@ import dataclasses
 import numpy as np
 from scipy.optimize import least_squares
 
-from drake_synergy import kinematics, models, runs, scenarios
-from drake_synergy.hand_definitions import TIP_RADII
-from drake_synergy.passivity import check_passivity
-from drake_synergy.scenarios import Sipc
+from drake_synergy.experiments.salvietti import runs, scenarios
+from drake_synergy.experiments.salvietti.passivity import check_passivity
+from drake_synergy.experiments.salvietti.scenarios import Sipc
+from drake_synergy.hands import kinematics, models
+from drake_synergy.hands.hand_definitions import TIP_RADII
 
 # The ranges of the variants.
 SCALE_RANGE = (0.8, 1.2)  # object size factor
@@ -101,7 +102,7 @@ def apply_variant(scenario: scenarios.Scenario, variant: Variant) -> scenarios.S
             finger=variant.loss_finger, time=variant.loss_time
         )
     if varied.object.name in ("ball", "small_sphere") and scenario.initial_positions:
-        from drake_synergy.object_definitions import scaled_size
+        from drake_synergy.hands.object_definitions import scaled_size
 
         (radius,) = scaled_size(varied.object.name, varied.object.scale)
         varied.initial_positions = opening_posture(

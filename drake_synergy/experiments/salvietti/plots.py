@@ -32,7 +32,7 @@ def _save(plt, figure, path: Path) -> Path:
 def write_plots(folder: Path, scenario, built, logs: dict) -> list[Path]:
     """fig6.png (synergies, s-IPC object forces, connection forces, contact
     forces) and, with an s-IPC, fig7.png (desired vs actual object motion)."""
-    from drake_synergy.runs import object_positions_in_palm
+    from drake_synergy.experiments.salvietti.runs import object_positions_in_palm
 
     folder = Path(folder)
     written = []

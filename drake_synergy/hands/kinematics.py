@@ -7,7 +7,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, JacobianWrtVariable, ModelInstanceIndex
 from pydrake.systems.framework import Context
 
-from drake_synergy.models import HandSpec
+from drake_synergy.hands.models import HandSpec
 
 
 def tip_frames(

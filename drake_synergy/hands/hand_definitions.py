@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_synergy.urdf_writer import (
+from drake_synergy.hands.urdf_writer import (
     FrameDef,
     JointDef,
     LinkDef,
