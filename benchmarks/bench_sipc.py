@@ -13,7 +13,7 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
 from drake_synergy.hands import kinematics, models
-from drake_synergy.object_mapping.sipc import SipcParams
+from drake_synergy.object_mapping.sipc_params import SipcParams
 from drake_synergy.systems.sipc_controller import SipcController
 
 # The ball grasp posture (abd, prox, med of thumb, index, middle, ring), rad.

@@ -29,15 +29,17 @@ from pydrake.systems.primitives import (
 )
 
 from drake_synergy.hands import kinematics, models
-from drake_synergy.object_mapping.sipc import (
-    SipcParams,
-    connection_potential,
+from drake_synergy.object_mapping.sipc_damping import (
     joint_damping_matrix,
-    object_frame,
-    sipc_potential_and_gradient,
-    spatial_spring_potential,
     stiffness_block,
     task_jacobian_from_tips,
+)
+from drake_synergy.object_mapping.sipc_frame import object_frame
+from drake_synergy.object_mapping.sipc_params import SipcParams
+from drake_synergy.object_mapping.sipc_potentials import (
+    connection_potential,
+    sipc_potential_and_gradient,
+    spatial_spring_potential,
 )
 from drake_synergy.systems.actuation_cut import ActuationCut
 from drake_synergy.systems.sipc_controller import SipcController

@@ -10,20 +10,24 @@ from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RigidTransform, RotationMatrix
 
-from drake_synergy.object_mapping.sipc import (
-    SipcParams,
-    connection_potential,
+from drake_synergy.object_mapping.sipc_damping import (
     double_diagonalization_damping,
-    frame_pairs,
     joint_damping_matrix,
-    object_frame,
-    orientation_error_quaternion,
-    sipc_potential_and_gradient,
-    spatial_spring_potential,
     stiffness_block,
     task_inertia,
     task_jacobian_from_tips,
+)
+from drake_synergy.object_mapping.sipc_frame import (
+    frame_pairs,
+    object_frame,
     virtual_object_frame,
+)
+from drake_synergy.object_mapping.sipc_params import SipcParams
+from drake_synergy.object_mapping.sipc_potentials import (
+    connection_potential,
+    orientation_error_quaternion,
+    sipc_potential_and_gradient,
+    spatial_spring_potential,
 )
 
 

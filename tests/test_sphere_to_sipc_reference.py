@@ -9,7 +9,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
 
 from drake_synergy.hands import kinematics, models
-from drake_synergy.object_mapping import sipc
+from drake_synergy.object_mapping import sipc_frame
 from drake_synergy.object_mapping import virtual_sphere as mapping
 from drake_synergy.systems.sphere_to_sipc_reference import (
     SphereToSipcReference,
@@ -61,7 +61,7 @@ def test_references_start_at_the_robot_frame_and_follow_the_twist():
     simulator = Simulator(dut, context)
     simulator.Initialize()
     # t0: the robot's own virtual object frame (eqs. (6)-(7)) and distances.
-    frame = sipc.object_frame(tips)
+    frame = sipc_frame.object_frame(tips)
     X0 = dut.GetOutputPort("X_WO_desired").Eval(context)
     np.testing.assert_allclose(X0.translation(), frame.x, atol=1e-14)
     np.testing.assert_allclose(X0.rotation().matrix(), frame.R, atol=1e-14)
@@ -104,7 +104,7 @@ def test_still_hand_keeps_references():
     dut.GetInputPort("hand_state").FixValue(context, state)
     simulator = Simulator(dut, context)
     simulator.AdvanceTo(0.2)
-    frame = sipc.object_frame(tips)
+    frame = sipc_frame.object_frame(tips)
     X = dut.GetOutputPort("X_WO_desired").Eval(context)
     np.testing.assert_allclose(X.translation(), frame.x, atol=1e-14)
     np.testing.assert_allclose(

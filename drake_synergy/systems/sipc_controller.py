@@ -25,14 +25,14 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_synergy.hands.kinematics import coupling_matrix
 from drake_synergy.hands.models import HandSpec, make_parser
-from drake_synergy.object_mapping.sipc import (
-    SipcParams,
+from drake_synergy.object_mapping.sipc_damping import (
     joint_damping_matrix,
-    object_frame,
-    sipc_potential_and_gradient,
     stiffness_block,
     task_jacobian_from_tips,
 )
+from drake_synergy.object_mapping.sipc_frame import object_frame
+from drake_synergy.object_mapping.sipc_params import SipcParams
+from drake_synergy.object_mapping.sipc_potentials import sipc_potential_and_gradient
 from drake_synergy.systems.finite_guard import check_finite
 
 # Tolerance of the palm pose check in AddToBuilder (m and rotation-matrix

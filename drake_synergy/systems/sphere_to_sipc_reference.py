@@ -10,7 +10,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_synergy.hands import kinematics, models
-from drake_synergy.object_mapping import sipc
+from drake_synergy.object_mapping import sipc_frame
 from drake_synergy.object_mapping import virtual_sphere as mapping
 
 
@@ -136,7 +136,7 @@ class SphereToSipcReference(LeafSystem):
         """(X_WO, l_off, k) for a robot hand state and human sphere radius."""
         self._plant.SetPositionsAndVelocities(self._plant_context, hand_state)
         tips = self._tips.positions(self._plant_context)
-        frame = sipc.object_frame(tips)
+        frame = sipc_frame.object_frame(tips)
         l_off = np.linalg.norm(tips - frame.x, axis=1)
         _, r_r = mapping.minimum_enclosing_sphere(tips)
         X_WO = RigidTransform(RotationMatrix(frame.R), frame.x)

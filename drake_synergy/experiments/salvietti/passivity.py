@@ -18,7 +18,7 @@ from pydrake.systems.primitives import (
 )
 
 from drake_synergy.hands import kinematics, models
-from drake_synergy.object_mapping.sipc import SipcParams
+from drake_synergy.object_mapping.sipc_params import SipcParams
 from drake_synergy.systems.sipc_controller import SipcController
 
 # Per-step tolerance on a rise of E (J): the plant holds the actuation over a

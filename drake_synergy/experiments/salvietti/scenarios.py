@@ -16,7 +16,7 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from drake_synergy.hands import models
-from drake_synergy.object_mapping.sipc import SipcParams
+from drake_synergy.object_mapping.sipc_params import SipcParams
 from drake_synergy.synergies import profiles
 from drake_synergy.synergies.profiles import Knots, Ramp, Sinusoid
 
