@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from drake_synergy.grasp import analysis as grasp
+from drake_synergy.grasp import grasp_matrix, quality_index
 
 
 def five_contact_grasp(seed: int = 0):
@@ -23,12 +23,12 @@ def five_contact_grasp(seed: int = 0):
     )
     points /= np.linalg.norm(points, axis=1)[:, None] / 0.04
     center = np.zeros(3)
-    G = grasp.grasp_matrix(points, center)
+    G = grasp_matrix.grasp_matrix(points, center)
     J = 0.05 * rng.normal(size=(15, 20))
     S = np.linalg.qr(rng.normal(size=(20, 4)))[0]
-    P = grasp.synergy_internal_forces(G, J, S, Ks=3e3, Kq=3.0, Kz=3.0)
-    E = grasp.internal_force_basis(P)
-    normals = grasp.default_normals(points, center)
+    P = grasp_matrix.synergy_internal_forces(G, J, S, Ks=3e3, Kq=3.0, Kz=3.0)
+    E = grasp_matrix.internal_force_basis(P)
+    normals = grasp_matrix.default_normals(points, center)
     w = np.array([0.0, 0.0, -0.1 * 9.81, 0.0, 0.0, 0.0])
     return G, E, normals, w
 
@@ -39,7 +39,7 @@ def solve_ms(repeats: int = 200) -> tuple[float, float]:
     times = np.empty(repeats)
     for i in range(repeats):
         start = time.perf_counter()
-        result = grasp.force_closure_quality(G, E, normals, w)
+        result = quality_index.force_closure_quality(G, E, normals, w)
         times[i] = time.perf_counter() - start
     return float(np.median(times) * 1e3), float(result.v_star)
 

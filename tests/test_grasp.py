@@ -8,22 +8,22 @@ import pytest
 from scipy.optimize import minimize_scalar
 from scipy.spatial.transform import Rotation
 
-from drake_synergy.grasp.analysis import (
-    ForceClosureQuality,
-    contact_polygon_area,
-    default_normals,
-    distance_point_to_line,
+from drake_synergy.grasp.force_closure import (
     force_closure_cost,
     force_closure_cost_derivatives,
     force_closure_cost_terms,
     force_closure_penalty,
     force_closure_penalty_derivatives,
-    force_closure_quality,
+    penalty_coefficients,
+)
+from drake_synergy.grasp.grasp_matrix import (
+    default_normals,
     grasp_matrix,
     internal_force_basis,
-    penalty_coefficients,
     synergy_internal_forces,
 )
+from drake_synergy.grasp.quality_index import ForceClosureQuality, force_closure_quality
+from drake_synergy.grasp.shape import contact_polygon_area, distance_point_to_line
 
 MU, F_MIN, F_MAX, K = 0.8, 1.0, 30.0, 0.01
 

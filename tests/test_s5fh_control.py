@@ -19,7 +19,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from drake_synergy.grasp import analysis as grasp
+from drake_synergy.grasp import grasp_matrix, quality_index
 from drake_synergy.hands import kinematics, models
 from drake_synergy.s5fh import control
 from drake_synergy.systems.s5fh_motor_servo import (
@@ -245,13 +245,17 @@ def _reference_quality(calculator, sigma, S_s, m_bar, employed, model):
     points = calculator.tips()[employed]
     J = calculator.joint_jacobian()[np.repeat(employed, 3)]
     center = points.mean(axis=0)
-    G = grasp.grasp_matrix(points, center)
-    P = grasp.synergy_internal_forces(
+    G = grasp_matrix.grasp_matrix(points, center)
+    P = grasp_matrix.synergy_internal_forces(
         G, J, SPEC.S_m @ S_s, model.contact_stiffness, model.joint_stiffness, 3.0
     )
-    E = grasp.internal_force_basis(P)
-    normals = grasp.default_normals(points, center)
-    return grasp.force_closure_quality(G, E, normals, model.wrench()).v_star, G, J
+    E = grasp_matrix.internal_force_basis(P)
+    normals = grasp_matrix.default_normals(points, center)
+    return (
+        quality_index.force_closure_quality(G, E, normals, model.wrench()).v_star,
+        G,
+        J,
+    )
 
 
 def test_synergy_quality_equals_the_general_soft_synergy_model(calculator):
@@ -275,8 +279,8 @@ def test_synergy_quality_equals_the_general_soft_synergy_model(calculator):
         G, J, SPEC.S_m @ S_s, model.contact_stiffness, model.joint_stiffness
     )
     for K_z in (0.3, 30.0):
-        P = grasp.synergy_internal_forces(G, J, SPEC.S_m @ S_s, 3e3, 3.0, K_z)
-        E_ref = grasp.internal_force_basis(P)
+        P = grasp_matrix.synergy_internal_forces(G, J, SPEC.S_m @ S_s, 3e3, 3.0, K_z)
+        E_ref = grasp_matrix.internal_force_basis(P)
         assert E.shape == E_ref.shape
         np.testing.assert_allclose(np.linalg.svd(E.T @ E_ref)[1], 1.0, atol=1e-9)
     with pytest.raises(ValueError, match="at least two fingers"):

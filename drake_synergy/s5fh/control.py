@@ -35,7 +35,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from drake_synergy import small_linalg
-from drake_synergy.grasp import analysis as grasp
+from drake_synergy.grasp import force_closure, grasp_matrix, quality_index
 from drake_synergy.hands import models
 
 # Per-channel current limits of the real hand (A), motor order m1..m9.
@@ -619,7 +619,7 @@ def synergy_internal_force_basis(
     """Orthonormal basis E of the soft-synergy internal forces range(P).
 
     For isotropic stiffnesses K_s = k_s I and K_q = k_q I the model of
-    ``grasp.synergy_internal_forces`` reads G_K^+ G = Π (the orthogonal
+    ``grasp_matrix.synergy_internal_forces`` reads G_K^+ G = Π (the orthogonal
     projector onto range(G^T)), P_q = k_s N J with N = I - Π,
     X = k_q (k_s (N J)^T N J + k_q I)^-1 and P = P_q X S Y with Y
     invertible, so range(P) = range(N J (k_s (N J)^T N J + k_q I)^-1 S):
@@ -635,10 +635,10 @@ def synergy_internal_force_basis(
 
     Returns:
         E (3 n_c, r), E^T E = I, with the rank tolerance of
-        grasp.internal_force_basis.
+        grasp_matrix.internal_force_basis.
     """
     _, s, Vt = small_linalg.svd(G)
-    rows = Vt[: int(np.count_nonzero(s > grasp._GRASP_RANK_RTOL * s[0]))]
+    rows = Vt[: int(np.count_nonzero(s > grasp_matrix._GRASP_RANK_RTOL * s[0]))]
     NJ = J - rows.T @ (rows @ J)
     stiffness = contact_stiffness * (NJ.T @ NJ)
     stiffness.flat[:: stiffness.shape[0] + 1] += joint_stiffness
@@ -646,11 +646,11 @@ def synergy_internal_force_basis(
     U, s, _ = small_linalg.svd(P)
     if s.size == 0 or s[0] == 0.0:
         return np.zeros((P.shape[0], 0))
-    return U[:, : int(np.count_nonzero(s > grasp._BASIS_RANK_RTOL * s[0]))]
+    return U[:, : int(np.count_nonzero(s > grasp_matrix._BASIS_RANK_RTOL * s[0]))]
 
 
 def _grasp_matrix(points, center):
-    """grasp.grasp_matrix, vectorised (6, 3 n_c): blocks [I3; S(c_i - o)]."""
+    """grasp_matrix.grasp_matrix, vectorised (6, 3 n_c): blocks [I3; S(c_i - o)]."""
     n_c = points.shape[0]
     r = points - center
     G = np.zeros((6, n_c, 3))
@@ -688,8 +688,8 @@ def synergy_quality(
     G = the grasp matrix, J = their Jacobian w.r.t. the 20 joints, E = the
     basis of the soft-synergy internal forces with S = S_m S_s
     (synergy_internal_force_basis, the range of
-    grasp.synergy_internal_forces), and V* = min_y V(-G^+ w + E y) of
-    eq. (4) (grasp.force_closure_quality) with w the object's weight.
+    grasp_matrix.synergy_internal_forces), and V* = min_y V(-G^+ w + E y) of
+    eq. (4) (quality_index.force_closure_quality) with w the object's weight.
 
     Args:
         sigma: Synergy coordinates (n_s,), rad.
@@ -721,7 +721,7 @@ class _QualityEvaluator:
     """synergy_quality with its constant arguments validated and its
     constants precomputed once (S_m S_s, the employed rows, w), for a
     controller's per-tick use; the same arithmetic. With checked=False the
-    V* solve skips grasp.force_closure_quality's argument checks (the
+    V* solve skips quality_index.force_closure_quality's argument checks (the
     posture's G, E and normals are valid by construction for a finite
     sigma; the caller checks what it computes from the result)."""
 
@@ -757,7 +757,7 @@ class _QualityEvaluator:
             if max_iter == 0:
                 return _quality_at(G, E @ y0, normals, model, self.wrench, checked)
         if checked:
-            result = grasp.force_closure_quality(
+            result = quality_index.force_closure_quality(
                 G,
                 E,
                 normals,
@@ -771,7 +771,7 @@ class _QualityEvaluator:
                 max_iter=max_iter,
             )
             return SynergyQuality(result.v_star, E @ result.y, result.feasible)
-        result = grasp._force_closure_quality(
+        result = quality_index._force_closure_quality(
             G,
             E,
             normals,
@@ -789,16 +789,16 @@ class _QualityEvaluator:
 
 def _quality_at(G, internal_forces, normals, model, w, checked=True):
     """V(-G^+ w + internal forces) without a solve: what
-    grasp.force_closure_quality returns with max_iter = 0 (same pseudo-inverse
+    quality_index.force_closure_quality returns with max_iter = 0 (same pseudo-inverse
     and feasibility tests), for the perturbed evaluations of a gradient
     (checked=False: grasp's cost terms without their argument checks)."""
-    lambda_0, balanced = grasp._balancing_forces(G, w)
+    lambda_0, balanced = quality_index._balancing_forces(G, w)
     forces = (lambda_0 + internal_forces).reshape(-1, 3)
     if checked:
-        grasp.force_closure_cost_terms(
+        force_closure.force_closure_cost_terms(
             forces, normals, model.mu, model.f_min, model.f_max
         )
-    terms = grasp._cost_terms(
+    terms = force_closure._cost_terms(
         forces,
         normals,
         1.0 / math.sqrt(1.0 + model.mu * model.mu),
@@ -806,8 +806,8 @@ def _quality_at(G, internal_forces, normals, model, w, checked=True):
         model.f_max,
         np.empty((normals.shape[0], 3)),
     )
-    a, b, c = grasp.penalty_coefficients(model.margin)
-    v = float(grasp._penalty(terms, model.margin, a, b, c).sum())
+    a, b, c = force_closure.penalty_coefficients(model.margin)
+    v = float(force_closure._penalty(terms, model.margin, a, b, c).sum())
     return SynergyQuality(v, internal_forces, bool(balanced and np.all(terms < 0.0)))
 
 

@@ -49,7 +49,7 @@ from pydrake.systems.primitives import VectorLogSink
 
 from drake_synergy import replay
 from drake_synergy.experiments.salvietti.scenarios import top_level_keys
-from drake_synergy.grasp import analysis as grasp
+from drake_synergy.grasp import grasp_matrix, quality_index, shape
 from drake_synergy.hands import models
 from drake_synergy.hands.hand_definitions import TIP_RADII
 from drake_synergy.hands.object_definitions import object_def
@@ -810,7 +810,7 @@ def _merged_contact(final, hand_body, patch) -> GraspContact:
 
 def contact_quality(
     contacts: list[GraspContact], center, weight, S, model=None
-) -> grasp.ForceClosureQuality | None:
+) -> quality_index.ForceClosureQuality | None:
     """V* of eq. (4) at the actual contacts (palm frame).
 
     G of the contact points about the object's centre of mass, E the
@@ -848,17 +848,17 @@ def fingertip_model_quality(m, employed, S_s, weight, model=None):
     points = kinematics.tips()[employed].copy()
     J = kinematics.joint_jacobian()[np.repeat(employed, 3)].copy()
     center = points.mean(axis=0)
-    normals = grasp.default_normals(points, center)
+    normals = grasp_matrix.default_normals(points, center)
     return _quality(points, center, normals, J, kinematics.S_m @ S_s, weight, model)
 
 
 def _quality(points, center, normals, J, S, weight, model):
     model = model if model is not None else s5fh_control.GraspQualityModel()
-    G = grasp.grasp_matrix(points, center)
+    G = grasp_matrix.grasp_matrix(points, center)
     E = s5fh_control.synergy_internal_force_basis(
         G, J, S, model.contact_stiffness, model.joint_stiffness
     )
-    return grasp.force_closure_quality(
+    return quality_index.force_closure_quality(
         G,
         E,
         normals,
@@ -924,14 +924,14 @@ def grasp_metrics(scenario, final: _FinalGrasp, employed, S_s, m_bar, data) -> d
     if scenario.grasp_type == "tripodal":
         triangle = [finger_points[f] for f in (0, 1, 2) if f in finger_points]
         area = (
-            grasp.contact_polygon_area(np.array(triangle))
+            shape.contact_polygon_area(np.array(triangle))
             if len(triangle) == 3
             else 0.0
         )
     line_distance = None
     if scenario.grasp_type == "bipodal" and 0 in finger_points and 1 in finger_points:
         line_distance = float(
-            grasp.distance_point_to_line(center_P, finger_points[0], finger_points[1])
+            shape.distance_point_to_line(center_P, finger_points[0], finger_points[1])
         )
     t_frozen, frozen = data["frozen"]
     freeze_times = [
