@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 from drake_synergy.hands import models
-from drake_synergy.s5fh import control
+from drake_synergy.s5fh import motor_model, synergy_clik
 from drake_synergy.systems.s5fh_motor_servo import (
     S5fhLinearMotorServo,
     S5fhMotorServo,
@@ -27,14 +27,14 @@ _SPEC = models.hand_spec("schunk_s5fh")
 def _synergies():
     """A synergy basis for the benchmark: a random orthonormal S_s (9 x 3)
     and the middle of the motor range as mean."""
-    lower, upper = control.motor_range(_SPEC)
+    lower, upper = motor_model.motor_range(_SPEC)
     S_s = np.linalg.qr(np.random.default_rng(0).normal(size=(9, 3)))[0]
     return S_s, 0.5 * (lower + upper), upper - lower
 
 
 def _clik(with_quality: bool, quality_period: float):
     S_s, m_bar, _ = _synergies()
-    kinematics = control.S5fhKinematics(_SPEC)
+    kinematics = synergy_clik.S5fhKinematics(_SPEC)
     kinematics.set_motors(m_bar + 0.3 * S_s[:, 0])
     x_d = kinematics.tips().reshape(-1).copy()
     return S5fhSynergyClik(

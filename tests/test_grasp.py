@@ -23,7 +23,10 @@ from drake_synergy.grasp.grasp_matrix import (
     synergy_internal_forces,
 )
 from drake_synergy.grasp.quality_index import ForceClosureQuality, force_closure_quality
-from drake_synergy.grasp.shape import contact_polygon_area, distance_point_to_line
+from drake_synergy.grasp.shape_measures import (
+    contact_polygon_area,
+    distance_point_to_line,
+)
 
 MU, F_MIN, F_MAX, K = 0.8, 1.0, 30.0, 0.01
 

@@ -21,7 +21,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from drake_synergy.grasp import grasp_matrix, quality_index
 from drake_synergy.hands import kinematics, models
-from drake_synergy.s5fh import control
+from drake_synergy.s5fh import grasp_quality, motor_model, synergy_clik
 from drake_synergy.systems.s5fh_motor_servo import (
     S5fhLinearMotorServo,
     S5fhMotorServo,
@@ -29,13 +29,13 @@ from drake_synergy.systems.s5fh_motor_servo import (
 from drake_synergy.systems.s5fh_synergy_clik import S5fhSynergyClik
 
 SPEC = models.hand_spec("schunk_s5fh")
-LOWER, UPPER = control.motor_range(SPEC)
+LOWER, UPPER = motor_model.motor_range(SPEC)
 SAP = MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap")
 
 
 @pytest.fixture(scope="module")
 def calculator():
-    return control.S5fhKinematics(SPEC)
+    return synergy_clik.S5fhKinematics(SPEC)
 
 
 def _random_synergies(seed=1):
@@ -63,16 +63,16 @@ def _independent_positions(m):
 def test_motor_positions_invert_the_coupling():
     m = LOWER + np.random.default_rng(0).random(9) * (UPPER - LOWER)
     np.testing.assert_allclose(
-        control.motor_positions_from_joints(SPEC.S_m @ m, SPEC), m, rtol=1e-14
+        motor_model.motor_positions_from_joints(SPEC.S_m @ m, SPEC), m, rtol=1e-14
     )
     # The leader joint limits are the motor box: q_leader = upper at m = upper.
     q = SPEC.S_m @ UPPER
-    leaders = control.leader_indices(SPEC)
+    leaders = motor_model.leader_indices(SPEC)
     assert [SPEC.joint_names[i] for i in leaders] == list(SPEC.motor_joint_names)
     np.testing.assert_allclose(q[SPEC.joint_names.index("index_mcp")], 0.80)
     np.testing.assert_allclose(UPPER[0], 0.99 / 0.5)  # thumb opposition
     with pytest.raises(ValueError, match="q must have shape"):
-        control.motor_positions_from_joints(np.zeros(9), SPEC)
+        motor_model.motor_positions_from_joints(np.zeros(9), SPEC)
 
 
 def test_motor_torques_are_the_duals_of_the_coupling():
@@ -95,28 +95,28 @@ def test_motor_torques_are_the_duals_of_the_coupling():
     for k, name in enumerate(SPEC.motor_joint_names):
         u_plant[actuator_joints.index(name)] = u[k]
     tau = (B @ u_plant)[velocity_index]  # joint order of S_m's rows
-    tau_m = control.motor_torques(u, SPEC)
+    tau_m = motor_model.motor_torques(u, SPEC)
     np.testing.assert_allclose(tau_m, SPEC.S_m.T @ tau, rtol=1e-14)
     m_dot = rng.normal(size=9)
     q_dot = SPEC.S_m @ m_dot
     np.testing.assert_allclose(tau @ q_dot, tau_m @ m_dot, rtol=1e-12)
-    np.testing.assert_allclose(control.leader_torques(tau_m, SPEC), u, rtol=1e-14)
+    np.testing.assert_allclose(motor_model.leader_torques(tau_m, SPEC), u, rtol=1e-14)
 
 
 def test_torque_constants_map_the_current_limits_to_the_effort_limits():
-    k_t = control.torque_constants(SPEC)
+    k_t = motor_model.torque_constants(SPEC)
     # Thumb opposition: effort 1.0 N m, S_m = 0.5, c_max = 0.605 A.
     assert k_t[0] == pytest.approx(1.0 * 0.5 / 0.605)
     # Spread: index spread leader, effort 0.5 N m, S_m = 0.25, 0.5 A.
     assert k_t[8] == pytest.approx(0.5 * 0.25 / 0.5)
-    tau_max = k_t * control.S5FH_CURRENT_LIMITS
-    u_max = control.leader_torques(tau_max, SPEC)
-    np.testing.assert_allclose(u_max, control.leader_effort_limits(SPEC))
+    tau_max = k_t * motor_model.S5FH_CURRENT_LIMITS
+    u_max = motor_model.leader_torques(tau_max, SPEC)
+    np.testing.assert_allclose(u_max, motor_model.leader_effort_limits(SPEC))
     np.testing.assert_allclose(
-        control.motor_currents(tau_max, k_t), control.S5FH_CURRENT_LIMITS
+        motor_model.motor_currents(tau_max, k_t), motor_model.S5FH_CURRENT_LIMITS
     )
     with pytest.raises(ValueError, match="current_limits"):
-        control.torque_constants(SPEC, current_limits=np.zeros(9))
+        motor_model.torque_constants(SPEC, current_limits=np.zeros(9))
 
 
 # --- CLIK math ---------------------------------------------------------------
@@ -133,7 +133,7 @@ def test_centroid_correction_by_hand():
         ]
     )
     employed = np.array([True, True, True, False, False])
-    dx = control.centroid_correction(tips, employed, 0.002).reshape(5, 3)
+    dx = synergy_clik.centroid_correction(tips, employed, 0.002).reshape(5, 3)
     centroid = np.array([0.01, 0.01, 0.0])
     for f in range(3):
         d = centroid - tips[f]
@@ -142,10 +142,12 @@ def test_centroid_correction_by_hand():
     # Thumb: from the origin towards (0.01, 0.01, 0): 0.002 / sqrt(2) each.
     np.testing.assert_allclose(dx[0], [0.002 / np.sqrt(2), 0.002 / np.sqrt(2), 0.0])
     # A single employed finger sits on its own centroid: no direction.
-    single = control.centroid_correction(tips, [True, False, False, False, False], 1.0)
+    single = synergy_clik.centroid_correction(
+        tips, [True, False, False, False, False], 1.0
+    )
     np.testing.assert_array_equal(single, 0.0)
     with pytest.raises(ValueError, match="tips must have shape"):
-        control.centroid_correction(np.zeros((5, 2)), employed, 0.002)
+        synergy_clik.centroid_correction(np.zeros((5, 2)), employed, 0.002)
 
 
 def test_quality_correction_is_a_descent_step_of_length_beta():
@@ -153,12 +155,14 @@ def test_quality_correction_is_a_descent_step_of_length_beta():
     J = rng.normal(size=(15, 3))
     gradient = rng.normal(size=3)
     for alpha_q in (-0.004, 0.004):
-        dx_q = control.quality_correction(J, gradient, alpha_q)
+        dx_q = synergy_clik.quality_correction(J, gradient, alpha_q)
         assert np.linalg.norm(dx_q) == pytest.approx(0.004)
         assert dx_q @ (J @ gradient) < 0
         # It moves sigma downhill: (J^T dx_q) . grad < 0.
         assert (J.T @ dx_q) @ gradient < 0
-    np.testing.assert_array_equal(control.quality_correction(J, np.zeros(3), -1), 0.0)
+    np.testing.assert_array_equal(
+        synergy_clik.quality_correction(J, np.zeros(3), -1), 0.0
+    )
 
 
 def test_quality_correction_decreases_the_quality_index(calculator):
@@ -173,12 +177,12 @@ def test_quality_correction_decreases_the_quality_index(calculator):
         employed=[True, True, True, False, False],
     )
     sigma = np.zeros(3)
-    gradient, center = control.quality_gradient(sigma, 1e-3, **arguments)
+    gradient, center = grasp_quality.quality_gradient(sigma, 1e-3, **arguments)
     calculator.set_motors(S_s @ sigma + m_bar)
     J_hms = calculator.motor_jacobian() @ S_s
-    dx_q = control.quality_correction(J_hms, gradient, -0.005)
+    dx_q = synergy_clik.quality_correction(J_hms, gradient, -0.005)
     step = 0.5 * J_hms.T @ dx_q  # k T = 0.5 (m/rad)^-2
-    moved = control.synergy_quality(sigma + step, **arguments)
+    moved = grasp_quality.synergy_quality(sigma + step, **arguments)
     assert center.feasible
     assert moved.v_star < center.v_star
 
@@ -192,34 +196,34 @@ def test_clik_sigma_rate_and_the_stability_bound():
     x_r = rng.normal(size=15) * 0.01
     x = rng.normal(size=15) * 0.01
     np.testing.assert_allclose(
-        control.clik_sigma_rate(J, 7.0, x_r, x), 7.0 * J.T @ (x_r - x), rtol=1e-14
+        synergy_clik.clik_sigma_rate(J, 7.0, x_r, x), 7.0 * J.T @ (x_r - x), rtol=1e-14
     )
     T = 1e-3
     delta = np.linalg.norm(J, 2)
-    k_max = control.stability_bound(delta, T)
+    k_max = synergy_clik.stability_bound(delta, T)
     assert k_max == pytest.approx(1.0 / (T * delta**2))
     target = J @ rng.normal(size=3)
 
     def final_error(k):
         sigma = np.zeros(3)
         for _ in range(3000):
-            sigma = sigma + T * control.clik_sigma_rate(J, k, target, J @ sigma)
+            sigma = sigma + T * synergy_clik.clik_sigma_rate(J, k, target, J @ sigma)
         return np.linalg.norm(J @ sigma - target)
 
     assert final_error(0.999 * k_max) < 1e-9
     assert final_error(2.05 * k_max) > 1.0  # beyond 2 / (T delta^2): diverges
-    assert control.check_clik_gain(0.5 * k_max, T, delta) == pytest.approx(k_max)
+    assert synergy_clik.check_clik_gain(0.5 * k_max, T, delta) == pytest.approx(k_max)
     for k in (k_max, 2 * k_max, 0.0, -1.0):
         with pytest.raises(
             ValueError, match=r"k must satisfy 0 < k < 1 / \(T delta\^2\)"
         ):
-            control.check_clik_gain(k, T, delta)
+            synergy_clik.check_clik_gain(k, T, delta)
 
 
 def test_jacobian_norm_bound_dominates_brute_force(calculator):
     S_s, _ = _random_synergies()
-    delta = control.synergy_jacobian_norm_bound(calculator, S_s)
-    samples = control.motor_box_samples(LOWER, UPPER, 256)
+    delta = synergy_clik.synergy_jacobian_norm_bound(calculator, S_s)
+    samples = synergy_clik.motor_box_samples(LOWER, UPPER, 256)
     assert samples.shape == (2**9 + 1 + 256, 9)
     corners = {
         tuple(LOWER + np.array(bits) * (UPPER - LOWER))
@@ -233,7 +237,7 @@ def test_jacobian_norm_bound_dominates_brute_force(calculator):
         norms.append(np.linalg.norm(calculator.motor_jacobian() @ S_s, 2))
     assert max(norms) <= delta
     # Sampling alone only bounds from below: delta / 1.1 is a sampled value.
-    assert delta / control.DEFAULT_SAFETY_FACTOR >= 0.95 * max(norms)
+    assert delta / synergy_clik.DEFAULT_SAFETY_FACTOR >= 0.95 * max(norms)
 
 
 # --- grasp quality model -----------------------------------------------------
@@ -262,10 +266,10 @@ def test_synergy_quality_equals_the_general_soft_synergy_model(calculator):
     S_s, _ = _random_synergies()
     m_bar = np.array([1.3, 2.4, 0.7, 2.2, 0.8, 2.1, 0.0, 0.0, 0.0])
     employed = np.array([True, True, True, False, False])
-    model = control.GraspQualityModel(object_weight=(0.0, 0.0, 0.5))
+    model = grasp_quality.GraspQualityModel(object_weight=(0.0, 0.0, 0.5))
     sigma = np.array([0.05, -0.02, 0.01])
     expected, G, J = _reference_quality(calculator, sigma, S_s, m_bar, employed, model)
-    result = control.synergy_quality(
+    result = grasp_quality.synergy_quality(
         sigma,
         kinematics=calculator,
         S_s=S_s,
@@ -275,7 +279,7 @@ def test_synergy_quality_equals_the_general_soft_synergy_model(calculator):
     )
     assert result.v_star == pytest.approx(expected, rel=1e-9)
     # The basis spans range(P) for any synergy stiffness K_z.
-    E = control.synergy_internal_force_basis(
+    E = grasp_quality.synergy_internal_force_basis(
         G, J, SPEC.S_m @ S_s, model.contact_stiffness, model.joint_stiffness
     )
     for K_z in (0.3, 30.0):
@@ -284,7 +288,7 @@ def test_synergy_quality_equals_the_general_soft_synergy_model(calculator):
         assert E.shape == E_ref.shape
         np.testing.assert_allclose(np.linalg.svd(E.T @ E_ref)[1], 1.0, atol=1e-9)
     with pytest.raises(ValueError, match="at least two fingers"):
-        control.synergy_quality(
+        grasp_quality.synergy_quality(
             sigma,
             kinematics=calculator,
             S_s=S_s,
@@ -299,13 +303,13 @@ def test_quality_gradient_matches_fully_solved_central_differences(calculator):
         kinematics=calculator, S_s=S_s, motor_mean=m_bar, employed=np.ones(5, bool)
     )
     sigma = np.array([0.1, 0.0, -0.1])
-    gradient, center = control.quality_gradient(sigma, 1e-3, **arguments)
+    gradient, center = grasp_quality.quality_gradient(sigma, 1e-3, **arguments)
     h = 1e-4
     solved = np.array(
         [
             (
-                control.synergy_quality(sigma + h * e, **arguments).v_star
-                - control.synergy_quality(sigma - h * e, **arguments).v_star
+                grasp_quality.synergy_quality(sigma + h * e, **arguments).v_star
+                - grasp_quality.synergy_quality(sigma - h * e, **arguments).v_star
             )
             / (2 * h)
             for e in np.eye(3)
@@ -313,7 +317,7 @@ def test_quality_gradient_matches_fully_solved_central_differences(calculator):
     )
     np.testing.assert_allclose(gradient, solved, rtol=1e-4)
     assert center.v_star == pytest.approx(
-        control.synergy_quality(sigma, **arguments).v_star, rel=1e-9
+        grasp_quality.synergy_quality(sigma, **arguments).v_star, rel=1e-9
     )
 
 
@@ -446,7 +450,7 @@ def _step(dut, context):
 
 def test_clik_gain_outside_the_bound_is_rejected(calculator):
     dut, S_s, _ = _clik(calculator, period=2e-3)
-    delta = control.synergy_jacobian_norm_bound(calculator, S_s)
+    delta = synergy_clik.synergy_jacobian_norm_bound(calculator, S_s)
     assert dut.jacobian_norm_bound == pytest.approx(delta)
     assert dut.gain_bound == pytest.approx(1.0 / (2e-3 * delta**2))
     for k in (1.01 * dut.gain_bound, 0.0):
@@ -500,7 +504,7 @@ def test_clik_update_against_an_independent_jacobian(calculator):
     )
     np.testing.assert_allclose(
         dut.GetOutputPort("force_synergies").Eval(context),
-        S_s.T @ (control.torque_constants(SPEC) * currents),
+        S_s.T @ (motor_model.torque_constants(SPEC) * currents),
         rtol=1e-12,
     )
     assert np.isnan(dut.GetOutputPort("quality").Eval(context)[0])
@@ -519,7 +523,7 @@ def test_current_freeze_latches_one_motor(calculator):
     dut, _, _ = _clik(calculator, x_d=x_d, k=5000.0)
     context = dut.CreateDefaultContext()
     dut.GetInputPort("motor_positions").FixValue(context, m_bar)
-    thresholds = 0.5 * control.S5FH_CURRENT_LIMITS
+    thresholds = 0.5 * motor_model.S5FH_CURRENT_LIMITS
     currents = 0.1 * thresholds
     currents[4] = -1.2 * thresholds[4]
     current_value = dut.GetInputPort("motor_currents").FixValue(context, currents)
@@ -559,7 +563,7 @@ def test_quality_refresh_spreads_the_central_differences(calculator):
     arguments = dict(
         kinematics=calculator, S_s=S_s, motor_mean=m_bar, employed=np.ones(5, bool)
     )
-    gradient, center = control.quality_gradient(np.zeros(3), 1e-3, **arguments)
+    gradient, center = grasp_quality.quality_gradient(np.zeros(3), 1e-3, **arguments)
     x_d = _tips(calculator, m_bar)
     reference = dut.GetOutputPort("fingertip_reference")
     for _ in range(6):
@@ -573,7 +577,7 @@ def test_quality_refresh_spreads_the_central_differences(calculator):
     )
     calculator.set_motors(m_bar)
     J_hms = calculator.motor_jacobian() @ S_s
-    dx_q = control.quality_correction(J_hms, gradient, 0.004)
+    dx_q = synergy_clik.quality_correction(J_hms, gradient, 0.004)
     np.testing.assert_allclose(reference.Eval(context) - x_d, dx_q, rtol=1e-6)
 
 
@@ -722,7 +726,7 @@ def test_clik_grasps_and_holds_a_cylinder(calculator):
     frozen_motors = np.flatnonzero(mask[:, -1])
     # Thumb (opposition and flexion) and index freeze on the cylinder.
     assert {0, 1, 2}.issubset(frozen_motors)
-    thresholds = 0.5 * control.S5FH_CURRENT_LIMITS
+    thresholds = 0.5 * motor_model.S5FH_CURRENT_LIMITS
     for k in frozen_motors:
         first = np.argmax(mask[k] > 0)
         # The freeze follows a current over the threshold (within a tick or

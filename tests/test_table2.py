@@ -17,7 +17,7 @@ from drake_synergy.apps import table2_app
 from drake_synergy.experiments.ficuciello import experiment as ex
 from drake_synergy.hands import models
 from drake_synergy.hands.object_definitions import object_def
-from drake_synergy.s5fh import control as s5fh_control
+from drake_synergy.s5fh import grasp_quality, motor_model, synergy_clik
 from drake_synergy.s5fh import synergies as s5fh_synergies
 from drake_synergy.synergies.grasp_postures import GRASP_TYPES
 from drake_synergy.systems.object_support import ObjectSupport
@@ -213,7 +213,7 @@ def test_cylinder_references_stop_once_currents_exceed_thresholds():
     _, set_points = result.logs["motor_set_points"]
     _, currents = result.logs["motor_currents"]
     thresholds = (
-        result.scenario.clik.threshold_fraction * s5fh_control.S5FH_CURRENT_LIMITS
+        result.scenario.clik.threshold_fraction * motor_model.S5FH_CURRENT_LIMITS
     )
     frozen_motors = np.flatnonzero(frozen[-1] > 0.5)
     # Thumb flexion (m2) and at least two more motors freeze on the can.
@@ -252,20 +252,20 @@ def test_final_contacts_are_one_per_patch():
 
 def test_contact_quality_agrees_with_the_controllers_model():
     """Fingertip contacts with normals towards their centroid give the
-    controller's V* (s5fh_control.synergy_quality), computed independently."""
+    controller's V* (grasp_quality.synergy_quality), computed independently."""
     S_s, m_bar, _ = s5fh_synergies.load_s5fh_synergies()
     entry = ex.preshape_for(ex.load_grasp_scenario("tripodal"))
     employed = np.array([f in entry.fingers for f in SPEC.fingers])
     sigma = np.asarray(entry.sigma) + [0.05, -0.02, 0.03]
     weight = np.array([0.0, 0.0, 0.3])
-    kinematics = s5fh_control.S5fhKinematics(SPEC)
-    expected = s5fh_control.synergy_quality(
+    kinematics = synergy_clik.S5fhKinematics(SPEC)
+    expected = grasp_quality.synergy_quality(
         sigma,
         kinematics=kinematics,
         S_s=S_s,
         motor_mean=m_bar,
         employed=employed,
-        model=s5fh_control.GraspQualityModel(object_weight=tuple(weight)),
+        model=grasp_quality.GraspQualityModel(object_weight=tuple(weight)),
     ).v_star
     m = S_s @ sigma + m_bar
     kinematics.set_motors(m)

@@ -15,7 +15,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem, Value
 from pydrake.systems.primitives import MatrixGain, Multiplexer, Saturation
 
 from drake_synergy.hands import models
-from drake_synergy.s5fh import control
+from drake_synergy.s5fh import motor_model
 from drake_synergy.systems.finite_guard import check_finite
 
 # Rows of the servo's cached evaluation.
@@ -78,19 +78,21 @@ class ServoLaw:
     ):
         hand = hand if hand is not None else models.hand_spec("schunk_s5fh")
         n_m = len(hand.motor_names)
-        default_kp, default_kd = control.default_servo_gains(hand)
+        default_kp, default_kd = motor_model.default_servo_gains(hand)
         self.kp = _per_motor(default_kp if kp is None else kp, "kp", n_m)
         self.kd = _per_motor(default_kd if kd is None else kd, "kd", n_m)
         self.ki = _per_motor(ki, "ki", n_m)
         limits = (
-            control.S5FH_CURRENT_LIMITS if current_limits is None else current_limits
+            motor_model.S5FH_CURRENT_LIMITS
+            if current_limits is None
+            else current_limits
         )
         current_limits = _per_motor(limits, "current_limits", n_m, positive=True)
         if torque_constants is None:
-            torque_constants = control.torque_constants(hand, current_limits)
+            torque_constants = motor_model.torque_constants(hand, current_limits)
         self.k_t = _per_motor(torque_constants, "torque_constants", n_m, positive=True)
         self.torque_limits = self.k_t * current_limits
-        self.ratios = control.leader_ratios(hand)
+        self.ratios = motor_model.leader_ratios(hand)
         n_q = len(hand.joint_names)
         state_names = tuple(state_joint_names or hand.joint_names)
         actuation_names = tuple(actuation_joint_names or hand.actuated_joint_names)
@@ -226,14 +228,14 @@ class S5fhMotorServo(_ServoAccessors, LeafSystem):
     Args:
         hand: The S5FH HandSpec.
         kp: Proportional gains, scalar or (9,), N m/rad (motor units);
-            default control.default_servo_gains (a 5 N m/rad joint
+            default motor_model.default_servo_gains (a 5 N m/rad joint
             stiffness reflected into each motor).
         kd: Derivative gains, scalar or (9,), N m s/rad; default
-            control.default_servo_gains (critically damped motors).
+            motor_model.default_servo_gains (critically damped motors).
         ki: Integral gains, scalar or (9,), N m/(rad s); 0 disables.
         current_limits: c_max (9,), A; default the real hand's.
         torque_constants: k_t (9,), N m/A; default
-            control.torque_constants(hand, current_limits).
+            motor_model.torque_constants(hand, current_limits).
         integral_period: Update period of the integral state, s.
         state_joint_names: Joint of each position of ``hand_state`` (default
             ``hand.joint_names``, the model's order).

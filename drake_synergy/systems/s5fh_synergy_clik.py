@@ -11,7 +11,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from drake_synergy.hands import models
-from drake_synergy.s5fh import control
+from drake_synergy.s5fh import grasp_quality, motor_model, synergy_clik
 from drake_synergy.systems.finite_guard import check_finite
 
 # Default current thresholds c_d, as a fraction of the current limits.
@@ -59,7 +59,7 @@ class S5fhSynergyClik(LeafSystem):
     spread over as many consecutive ticks (one a tick, all about the sigma
     of the refresh's first tick, so the difference quotient is exact), which
     bounds the cost of any tick: the centre is solved (fully at the first
-    refresh, then by control.CENTRE_NEWTON_STEPS Newton steps from the
+    refresh, then by grasp_quality.CENTRE_NEWTON_STEPS Newton steps from the
     previous refresh's optimum), the 2 n_s perturbed postures are evaluated
     at its optimal internal forces (the envelope theorem, see
     s5fh_control.quality_gradient). dx_q uses the latest gradient with the
@@ -119,12 +119,12 @@ class S5fhSynergyClik(LeafSystem):
         quality_period: float | None = None,
         current_thresholds=None,
         torque_constants=None,
-        quality_model: control.GraspQualityModel | None = None,
+        quality_model: grasp_quality.GraspQualityModel | None = None,
         object_weight=None,
         sigma0=None,
         gradient_step: float = 1e-3,
         hand: models.HandSpec | None = None,
-        jacobian_safety_factor: float = control.DEFAULT_SAFETY_FACTOR,
+        jacobian_safety_factor: float = synergy_clik.DEFAULT_SAFETY_FACTOR,
     ):
         super().__init__()
         hand = hand if hand is not None else models.hand_spec("schunk_s5fh")
@@ -167,24 +167,24 @@ class S5fhSynergyClik(LeafSystem):
 
         # A private plant used only as a kinematics calculator: it is posed
         # afresh from the inputs on every use and holds no state.
-        self._kinematics = control.S5fhKinematics(hand)
+        self._kinematics = synergy_clik.S5fhKinematics(hand)
         self._lower = self._kinematics.lower
         self._upper = self._kinematics.upper
-        self._delta = control.synergy_jacobian_norm_bound(
+        self._delta = synergy_clik.synergy_jacobian_norm_bound(
             self._kinematics, S_s, safety_factor=jacobian_safety_factor
         )
-        self._k_max = control.check_clik_gain(self._k, self._T, self._delta)
+        self._k_max = synergy_clik.check_clik_gain(self._k, self._T, self._delta)
 
-        limits = control.S5FH_CURRENT_LIMITS
+        limits = motor_model.S5FH_CURRENT_LIMITS
         if current_thresholds is None:
             current_thresholds = DEFAULT_THRESHOLD_FRACTION * limits
         self._c_d = _positive(current_thresholds, "current_thresholds", n_m)
         if torque_constants is None:
-            torque_constants = control.torque_constants(hand)
+            torque_constants = motor_model.torque_constants(hand)
         self._k_t = _positive(torque_constants, "torque_constants", n_m)
         self._eta_map = S_s.T * self._k_t  # eta = S_s^T (k_t c)
 
-        model = quality_model or control.GraspQualityModel()
+        model = quality_model or grasp_quality.GraspQualityModel()
         if object_weight is not None:
             weight = _vector(object_weight, "object_weight", 3)
             model = dataclasses.replace(model, object_weight=tuple(weight))
@@ -197,10 +197,12 @@ class S5fhSynergyClik(LeafSystem):
             model=model,
         )
         # synergy_quality with those arguments, validated once here.
-        self._evaluate_quality = control._QualityEvaluator(**self._quality_arguments)
+        self._evaluate_quality = grasp_quality._QualityEvaluator(
+            **self._quality_arguments
+        )
 
         if sigma0 is None:
-            sigma0 = control.default_sigma0(S_s, self._m_bar)
+            sigma0 = synergy_clik.default_sigma0(S_s, self._m_bar)
         sigma0 = _vector(sigma0, "sigma0", n_s)
         m_d0 = np.clip(S_s @ sigma0 + self._m_bar, self._lower, self._upper)
         n_c = int(self._employed.sum())
@@ -242,7 +244,7 @@ class S5fhSynergyClik(LeafSystem):
         # Scratch buffers of the update (no per-step allocation where cheap).
         self._dx_c = np.zeros(3 * n_f)
         self._x_r_buffer = np.zeros(3 * n_f)
-        # control.centroid_correction's constants for the employed fingers
+        # synergy_clik.centroid_correction's constants for the employed fingers
         # (the update inlines it without its argument checks).
         mask = self._employed.astype(float)
         self._n_employed = int(np.count_nonzero(self._employed))
@@ -292,7 +294,7 @@ class S5fhSynergyClik(LeafSystem):
         else:
             dx_q = 0.0
 
-        # control.centroid_correction of the employed fingertips, inlined.
+        # synergy_clik.centroid_correction of the employed fingertips, inlined.
         dx = self._dx_c.reshape(tips.shape)
         if self._n_employed:
             np.subtract(self._centroid_weights @ tips, tips, out=dx)
@@ -302,13 +304,13 @@ class S5fhSynergyClik(LeafSystem):
                 self._alpha_c,
                 lengths,
                 out=self._no_lengths.copy(),
-                where=lengths > control._DIRECTION_EPSILON,
+                where=lengths > synergy_clik._DIRECTION_EPSILON,
             )
             dx *= scale[:, None]
         x_r = self._x_r_buffer
         np.add(self._x_d, self._dx_c, out=x_r)
         x_r += dx_q
-        # control.clik_sigma_rate, inlined.
+        # synergy_clik.clik_sigma_rate, inlined.
         sigma_new = sigma + self._T * (self._k * (x_r - x) @ J_hms)
 
         m_d_previous = state.get_vector(self._m_d).get_value()
@@ -351,16 +353,16 @@ class S5fhSynergyClik(LeafSystem):
             # All-zero forces: no centre solved yet, use the solver's start
             # and solve fully. Later centres start from the previous
             # refresh's optimum, which moves little in one quality period:
-            # control.CENTRE_NEWTON_STEPS steps track it (and bound the
+            # grasp_quality.CENTRE_NEWTON_STEPS steps track it (and bound the
             # tick's cost). The perturbed points are evaluated at the
-            # centre's internal forces, with control.PERTURBED_NEWTON_STEPS
+            # centre's internal forces, with grasp_quality.PERTURBED_NEWTON_STEPS
             # solver steps (the envelope theorem, see
-            # control.quality_gradient).
+            # grasp_quality.quality_gradient).
             solved = warm.any()
             if evaluation == 0:
-                steps = control.CENTRE_NEWTON_STEPS if solved else 50
+                steps = grasp_quality.CENTRE_NEWTON_STEPS if solved else 50
             else:
-                steps = control.PERTURBED_NEWTON_STEPS
+                steps = grasp_quality.PERTURBED_NEWTON_STEPS
             result = self._evaluate_quality(point, warm if solved else None, steps)
             values = discrete_state.get_mutable_vector(self._values).get_mutable_value()
             values[evaluation] = result.v_star
@@ -415,10 +417,10 @@ class S5fhSynergyClik(LeafSystem):
 
 
 def _quality_correction(J_hms, gradient, alpha_q):
-    """control.quality_correction without its argument checks."""
+    """synergy_clik.quality_correction without its argument checks."""
     dx = J_hms @ gradient
     norm = math.sqrt(float(dx @ dx))
-    if not (math.isfinite(norm) and norm > control._DIRECTION_EPSILON):
+    if not (math.isfinite(norm) and norm > synergy_clik._DIRECTION_EPSILON):
         return np.zeros(J_hms.shape[0])
     return dx * (-abs(alpha_q) / norm)
 

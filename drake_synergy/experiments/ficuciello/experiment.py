@@ -49,11 +49,11 @@ from pydrake.systems.primitives import VectorLogSink
 
 from drake_synergy import replay
 from drake_synergy.experiments.salvietti.scenarios import top_level_keys
-from drake_synergy.grasp import grasp_matrix, quality_index, shape
+from drake_synergy.grasp import grasp_matrix, quality_index, shape_measures
 from drake_synergy.hands import models
 from drake_synergy.hands.hand_definitions import TIP_RADII
 from drake_synergy.hands.object_definitions import object_def
-from drake_synergy.s5fh import control as s5fh_control
+from drake_synergy.s5fh import grasp_quality, motor_model, synergy_clik
 from drake_synergy.s5fh import synergies as s5fh_synergies
 from drake_synergy.synergies.grasp_postures import GRASP_TYPES
 from drake_synergy.systems.monitors import FingerForces, finger_of_body
@@ -285,14 +285,14 @@ def _symmetry_axis(obj: S5fhObject) -> np.ndarray:
 
 
 def _motor_range():
-    return s5fh_control.motor_range(models.hand_spec(HAND_NAME))
+    return motor_model.motor_range(models.hand_spec(HAND_NAME))
 
 
 def home_motors(S_s, m_bar) -> np.ndarray:
     """The CLIK's first reference, the home posture of the synergy subspace:
     S_s sigma_0 + m̄ clipped to the motor range, sigma_0 = S_s^+ (0 - m̄)."""
     lower, upper = _motor_range()
-    sigma0 = s5fh_control.default_sigma0(S_s, m_bar)
+    sigma0 = synergy_clik.default_sigma0(S_s, m_bar)
     return np.clip(S_s @ sigma0 + m_bar, lower, upper)
 
 
@@ -607,7 +607,7 @@ def run_grasp(
             period=gains.period,
             quality_period=gains.quality_period,
             current_thresholds=gains.threshold_fraction
-            * s5fh_control.S5FH_CURRENT_LIMITS,
+            * motor_model.S5FH_CURRENT_LIMITS,
             object_weight=weight_P,
         ),
     )
@@ -815,9 +815,9 @@ def contact_quality(
 
     G of the contact points about the object's centre of mass, E the
     soft-synergy internal forces of the contact Jacobians through the
-    synergies S (s5fh_control.synergy_internal_force_basis), w = [weight; 0],
+    synergies S (grasp_quality.synergy_internal_force_basis), w = [weight; 0],
     and the friction, force bounds and margin of ``model`` (the controller's
-    s5fh_control.GraspQualityModel).
+    grasp_quality.GraspQualityModel).
 
     Args:
         contacts: The hand-object contacts.
@@ -840,10 +840,10 @@ def contact_quality(
 def fingertip_model_quality(m, employed, S_s, weight, model=None):
     """V* of the controller's model at motors m (the ForceClosureQuality):
     the employed fingertips as contacts, normals towards their centroid, the
-    object centred there (s5fh_control.synergy_quality's conventions), at
+    object centred there (grasp_quality.synergy_quality's conventions), at
     the measured posture q = S_m m instead of a synergy posture."""
     employed = np.asarray(employed, dtype=bool)
-    kinematics = s5fh_control.S5fhKinematics(models.hand_spec(HAND_NAME))
+    kinematics = synergy_clik.S5fhKinematics(models.hand_spec(HAND_NAME))
     kinematics.set_motors(m)
     points = kinematics.tips()[employed].copy()
     J = kinematics.joint_jacobian()[np.repeat(employed, 3)].copy()
@@ -853,9 +853,9 @@ def fingertip_model_quality(m, employed, S_s, weight, model=None):
 
 
 def _quality(points, center, normals, J, S, weight, model):
-    model = model if model is not None else s5fh_control.GraspQualityModel()
+    model = model if model is not None else grasp_quality.GraspQualityModel()
     G = grasp_matrix.grasp_matrix(points, center)
-    E = s5fh_control.synergy_internal_force_basis(
+    E = grasp_quality.synergy_internal_force_basis(
         G, J, S, model.contact_stiffness, model.joint_stiffness
     )
     return quality_index.force_closure_quality(
@@ -924,14 +924,16 @@ def grasp_metrics(scenario, final: _FinalGrasp, employed, S_s, m_bar, data) -> d
     if scenario.grasp_type == "tripodal":
         triangle = [finger_points[f] for f in (0, 1, 2) if f in finger_points]
         area = (
-            shape.contact_polygon_area(np.array(triangle))
+            shape_measures.contact_polygon_area(np.array(triangle))
             if len(triangle) == 3
             else 0.0
         )
     line_distance = None
     if scenario.grasp_type == "bipodal" and 0 in finger_points and 1 in finger_points:
         line_distance = float(
-            shape.distance_point_to_line(center_P, finger_points[0], finger_points[1])
+            shape_measures.distance_point_to_line(
+                center_P, finger_points[0], finger_points[1]
+            )
         )
     t_frozen, frozen = data["frozen"]
     freeze_times = [
