@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_synergy.s5fh import synergies as s5fh_synergies
+from drake_synergy.s5fh import grasp_library
 from drake_synergy.synergies import grasp_postures
 
 WHICH = ("paradigmatic", "s5fh")
@@ -75,7 +75,7 @@ def _run_paradigmatic(folder: Path) -> int:
 
 
 def _run_s5fh(folder: Path) -> int:
-    result = s5fh_synergies.write_s5fh_synergies(folder)
+    result = grasp_library.write_s5fh_synergies(folder)
     transform = result.transform
     print(
         f"mapped {len(result.library)} grasps onto the S5FH in "

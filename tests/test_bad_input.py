@@ -167,11 +167,11 @@ def test_controllers_refuse_to_command_nan(which):
 def test_s5fh_clik_refuses_a_non_finite_motor_reading():
     """The S5FH's C++ servos pass their inputs on; the CLIK that feeds them
     stops the run on a broken motor reading."""
-    from drake_synergy.s5fh import synergies as s5fh_synergies
+    from drake_synergy.s5fh import grasp_library
     from drake_synergy.systems.finite_guard import NonFiniteCommandError
     from drake_synergy.systems.s5fh_synergy_clik import S5fhSynergyClik
 
-    S_s, m_bar, _ = s5fh_synergies.load_s5fh_synergies()
+    S_s, m_bar, _ = grasp_library.load_s5fh_synergies()
     dut = S5fhSynergyClik(
         synergies_S_s=S_s,
         motor_mean=m_bar,

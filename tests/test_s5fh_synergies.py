@@ -13,14 +13,14 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from drake_synergy.apps import synergies_app
 from drake_synergy.hands import models
-from drake_synergy.s5fh import synergies as s5fh_synergies
+from drake_synergy.s5fh import grasp_library, grasp_mapping
 from drake_synergy.synergies import grasp_postures
 
 DATA = Path(str(importlib.resources.files("drake_synergy"))) / "data"
 FILES = (
-    s5fh_synergies.MOTOR_GRASPS_FILE,
-    s5fh_synergies.SYNERGIES_FILE,
-    s5fh_synergies.LIBRARY_FILE,
+    grasp_library.MOTOR_GRASPS_FILE,
+    grasp_library.SYNERGIES_FILE,
+    grasp_library.LIBRARY_FILE,
 )
 MM = 1e-3
 # Motor range from the model README: upper joint limit of each motor's leader
@@ -92,7 +92,7 @@ def test_regenerating_gives_the_shipped_files(regenerated):
     for name in FILES:
         assert (folder / name).read_bytes() == (DATA / name).read_bytes(), name
     assert sorted(p.name for p in folder.iterdir()) == sorted(FILES)  # no temp
-    _, _, variance = s5fh_synergies.load_s5fh_synergies()
+    _, _, variance = grasp_library.load_s5fh_synergies()
     assert f"1-3 {100 * variance.sum():.1f} %" in out
     for grasp_type in grasp_postures.GRASP_TYPES:
         assert f"  {grasp_type} " in out
@@ -104,11 +104,11 @@ def test_app_rejects_a_missing_folder(tmp_path):
     with pytest.raises(ValueError, match="--output-dir"):
         synergies_app.run(args)
     with pytest.raises(ValueError, match="output_dir"):
-        s5fh_synergies.write_s5fh_synergies(tmp_path / "no")
+        grasp_library.write_s5fh_synergies(tmp_path / "no")
 
 
 def test_similarity_transform_from_the_models():
-    transform = s5fh_synergies.palm_similarity()
+    transform = grasp_mapping.palm_similarity()
     np.testing.assert_allclose(transform.c_h, C_H, atol=1e-12)
     np.testing.assert_allclose(transform.c_r, C_R, atol=1e-12)
     assert transform.scale == pytest.approx(SCALE, rel=1e-12)
@@ -136,7 +136,7 @@ def test_mapped_fingertips_are_the_images_of_the_shipped_human_postures():
         rows = [row for row in csv.reader(text) if not row[0].startswith("#")]
     plant, context, spec, instance = grasp_postures.make_hand_plant()
     palm = plant.GetFrameByName("palm", instance)
-    library = s5fh_synergies.load_library()
+    library = grasp_library.load_library()
     assert [row[0] for row in rows] == [e.task for e in library]
     for row, entry in zip(rows, library, strict=True):
         plant.SetPositions(context, instance, np.array(row[2:], dtype=float))
@@ -155,7 +155,7 @@ def test_mapped_fingertips_are_the_images_of_the_shipped_human_postures():
 
 
 def test_library_covers_the_catalogue():
-    library = s5fh_synergies.load_library()
+    library = grasp_library.load_library()
     tasks = grasp_postures.GRASP_TASKS
     assert len(library) == len(tasks) == 36
     assert {e.grasp_type for e in library} == set(grasp_postures.GRASP_TYPES)
@@ -178,9 +178,9 @@ def test_library_covers_the_catalogue():
 
 def test_motor_grasps_file_holds_the_library_motors():
     table = np.loadtxt(
-        DATA / s5fh_synergies.MOTOR_GRASPS_FILE, delimiter=",", usecols=range(2, 11)
+        DATA / grasp_library.MOTOR_GRASPS_FILE, delimiter=",", usecols=range(2, 11)
     )
-    library = s5fh_synergies.load_library()
+    library = grasp_library.load_library()
     np.testing.assert_array_equal(table, [e.motor_vector for e in library])
 
 
@@ -197,22 +197,22 @@ def test_motor_vectors_within_the_motor_range(s5fh):
         / spec.S_m[leaders, range(9)]
     )
     np.testing.assert_allclose(model_upper, MOTOR_UPPER, rtol=1e-12)
-    calculator = s5fh_synergies.S5fhMotorKinematics()
+    calculator = grasp_mapping.S5fhMotorKinematics()
     np.testing.assert_allclose(calculator.upper, MOTOR_UPPER, rtol=1e-12)
     np.testing.assert_array_equal(calculator.lower, np.zeros(9))
-    for entry in s5fh_synergies.load_library():
+    for entry in grasp_library.load_library():
         assert np.all(entry.motor_vector >= 0.0), entry.task
         assert np.all(entry.motor_vector <= MOTOR_UPPER * (1 + 1e-12)), entry.task
 
 
 def test_synergies_are_the_principal_components_of_the_motor_grasps():
-    S_s, m_bar, variance = s5fh_synergies.load_s5fh_synergies()
+    S_s, m_bar, variance = grasp_library.load_s5fh_synergies()
     assert S_s.shape == (9, 3) and m_bar.shape == (9,) and variance.shape == (3,)
     np.testing.assert_allclose(S_s.T @ S_s, np.eye(3), atol=1e-11)
     assert np.all(np.diff(variance) < 0.0)
     assert np.all((variance > 0.0) & (variance <= 1.0)) and variance.sum() <= 1.0
     # Brute force: eigenvectors of the covariance of the shipped motor grasps.
-    motors = np.array([e.motor_vector for e in s5fh_synergies.load_library()])
+    motors = np.array([e.motor_vector for e in grasp_library.load_library()])
     np.testing.assert_allclose(m_bar, motors.mean(axis=0), atol=1e-12)
     centred = motors - motors.mean(axis=0)
     eigenvalues, eigenvectors = np.linalg.eigh(centred.T @ centred)
@@ -227,8 +227,8 @@ def test_synergies_are_the_principal_components_of_the_motor_grasps():
 
 
 def test_sigma_and_x_d_are_the_three_synergy_approximation(s5fh):
-    S_s, m_bar, _ = s5fh_synergies.load_s5fh_synergies()
-    for entry in s5fh_synergies.load_library():
+    S_s, m_bar, _ = grasp_library.load_s5fh_synergies()
+    for entry in grasp_library.load_library():
         np.testing.assert_allclose(
             entry.sigma, S_s.T @ (entry.motor_vector - m_bar), atol=1e-10
         )
@@ -241,7 +241,7 @@ def test_sigma_and_x_d_are_the_three_synergy_approximation(s5fh):
 def test_precision_grasps_reproduce_the_mapped_fingertips(s5fh):
     thumb, index = [], []
     residuals = []
-    for entry in s5fh_synergies.load_library():
+    for entry in grasp_library.load_library():
         rows = employed_rows(entry)
         tips = forward_kinematics(s5fh, entry.motor_vector)[rows]
         error = np.linalg.norm(
@@ -258,29 +258,27 @@ def test_precision_grasps_reproduce_the_mapped_fingertips(s5fh):
 
 
 def test_solver_recovers_reachable_fingertips(s5fh):
-    calculator = s5fh_synergies.S5fhMotorKinematics()
+    calculator = grasp_mapping.S5fhMotorKinematics()
     m_star = np.array([0.6, 1.5, 0.3, 1.0, 0.4, 0.9, 1.2, 1.4, 0.5])
     targets = forward_kinematics(s5fh, m_star)
     five = ("thumb", "index", "middle", "ring", "little")
-    m, errors = s5fh_synergies.solve_motor_grasp(calculator, targets, five)
+    m, errors = grasp_mapping.solve_motor_grasp(calculator, targets, five)
     assert np.all(errors < 1e-6)
     np.testing.assert_allclose(m, m_star, atol=1e-4)
     # A pinch leaves the motors of the middle, ring and little fingers at 0.
-    m, errors = s5fh_synergies.solve_motor_grasp(
-        calculator, targets, ("thumb", "index")
-    )
+    m, errors = grasp_mapping.solve_motor_grasp(calculator, targets, ("thumb", "index"))
     assert np.all(errors < 1e-6)
     np.testing.assert_array_equal(m[4:8], 0.0)
     np.testing.assert_allclose(m[[0, 1, 2, 3, 8]], m_star[[0, 1, 2, 3, 8]], atol=1e-4)
     with pytest.raises(ValueError, match=r"targets must be finite with shape \(5, 3\)"):
-        s5fh_synergies.solve_motor_grasp(calculator, targets[:4], five)
+        grasp_mapping.solve_motor_grasp(calculator, targets[:4], five)
     with pytest.raises(ValueError, match="fingers must be distinct"):
-        s5fh_synergies.solve_motor_grasp(calculator, targets, ())
+        grasp_mapping.solve_motor_grasp(calculator, targets, ())
 
 
 def test_free_motors_follow_the_coupling():
-    calculator = s5fh_synergies.S5fhMotorKinematics()
-    free = s5fh_synergies.free_motors
+    calculator = grasp_mapping.S5fhMotorKinematics()
+    free = grasp_mapping.free_motors
     # m1 turns the thumb and the palm joint (ring, little); m9 spreads index,
     # ring and little.
     assert free(calculator, ("thumb",)).tolist() == [0, 1]
@@ -291,7 +289,7 @@ def test_free_motors_follow_the_coupling():
 
 
 def test_select_preshape_picks_the_type_shape_and_nearest_size():
-    library = s5fh_synergies.load_library()
+    library = grasp_library.load_library()
     for grasp_type, shape in [
         ("bipodal", "sphere"),
         ("tripodal", "sphere"),
@@ -304,16 +302,16 @@ def test_select_preshape_picks_the_type_shape_and_nearest_size():
             e.size for e in library if (e.grasp_type, e.shape) == (grasp_type, shape)
         ]
         for size in np.linspace(0.5 * min(sizes), 1.5 * max(sizes), 7):
-            entry = s5fh_synergies.select_preshape(grasp_type, shape, size)
+            entry = grasp_library.select_preshape(grasp_type, shape, size)
             assert (entry.grasp_type, entry.shape) == (grasp_type, shape)
             assert abs(entry.size - size) == min(abs(s - size) for s in sizes)
     # A shape the type was never shown with: the type's nearest size.
-    entry = s5fh_synergies.select_preshape("bipodal", "plate", 0.02)
+    entry = grasp_library.select_preshape("bipodal", "plate", 0.02)
     assert entry.grasp_type == "bipodal" and entry.shape == "sphere"
     assert entry.task == "pinch_r15mm"  # 17.2 mm at the S5FH's scale
     # An explicit library.
     only = [e for e in library if e.task == "tripod_r35mm"]
-    assert s5fh_synergies.select_preshape("tripodal", "sphere", 0.01, only) is only[0]
+    assert grasp_library.select_preshape("tripodal", "sphere", 0.01, only) is only[0]
 
 
 @pytest.mark.parametrize(
@@ -327,15 +325,15 @@ def test_select_preshape_picks_the_type_shape_and_nearest_size():
 )
 def test_select_preshape_rejects_bad_input(args, message):
     with pytest.raises(ValueError, match=message):
-        s5fh_synergies.select_preshape(*args)
+        grasp_library.select_preshape(*args)
 
 
 def test_synergy_coordinates_invert_the_synergy_map():
-    S_s, m_bar, _ = s5fh_synergies.load_s5fh_synergies()
+    S_s, m_bar, _ = grasp_library.load_s5fh_synergies()
     sigma = np.array([0.3, -0.2, 0.1])
     m = S_s @ sigma + m_bar
     np.testing.assert_allclose(
-        s5fh_synergies.synergy_coordinates(m, S_s, m_bar), sigma, atol=1e-12
+        grasp_library.synergy_coordinates(m, S_s, m_bar), sigma, atol=1e-12
     )
     with pytest.raises(ValueError, match=r"m must have shape \(\.\.\., 9\)"):
-        s5fh_synergies.synergy_coordinates(np.zeros(8), S_s, m_bar)
+        grasp_library.synergy_coordinates(np.zeros(8), S_s, m_bar)

@@ -17,8 +17,7 @@ from drake_synergy.apps import table2_app
 from drake_synergy.experiments.ficuciello import experiment as ex
 from drake_synergy.hands import models
 from drake_synergy.hands.object_definitions import object_def
-from drake_synergy.s5fh import grasp_quality, motor_model, synergy_clik
-from drake_synergy.s5fh import synergies as s5fh_synergies
+from drake_synergy.s5fh import grasp_library, grasp_quality, motor_model, synergy_clik
 from drake_synergy.synergies.grasp_postures import GRASP_TYPES
 from drake_synergy.systems.object_support import ObjectSupport
 from drake_synergy.systems.reference_ramp import ReferenceRamp
@@ -253,7 +252,7 @@ def test_final_contacts_are_one_per_patch():
 def test_contact_quality_agrees_with_the_controllers_model():
     """Fingertip contacts with normals towards their centroid give the
     controller's V* (grasp_quality.synergy_quality), computed independently."""
-    S_s, m_bar, _ = s5fh_synergies.load_s5fh_synergies()
+    S_s, m_bar, _ = grasp_library.load_s5fh_synergies()
     entry = ex.preshape_for(ex.load_grasp_scenario("tripodal"))
     employed = np.array([f in entry.fingers for f in SPEC.fingers])
     sigma = np.asarray(entry.sigma) + [0.05, -0.02, 0.03]

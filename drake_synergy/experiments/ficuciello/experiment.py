@@ -53,8 +53,7 @@ from drake_synergy.grasp import grasp_matrix, quality_index, shape_measures
 from drake_synergy.hands import models
 from drake_synergy.hands.hand_definitions import TIP_RADII
 from drake_synergy.hands.object_definitions import object_def
-from drake_synergy.s5fh import grasp_quality, motor_model, synergy_clik
-from drake_synergy.s5fh import synergies as s5fh_synergies
+from drake_synergy.s5fh import grasp_library, grasp_quality, motor_model, synergy_clik
 from drake_synergy.synergies.grasp_postures import GRASP_TYPES
 from drake_synergy.systems.monitors import FingerForces, finger_of_body
 from drake_synergy.systems.object_support import ObjectSupport
@@ -262,7 +261,7 @@ def validate(scenario: S5fhGraspScenario) -> None:
         fail("plant_config.time_step", "> 0", scenario.plant_config.time_step)
 
 
-def preshape_for(scenario: S5fhGraspScenario) -> s5fh_synergies.PreshapeEntry:
+def preshape_for(scenario: S5fhGraspScenario) -> grasp_library.PreshapeEntry:
     """The library entry closest to the scenario's grasp and object: same
     grasp type, same shape, nearest centre-to-surface distance (a sphere's or
     cylinder's radius, a box's half smallest edge: a plate's half
@@ -274,7 +273,7 @@ def preshape_for(scenario: S5fhGraspScenario) -> s5fh_synergies.PreshapeEntry:
         shape = "cylinder_normal" if along_normal else "cylinder_across"
     else:
         shape = _LIBRARY_SHAPES[spec.shape]
-    return s5fh_synergies.select_preshape(
+    return grasp_library.select_preshape(
         scenario.grasp_type, shape, size * scenario.object.scale
     )
 
@@ -296,7 +295,7 @@ def home_motors(S_s, m_bar) -> np.ndarray:
     return np.clip(S_s @ sigma0 + m_bar, lower, upper)
 
 
-def preshape_motors(entry: s5fh_synergies.PreshapeEntry, S_s, m_bar) -> np.ndarray:
+def preshape_motors(entry: grasp_library.PreshapeEntry, S_s, m_bar) -> np.ndarray:
     """The motors of the pre-shape x_d: S_s sigma + m̄ clipped to the range."""
     lower, upper = _motor_range()
     return np.clip(S_s @ np.asarray(entry.sigma) + m_bar, lower, upper)
@@ -426,7 +425,7 @@ def stand_position(scenario: S5fhGraspScenario, entry=None) -> np.ndarray:
         return np.concatenate([depth_error, PLACEMENT_REGULARISATION * (p - centroid)])
 
     p = scipy.optimize.least_squares(residuals, centroid, xtol=1e-12).x
-    S_s, m_bar, _ = s5fh_synergies.load_s5fh_synergies()
+    S_s, m_bar, _ = grasp_library.load_s5fh_synergies()
     m_start = start_motors(scenario, S_s, m_bar)
     geometry = HandObjectGeometry(obj)
 
@@ -480,7 +479,7 @@ class GraspStart:
     """Where a grasp starts: its pre-shape, the synergies, the hand's motors
     and the object's centre (palm frame) at t = 0."""
 
-    entry: s5fh_synergies.PreshapeEntry
+    entry: grasp_library.PreshapeEntry
     S_s: np.ndarray
     m_bar: np.ndarray
     employed: list
@@ -492,7 +491,7 @@ def grasp_start(scenario: S5fhGraspScenario) -> GraspStart:
     """The start of a validated scenario (the pre-shape, the start motors,
     the stand position; raises ValueError for an object inside the hand)."""
     entry = preshape_for(scenario)
-    S_s, m_bar, _ = s5fh_synergies.load_s5fh_synergies()
+    S_s, m_bar, _ = grasp_library.load_s5fh_synergies()
     spec = models.hand_spec(HAND_NAME)
     employed = [finger in entry.fingers for finger in spec.fingers]
     m_start = start_motors(scenario, S_s, m_bar)
