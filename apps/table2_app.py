@@ -20,10 +20,10 @@ from pathlib import Path
 import numpy as np
 
 from drake_synergy import replay
-from drake_synergy.experiments.ficuciello import experiment as s5fh_experiment
+from drake_synergy.experiments.ficuciello import grasp_run, scenarios
 
 # The documented fields of every JSON row (with their types); each row
-# also carries the run's other metrics (s5fh_experiment.grasp_metrics).
+# also carries the run's other metrics (measurement.grasp_metrics).
 ROW_FIELDS = {
     "scenario": "str: the scenario name",
     "trial": "int: 0 nominal, > 0 perturbed stand position",
@@ -71,7 +71,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--laws",
         nargs="+",
         metavar="LAW",
-        help=f"control laws to run (default: both, {' '.join(s5fh_experiment.LAWS)})",
+        help=f"control laws to run (default: both, {' '.join(scenarios.LAWS)})",
     )
 
 
@@ -152,16 +152,16 @@ def print_summary(rows: list[dict]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    names = args.grasps or s5fh_experiment.scenario_names()
-    laws = args.laws or list(s5fh_experiment.LAWS)
+    names = args.grasps or scenarios.scenario_names()
+    laws = args.laws or list(scenarios.LAWS)
     # Every input is checked before the first simulation.
     for law in laws:
-        if law not in s5fh_experiment.LAWS:
+        if law not in scenarios.LAWS:
             raise ValueError(
-                f"--laws must name laws of {list(s5fh_experiment.LAWS)}, got {law!r}"
+                f"--laws must name laws of {list(scenarios.LAWS)}, got {law!r}"
             )
     for name in names:
-        s5fh_experiment.load_grasp_scenario(name)
+        scenarios.load_grasp_scenario(name)
     if args.trials < 1:
         raise ValueError(f"--trials must be >= 1, got {args.trials}")
     if not 0 <= args.jitter <= 0.01:
@@ -176,11 +176,11 @@ def run(args: argparse.Namespace) -> int:
     for name in names:
         for trial, offset in enumerate(trial_offsets(args.trials, args.jitter)):
             for law in laws:
-                scenario = s5fh_experiment.load_grasp_scenario(name, law)
+                scenario = scenarios.load_grasp_scenario(name, law)
                 scenario.object.position_offset = offset.tolist()
                 record = trial == 0 and args.html
                 meshcat = replay.make_meshcat() if record else None
-                result = s5fh_experiment.run_grasp(scenario, meshcat)
+                result = grasp_run.run_grasp(scenario, meshcat)
                 rows.append(dict(result.metrics, scenario=name, trial=trial))
                 if trial == 0:
                     runs[(name, law)] = result
@@ -194,7 +194,7 @@ def run(args: argparse.Namespace) -> int:
         print_summary(rows)
     print(f"{len(rows)} runs in {time.perf_counter() - start:.1f} s wall time")
     if args.plots:
-        from drake_synergy.experiments.salvietti.plots import write_sigma_plots
+        from drake_synergy.experiments.ficuciello.plots import write_sigma_plots
 
         Path(args.plots).mkdir(parents=True, exist_ok=True)
         write_sigma_plots(Path(args.plots), runs)

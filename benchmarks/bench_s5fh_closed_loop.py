@@ -22,13 +22,13 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_synergy.experiments.ficuciello import experiment as ex
+from drake_synergy.experiments.ficuciello import grasp_run, scenarios
 
 
 def _closed_loop(scenario):
     """(wall time of AdvanceTo, actuation times, actuation (9, k), final
     object state (13,))."""
-    run = ex.run_grasp(scenario, record_actuation=True)
+    run = grasp_run.run_grasp(scenario, record_actuation=True)
     times, u = run.logs["actuation"]
     t_object, object_state = run.logs["object_state"]
     if not np.isclose(t_object[-1], scenario.duration):
@@ -37,14 +37,16 @@ def _closed_loop(scenario):
 
 
 def replay(scenario, times, u):
-    """The same plant, object and stand (ex.add_grasp_plant), the actuation
+    """The same plant, object and stand (grasp_run.add_grasp_plant), the actuation
     u (9, k) at ``times`` from a C++ zero-order-hold source.
 
     Returns:
         (wall time of AdvanceTo (s), final object state (13,)).
     """
     builder = DiagramBuilder()
-    physics = ex.add_grasp_plant(builder, scenario, ex.grasp_start(scenario))
+    physics = grasp_run.add_grasp_plant(
+        builder, scenario, grasp_run.grasp_start(scenario)
+    )
     source = builder.AddSystem(
         TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, u))
     )
@@ -83,7 +85,7 @@ def overhead(
             difference between the closed loop's and the replay's final
             object states ("object_state_error").
     """
-    scenario = ex.load_grasp_scenario(grasp, law)
+    scenario = scenarios.load_grasp_scenario(grasp, law)
     if duration is not None:
         scenario.duration = duration
         if scenario.support_release_time >= duration:
@@ -104,7 +106,7 @@ def overhead(
 
 
 def main() -> None:
-    for law in ex.LAWS:
+    for law in scenarios.LAWS:
         details = {}
         ratio, rtf = overhead("tripodal", law, details=details)
         print(

@@ -14,7 +14,12 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_synergy.apps import main as cli
 from drake_synergy.apps import table2_app
-from drake_synergy.experiments.ficuciello import experiment as ex
+from drake_synergy.experiments.ficuciello import (
+    grasp_run,
+    measurement,
+    placement,
+    scenarios,
+)
 from drake_synergy.hands import models
 from drake_synergy.hands.object_definitions import object_def
 from drake_synergy.s5fh import grasp_library, grasp_quality, motor_model, synergy_clik
@@ -35,30 +40,30 @@ def _run(name, law="centroid_quality", log_period=0.01):
     """One short run per grasp (cached: several tests read the same run)."""
     key = (name, law, log_period)
     if key not in _RUNS:
-        scenario = ex.load_grasp_scenario(name, law)
+        scenario = scenarios.load_grasp_scenario(name, law)
         scenario.duration = SHORT_DURATION
-        _RUNS[key] = ex.run_grasp(scenario, log_period=log_period)
+        _RUNS[key] = grasp_run.run_grasp(scenario, log_period=log_period)
     return _RUNS[key]
 
 
 def test_scenarios_cover_every_grasp_type_with_the_same_gains():
-    names = ex.scenario_names()
-    scenarios = [ex.load_grasp_scenario(name) for name in names]
-    assert sorted(s.grasp_type for s in scenarios) == sorted(GRASP_TYPES)
-    gains = {tuple(vars(s.clik).values()) for s in scenarios}
+    names = scenarios.scenario_names()
+    loaded = [scenarios.load_grasp_scenario(name) for name in names]
+    assert sorted(s.grasp_type for s in loaded) == sorted(GRASP_TYPES)
+    gains = {tuple(vars(s.clik).values()) for s in loaded}
     assert len(gains) == 1
     assert not any(name.startswith("_") for name in names)
 
 
 def test_object_signed_distance_closed_forms():
-    sphere = ex.S5fhObject(name="small_sphere", scale=2.0)  # R = 25 mm
+    sphere = scenarios.S5fhObject(name="small_sphere", scale=2.0)  # R = 25 mm
     p = np.array([0.01, 0.02, 0.03])
     points = p + np.array([[0.04, 0, 0], [0, 0.01, 0]])
     np.testing.assert_allclose(
-        ex.object_signed_distance(sphere, p, points), [0.015, -0.015], atol=1e-15
+        placement.object_signed_distance(sphere, p, points), [0.015, -0.015], atol=1e-15
     )
     # Cylinder R = 30 mm, L = 120 mm, axis along palm x (rotated about y).
-    cylinder = ex.S5fhObject(name="cylinder", rpy_deg=[0.0, 90.0, 0.0])
+    cylinder = scenarios.S5fhObject(name="cylinder", rpy_deg=[0.0, 90.0, 0.0])
     points = np.array(
         [
             [0.0, 0.05, 0.0],  # 20 mm off the side
@@ -68,15 +73,15 @@ def test_object_signed_distance_closed_forms():
         ]
     )
     np.testing.assert_allclose(
-        ex.object_signed_distance(cylinder, np.zeros(3), points),
+        placement.object_signed_distance(cylinder, np.zeros(3), points),
         [0.02, 0.01, np.hypot(0.01, 0.01), -0.01],
         atol=1e-12,
     )
     # Plate 60 x 80 x 4 mm: 1 mm above the face, 2 mm inside the thickness.
-    plate = ex.S5fhObject(name="plate")
+    plate = scenarios.S5fhObject(name="plate")
     points = np.array([[0.0, 0.0, 0.003], [0.0, 0.0, 0.0], [0.031, 0.041, 0.0]])
     np.testing.assert_allclose(
-        ex.object_signed_distance(plate, np.zeros(3), points),
+        placement.object_signed_distance(plate, np.zeros(3), points),
         [0.001, -0.002, np.hypot(0.001, 0.001)],
         atol=1e-12,
     )
@@ -86,29 +91,33 @@ def test_bipodal_stand_position_by_hand():
     """Two fingertips on a sphere: the thumb tip touching it, the index 5 mm
     deep; of that circle of centres the rule takes the one nearest the
     fingertips' centroid, on the thumb-index line."""
-    scenario = ex.load_grasp_scenario("bipodal")
-    entry = ex.preshape_for(scenario)
+    scenario = scenarios.load_grasp_scenario("bipodal")
+    entry = placement.preshape_for(scenario)
     tips = np.asarray(entry.x_d).reshape(5, 3)
     thumb, index = tips[0], tips[1]
     R = object_def("small_sphere").size[0] * scenario.object.scale
-    p = ex.stand_position(scenario, entry)
-    assert np.linalg.norm(p - thumb) == pytest.approx(R + ex.TIP_RADIUS, abs=1e-5)
+    p = placement.stand_position(scenario, entry)
+    assert np.linalg.norm(p - thumb) == pytest.approx(
+        R + scenarios.TIP_RADIUS, abs=1e-5
+    )
     assert np.linalg.norm(p - index) == pytest.approx(
-        R + ex.TIP_RADIUS - scenario.object.preshape_depth, abs=1e-5
+        R + scenarios.TIP_RADIUS - scenario.object.preshape_depth, abs=1e-5
     )
     u = (index - thumb) / np.linalg.norm(index - thumb)
-    np.testing.assert_allclose(p, thumb + (R + ex.TIP_RADIUS) * u, atol=2e-4)
+    np.testing.assert_allclose(p, thumb + (R + scenarios.TIP_RADIUS) * u, atol=2e-4)
     # The open hand (the start posture) is far from it.
-    geometry = ex.HandObjectGeometry(scenario.object)
-    assert min(geometry.distances(np.zeros(9), p).values()) > ex.START_CLEARANCE
+    geometry = placement.HandObjectGeometry(scenario.object)
+    assert min(geometry.distances(np.zeros(9), p).values()) > placement.START_CLEARANCE
 
 
 def test_stand_positions_clear_the_open_hand():
-    for name in ex.scenario_names():
-        scenario = ex.load_grasp_scenario(name)
-        p = ex.object_start_position(scenario)
-        distances = ex.HandObjectGeometry(scenario.object).distances(np.zeros(9), p)
-        assert min(distances.values()) >= ex.START_CLEARANCE - 1e-6, name
+    for name in scenarios.scenario_names():
+        scenario = scenarios.load_grasp_scenario(name)
+        p = placement.object_start_position(scenario)
+        distances = placement.HandObjectGeometry(scenario.object).distances(
+            np.zeros(9), p
+        )
+        assert min(distances.values()) >= placement.START_CLEARANCE - 1e-6, name
 
 
 def test_reference_ramp_rate_and_freeze():
@@ -179,7 +188,7 @@ def test_object_support_stand_holds_until_the_release():
     assert stand.get_output_port().Eval(stand_context) == []  # released
 
 
-@pytest.mark.parametrize("name", ex.scenario_names())
+@pytest.mark.parametrize("name", scenarios.scenario_names())
 def test_each_grasp_type_is_held(name):
     """Closed with the quality gradient, each grasp holds its object for
     0.5 s after the stand is removed."""
@@ -246,14 +255,14 @@ def test_final_contacts_are_one_per_patch():
             for b in contact_list[i + 1 :]:
                 if a.body == b.body:
                     gap = np.linalg.norm(a.point - b.point)
-                    assert gap >= ex.CONTACT_MERGE_DISTANCE
+                    assert gap >= measurement.CONTACT_MERGE_DISTANCE
 
 
 def test_contact_quality_agrees_with_the_controllers_model():
     """Fingertip contacts with normals towards their centroid give the
     controller's V* (grasp_quality.synergy_quality), computed independently."""
     S_s, m_bar, _ = grasp_library.load_s5fh_synergies()
-    entry = ex.preshape_for(ex.load_grasp_scenario("tripodal"))
+    entry = placement.preshape_for(scenarios.load_grasp_scenario("tripodal"))
     employed = np.array([f in entry.fingers for f in SPEC.fingers])
     sigma = np.asarray(entry.sigma) + [0.05, -0.02, 0.03]
     weight = np.array([0.0, 0.0, 0.3])
@@ -272,7 +281,7 @@ def test_contact_quality_agrees_with_the_controllers_model():
     J = kinematics.joint_jacobian().reshape(5, 3, -1)[employed]
     center = tips.mean(axis=0)
     contacts = [
-        ex.GraspContact(
+        measurement.GraspContact(
             body="tip",
             finger=f,
             point=tips[i],
@@ -282,11 +291,14 @@ def test_contact_quality_agrees_with_the_controllers_model():
         )
         for i, f in enumerate(np.flatnonzero(employed))
     ]
-    quality = ex.contact_quality(contacts, center, weight, SPEC.S_m @ S_s)
+    quality = measurement.contact_quality(contacts, center, weight, SPEC.S_m @ S_s)
     assert quality.v_star == pytest.approx(expected, rel=1e-6)
-    model = ex.fingertip_model_quality(m, employed, S_s, weight)
+    model = measurement.fingertip_model_quality(m, employed, S_s, weight)
     assert model.v_star == pytest.approx(expected, rel=1e-6)
-    assert ex.contact_quality(contacts[:1], center, weight, SPEC.S_m @ S_s) is None
+    assert (
+        measurement.contact_quality(contacts[:1], center, weight, SPEC.S_m @ S_s)
+        is None
+    )
 
 
 def test_table2_json_rows_have_the_documented_fields(tmp_path, capsys):
@@ -313,7 +325,7 @@ def test_bad_inputs_fail_before_any_simulation(monkeypatch, capsys):
     def no_simulation(*args, **kwargs):
         raise AssertionError("simulated despite a bad input")
 
-    monkeypatch.setattr(ex, "run_grasp", no_simulation)
+    monkeypatch.setattr(grasp_run, "run_grasp", no_simulation)
     assert cli.main(["table2", "--grasps", "bipodal", "no_such_grasp"]) == 2
     error = capsys.readouterr().err
     assert "unknown S5FH grasp scenario 'no_such_grasp'" in error
@@ -321,40 +333,40 @@ def test_bad_inputs_fail_before_any_simulation(monkeypatch, capsys):
     assert cli.main(["table2", "--grasps", "bipodal", "--laws", "fast"]) == 2
     assert "--laws must name laws of" in capsys.readouterr().err
     with pytest.raises(ValueError, match="law must be one of"):
-        ex.load_grasp_scenario("bipodal", "fast")
+        scenarios.load_grasp_scenario("bipodal", "fast")
     assert cli.main(["table2", "--grasps", "bipodal", "--trials", "0"]) == 2
     assert "--trials must be >= 1" in capsys.readouterr().err
 
 
 def test_invalid_scenario_fields_are_named():
-    scenario = ex.load_grasp_scenario("bipodal")
+    scenario = scenarios.load_grasp_scenario("bipodal")
     scenario.clik.alpha_q = 0.01
     with pytest.raises(ValueError, match="clik.alpha_q must be <= 0"):
-        ex.validate(scenario)
-    scenario = ex.load_grasp_scenario("bipodal")
+        scenarios.validate(scenario)
+    scenario = scenarios.load_grasp_scenario("bipodal")
     scenario.object.name = "teapot"
     with pytest.raises(ValueError, match="object.name must be one of"):
-        ex.validate(scenario)
-    scenario = ex.load_grasp_scenario("bipodal")
+        scenarios.validate(scenario)
+    scenario = scenarios.load_grasp_scenario("bipodal")
     scenario.support_release_time = scenario.duration
     with pytest.raises(ValueError, match="support_release_time must be in"):
-        ex.validate(scenario)
+        scenarios.validate(scenario)
 
 
 def test_object_inside_the_start_posture_is_rejected():
-    scenario = ex.load_grasp_scenario("bipodal")
+    scenario = scenarios.load_grasp_scenario("bipodal")
     scenario.object.position_in_palm = [0.025, 0.199, 0.006]  # the open index tip
     with pytest.raises(ValueError, match="inside the hand's index_dip_link"):
-        ex.run_grasp(scenario)
+        grasp_run.run_grasp(scenario)
 
 
 def test_recorded_actuation_replays_the_closed_loop():
     from drake_synergy.benchmarks import bench_s5fh_closed_loop as bench
 
-    scenario = ex.load_grasp_scenario("tripodal", "centroid")
+    scenario = scenarios.load_grasp_scenario("tripodal", "centroid")
     scenario.duration, scenario.support_release_time = 0.2, 0.1
-    plain = ex.run_grasp(scenario)
-    run = ex.run_grasp(scenario, record_actuation=True)
+    plain = grasp_run.run_grasp(scenario)
+    run = grasp_run.run_grasp(scenario, record_actuation=True)
     assert plain.metrics["v_star"] == run.metrics["v_star"]
     times, u = run.logs["actuation"]
     np.testing.assert_allclose(times, 1e-3 * np.arange(201), atol=1e-12)

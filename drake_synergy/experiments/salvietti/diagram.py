@@ -476,3 +476,11 @@ def make_diagram(
         meshcat=meshcat,
         actuation_log=actuation_log,
     )
+
+
+def object_positions_in_palm(built: BuiltDiagram, logs: dict) -> tuple:
+    """(times, object centre positions (k, 3) in the palm frame)."""
+    times, state = logs["object_state"]
+    p_W = state[:, 4:7]
+    X_PW = built.X_WP.inverse()
+    return times, (X_PW.rotation().matrix() @ p_W.T).T + X_PW.translation()

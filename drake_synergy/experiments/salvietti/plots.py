@@ -4,40 +4,18 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
-from drake_synergy import replay
-
-
-def _figure(rows: int):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    figure, axes = plt.subplots(rows, 1, figsize=(7, 2.2 * rows), sharex=True)
-    return plt, figure, np.atleast_1d(axes)
-
-
-def _save(plt, figure, path: Path) -> Path:
-    import io
-
-    figure.tight_layout()
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=110)
-    plt.close(figure)
-    return replay.write_atomically(path, buffer.getvalue())
+from drake_synergy.experiments.salvietti.diagram import object_positions_in_palm
+from drake_synergy.figures import new_figure, save_figure
 
 
 def write_plots(folder: Path, scenario, built, logs: dict) -> list[Path]:
     """fig6.png (synergies, s-IPC object forces, connection forces, contact
     forces) and, with an s-IPC, fig7.png (desired vs actual object motion)."""
-    from drake_synergy.experiments.salvietti.runs import object_positions_in_palm
 
     folder = Path(folder)
     written = []
     has_sipc = "object_wrench" in logs
-    plt, figure, axes = _figure(4 if has_sipc else 2)
+    plt, figure, axes = new_figure(4 if has_sipc else 2)
     t, z = logs["z"]
     for k in range(z.shape[1]):
         axes[0].plot(t, z[:, k], label=f"z{k + 1}")
@@ -66,9 +44,9 @@ def write_plots(folder: Path, scenario, built, logs: dict) -> list[Path]:
     for axis in axes:
         axis.axvline(scenario.support_release_time, color="0.6", lw=0.8, ls="--")
         axis.grid(alpha=0.3)
-    written.append(_save(plt, figure, folder / "fig6.png"))
+    written.append(save_figure(plt, figure, folder / "fig6.png"))
     if has_sipc:
-        plt, figure, axes = _figure(3)
+        plt, figure, axes = new_figure(3)
         t_obj, p_P = object_positions_in_palm(built, logs)
         t_des, desired = logs["X_WO_desired"]
         X_PW = built.X_WP.inverse()
@@ -82,30 +60,5 @@ def write_plots(folder: Path, scenario, built, logs: dict) -> list[Path]:
             axes[k].grid(alpha=0.3)
         axes[0].legend(loc="upper right", fontsize=8)
         axes[-1].set_xlabel("time (s)")
-        written.append(_save(plt, figure, folder / "fig7.png"))
-    return written
-
-
-def write_sigma_plots(folder: Path, runs: dict) -> list[Path]:
-    """sigma_<grasp>.png: σ(t) of each grasp under both laws (Ficuciello et
-    al., Fig. 7)."""
-    written = []
-    for grasp in sorted({name for name, _ in runs}):
-        plt, figure, axes = _figure(1)
-        for (name, law), result in runs.items():
-            if name != grasp:
-                continue
-            t, sigma = result.logs["sigma"]
-            style = "-" if law == "centroid_quality" else "--"
-            for k in range(sigma.shape[1]):
-                axes[0].plot(t, sigma[:, k], style, label=f"σ{k + 1} ({law})")
-        axes[0].axvline(
-            result.scenario.support_release_time, color="0.6", lw=0.8, ls="--"
-        )
-        axes[0].set_xlabel("time (s)")
-        axes[0].set_ylabel("synergy coefficient (rad)")
-        axes[0].set_title(grasp)
-        axes[0].legend(fontsize=7, ncol=2)
-        axes[0].grid(alpha=0.3)
-        written.append(_save(plt, figure, folder / f"sigma_{grasp}.png"))
+        written.append(save_figure(plt, figure, folder / "fig7.png"))
     return written

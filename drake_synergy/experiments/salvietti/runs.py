@@ -15,7 +15,12 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from drake_synergy import replay
-from drake_synergy.experiments.salvietti.diagram import BuiltDiagram, make_diagram
+from drake_synergy.experiments.salvietti import plots as plotting
+from drake_synergy.experiments.salvietti.diagram import (
+    BuiltDiagram,
+    make_diagram,
+    object_positions_in_palm,
+)
 from drake_synergy.experiments.salvietti.scenarios import Scenario, Sipc
 
 # Documented fields of the metrics JSON (name: meaning).
@@ -47,14 +52,6 @@ class RunResult:
     logs: dict  # name -> (times (k,), data (k, n))
     metrics: dict
     wall_time_s: float
-
-
-def object_positions_in_palm(built: BuiltDiagram, logs: dict) -> tuple:
-    """(times, object centre positions (k, 3) in the palm frame)."""
-    times, state = logs["object_state"]
-    p_W = state[:, 4:7]
-    X_PW = built.X_WP.inverse()
-    return times, (X_PW.rotation().matrix() @ p_W.T).T + X_PW.translation()
 
 
 def compute_metrics(
@@ -191,8 +188,6 @@ def run_scenario(
         replay.set_camera_for_scene(meshcat, built, scenario)
         replay.export_html(meshcat, html)
     if plots is not None:
-        from drake_synergy.experiments.salvietti import plots as plotting
-
         plots.mkdir(parents=True, exist_ok=True)
         plotting.write_plots(plots, scenario, built, logs)
     if metrics is not None:

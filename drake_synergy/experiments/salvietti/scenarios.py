@@ -15,6 +15,7 @@ from pydrake.common.schema import Transform
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
+from drake_synergy.experiments.scenario_files import top_level_keys
 from drake_synergy.hands import models
 from drake_synergy.object_mapping.sipc_params import SipcParams
 from drake_synergy.synergies import profiles
@@ -179,15 +180,6 @@ def scenario_files() -> list[Path]:
     """The shipped files of Scenario-schema scenarios."""
     paths = models.data_folder("diagrams").glob("*.scenarios.yaml")
     return sorted(p for p in paths if p.name not in _OTHER_SCHEMAS)
-
-
-def top_level_keys(path: Path) -> list[str]:
-    """The named scenarios of a file (its top-level keys)."""
-    keys = []
-    for line in path.read_text().splitlines():
-        if line and not line[0].isspace() and not line.startswith("#") and ":" in line:
-            keys.append(line.split(":", 1)[0].strip())
-    return keys
 
 
 def scenario_names() -> list[str]:

@@ -1,0 +1,35 @@
+"""Ficuciello et al.'s figures from Table II runs (matplotlib, Agg).
+
+Fig. 7: the synergy coordinates sigma(t) of each run.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from drake_synergy.figures import new_figure, save_figure
+
+
+def write_sigma_plots(folder: Path, runs: dict) -> list[Path]:
+    """sigma_<grasp>.png: σ(t) of each grasp under both laws (Ficuciello et
+    al., Fig. 7)."""
+    written = []
+    for grasp in sorted({name for name, _ in runs}):
+        plt, figure, axes = new_figure(1)
+        for (name, law), result in runs.items():
+            if name != grasp:
+                continue
+            t, sigma = result.logs["sigma"]
+            style = "-" if law == "centroid_quality" else "--"
+            for k in range(sigma.shape[1]):
+                axes[0].plot(t, sigma[:, k], style, label=f"σ{k + 1} ({law})")
+        axes[0].axvline(
+            result.scenario.support_release_time, color="0.6", lw=0.8, ls="--"
+        )
+        axes[0].set_xlabel("time (s)")
+        axes[0].set_ylabel("synergy coefficient (rad)")
+        axes[0].set_title(grasp)
+        axes[0].legend(fontsize=7, ncol=2)
+        axes[0].grid(alpha=0.3)
+        written.append(save_figure(plt, figure, folder / f"sigma_{grasp}.png"))
+    return written

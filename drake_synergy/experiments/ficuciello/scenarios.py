@@ -1,0 +1,202 @@
+"""The S5FH grasps of Table II of Ficuciello et al. (§V) as scenarios.
+
+For each grasp type the hand (palm facing down) starts open, m = 0 as in
+§IV-A, and the object waits on a stand. The synergy CLIK drives the hand
+towards the library pre-shape x_d of the grasp (§IV) with (a) the centroid
+correction of eq. (3) only, law "centroid", or (b) the centroid correction
+plus the force-closure gradient of eqs. (5)-(8), law "centroid_quality".
+The named grasps live in ``diagrams/s5fh.scenarios.yaml``; a scenario is a
+dataclass loaded with yaml_load_typed and checked by ``validate``.
+"""
+
+import dataclasses
+
+import numpy as np
+from pydrake.common.schema import Transform
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import (
+    MultibodyPlantConfig,
+)
+
+from drake_synergy.experiments.scenario_files import top_level_keys
+from drake_synergy.hands import models
+from drake_synergy.hands.hand_definitions import TIP_RADII
+from drake_synergy.synergies.grasp_postures import GRASP_TYPES
+
+HAND_NAME = "schunk_s5fh"
+LAWS = ("centroid", "centroid_quality")
+HAND_STARTS = ("open", "synergy_home")
+# Radius of the S5FH's fingertip spheres (m, urdf/schunk_s5fh), centred at
+# the <finger>_tip frames.
+TIP_RADIUS = TIP_RADII["schunk_s5fh"]
+
+
+@dataclasses.dataclass
+class S5fhObject:
+    """The grasped object and its start pose in the palm frame."""
+
+    # One of models.OBJECT_NAMES.
+    name: str = "cylinder"
+    # Lengths scaled by this, mass by its cube (> 0).
+    scale: float = 1.0
+    # Object centre in the palm frame (m); empty: stand_position's rule.
+    position_in_palm: list[float] = dataclasses.field(default_factory=list)
+    # Added to that position (m, palm frame): a perturbed trial.
+    position_offset: list[float] = dataclasses.field(
+        default_factory=lambda: [0.0, 0.0, 0.0]
+    )
+    # Object orientation in the palm frame, roll-pitch-yaw (deg).
+    rpy_deg: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # The placement rule's depths of the pre-shape's fingertips in the
+    # object (m, see stand_position): the fingers' and the thumb's.
+    preshape_depth: float = 0.005
+    thumb_depth: float = 0.0
+
+
+@dataclasses.dataclass
+class ClikGains:
+    """Gains of the synergy CLIK (§IV)."""
+
+    # Proportional gain k of K = k I; must satisfy 0 < k < 1/(T δ²).
+    k: float = 3000.0
+    # Step of the centroid correction, eq. (3) (m).
+    alpha_c: float = 0.01
+    # Step of the quality-gradient correction, eq. (8) (m, <= 0 as in the
+    # seed); used by the "centroid_quality" law only.
+    alpha_q: float = -0.005
+    # CLIK sample time T (s) and quality refresh period (s, a multiple of T).
+    period: float = 1e-3
+    quality_period: float = 0.02
+    # Current thresholds c_d as a fraction of each motor's current limit.
+    threshold_fraction: float = 0.5
+
+
+@dataclasses.dataclass
+class S5fhGraspScenario:
+    """One grasp of Table II."""
+
+    # One of grasp_postures.GRASP_TYPES.
+    grasp_type: str = "cylinder_five_finger"
+    # "centroid" or "centroid_quality".
+    law: str = "centroid"
+    # The object (shape and size pick the library's pre-shape).
+    object: S5fhObject = dataclasses.field(default_factory=S5fhObject)
+    # Palm pose in world; the default faces the palm down, so an object that
+    # is not held falls away from the hand.
+    X_WP: Transform = dataclasses.field(
+        default_factory=lambda: Transform(
+            RigidTransform(RotationMatrix.MakeYRotation(np.pi), [0.0, 0.0, 0.3])
+        )
+    )
+    # The simulation plant (SAP: the hand's coupled joints need it).
+    plant_config: MultibodyPlantConfig = dataclasses.field(
+        default_factory=lambda: MultibodyPlantConfig(
+            time_step=1e-3, discrete_contact_approximation="sap"
+        )
+    )
+    # CLIK gains.
+    clik: ClikGains = dataclasses.field(default_factory=ClikGains)
+    # Start posture: "open" (m = 0, §IV-A) or "synergy_home" (the CLIK's
+    # first reference, S_s sigma_0 + m̄ clipped to the motor range).
+    hand_start: str = "open"
+    # Set-point ramp in front of the motor servos (rad/s per motor; 0: the
+    # CLIK's references go straight to the servos).
+    reference_rate: float = 3.0
+    # The stand is removed at this time (s).
+    support_release_time: float = 1.5
+    # Stand stiffness (N/m).
+    support_stiffness: float = 300.0
+    # Simulated duration (s): the release plus 1 s of holding.
+    duration: float = 2.5
+    # Held: the object moves less than this (m) after the release.
+    held_tolerance: float = 0.01
+
+
+def _scenario_file():
+    return models.data_folder("diagrams") / "s5fh.scenarios.yaml"
+
+
+def scenario_names() -> list[str]:
+    """The named grasps of diagrams/s5fh.scenarios.yaml, in file order (keys
+    starting with "_" hold shared settings, not scenarios)."""
+    return [n for n in top_level_keys(_scenario_file()) if not n.startswith("_")]
+
+
+def load_grasp_scenario(name: str, law: str | None = None) -> S5fhGraspScenario:
+    """The named scenario, with ``law`` (one of LAWS) if given, validated."""
+    names = scenario_names()
+    if name not in names:
+        raise ValueError(
+            f"unknown S5FH grasp scenario {name!r}; they are: {', '.join(names)}"
+        )
+    if law is not None and law not in LAWS:
+        raise ValueError(f"law must be one of {list(LAWS)}, got {law!r}")
+    try:
+        scenario = yaml_load_typed(
+            schema=S5fhGraspScenario,
+            filename=str(_scenario_file()),
+            child_name=name,
+            defaults=S5fhGraspScenario(),
+        )
+    except RuntimeError as error:
+        raise ValueError(f"scenario {name!r}: {error}") from None
+    if law is not None:
+        scenario.law = law
+    validate(scenario)
+    return scenario
+
+
+def validate(scenario: S5fhGraspScenario) -> None:
+    """Raises ValueError naming the first field out of its range."""
+
+    def fail(field, allowed, got):
+        raise ValueError(f"scenario field {field} must be {allowed}, got {got!r}")
+
+    if scenario.grasp_type not in GRASP_TYPES:
+        fail("grasp_type", f"one of {list(GRASP_TYPES)}", scenario.grasp_type)
+    if scenario.law not in LAWS:
+        fail("law", f"one of {list(LAWS)}", scenario.law)
+    if scenario.hand_start not in HAND_STARTS:
+        fail("hand_start", f"one of {list(HAND_STARTS)}", scenario.hand_start)
+    obj = scenario.object
+    if obj.name not in models.OBJECT_NAMES:
+        fail("object.name", f"one of {list(models.OBJECT_NAMES)}", obj.name)
+    if not obj.scale > 0:
+        fail("object.scale", "> 0", obj.scale)
+    if len(obj.position_in_palm) not in (0, 3):
+        fail("object.position_in_palm", "empty or 3 values (m)", obj.position_in_palm)
+    if len(obj.position_offset) != 3:
+        fail("object.position_offset", "3 values (m)", obj.position_offset)
+    if len(obj.rpy_deg) != 3:
+        fail("object.rpy_deg", "3 angles (deg)", obj.rpy_deg)
+    for field in ("preshape_depth", "thumb_depth"):
+        if not -TIP_RADIUS < getattr(obj, field) < TIP_RADIUS:
+            limits = f"in (-{TIP_RADIUS}, {TIP_RADIUS}) m"
+            fail(f"object.{field}", limits, getattr(obj, field))
+    gains = scenario.clik
+    for field in ("k", "alpha_c", "period", "quality_period", "threshold_fraction"):
+        if not getattr(gains, field) > 0:
+            fail(f"clik.{field}", "> 0", getattr(gains, field))
+    if not gains.alpha_q <= 0:
+        fail("clik.alpha_q", "<= 0 (the paper's sign: descent of V)", gains.alpha_q)
+    if not gains.threshold_fraction <= 1:
+        fail(
+            "clik.threshold_fraction",
+            "<= 1 (of the current limit)",
+            gains.threshold_fraction,
+        )
+    if not scenario.reference_rate >= 0:
+        fail("reference_rate", ">= 0 (rad/s)", scenario.reference_rate)
+    if not scenario.support_stiffness >= 0:
+        fail("support_stiffness", ">= 0 (N/m)", scenario.support_stiffness)
+    if not 0 <= scenario.support_release_time < scenario.duration:
+        fail(
+            "support_release_time",
+            f"in [0, duration = {scenario.duration}) s",
+            scenario.support_release_time,
+        )
+    if not scenario.held_tolerance > 0:
+        fail("held_tolerance", "> 0 (m)", scenario.held_tolerance)
+    if not scenario.plant_config.time_step > 0:
+        fail("plant_config.time_step", "> 0", scenario.plant_config.time_step)
