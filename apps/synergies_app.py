@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_synergy.s5fh import grasp_library
-from drake_synergy.synergies import grasp_postures
+from drake_synergy.synergies import default_synergies, grasp_tasks
 
 WHICH = ("paradigmatic", "s5fh")
 
@@ -62,7 +62,7 @@ def _print_variance(variance) -> None:
 
 def _run_paradigmatic(folder: Path) -> int:
     start = time.perf_counter()
-    result = grasp_postures.write_default_synergies(folder)
+    result = default_synergies.write_default_synergies(folder)
     elapsed = time.perf_counter() - start
     print(
         f"solved {len(result.tasks)} grasp postures in {elapsed:.1f} s; "
@@ -84,7 +84,7 @@ def _run_s5fh(folder: Path) -> int:
         f"c_r {np.round(1e3 * transform.c_r, 3).tolist()} mm)"
     )
     print("fingertip residuals of the employed fingers (mm):")
-    for grasp_type in grasp_postures.GRASP_TYPES:
+    for grasp_type in grasp_tasks.GRASP_TYPES:
         residuals = np.concatenate(
             [
                 e.fingertip_residuals

@@ -11,7 +11,7 @@ import pytest
 
 from drake_synergy.apps import synergies_app
 from drake_synergy.hands import models
-from drake_synergy.synergies import grasp_postures
+from drake_synergy.synergies import default_synergies, grasp_postures, grasp_tasks
 from drake_synergy.synergies.basis import (
     PARADIGMATIC_JOINT_NAMES,
     default_paradigmatic,
@@ -20,9 +20,9 @@ from drake_synergy.synergies.basis import (
 
 DATA = Path(str(importlib.resources.files("drake_synergy"))) / "data"
 FILES = (
-    grasp_postures.POSTURES_FILE,
-    grasp_postures.SYNERGIES_FILE,
-    grasp_postures.MEAN_FILE,
+    default_synergies.POSTURES_FILE,
+    default_synergies.SYNERGIES_FILE,
+    default_synergies.MEAN_FILE,
 )
 MM = 1e-3
 TIP_RADIUS = 0.008  # the model's fingertip spheres and capsules (URDF)
@@ -30,7 +30,7 @@ PALM_CENTRE = np.array([-0.005, 0.035, 0.0])  # the palm box's centre (URDF)
 
 
 def shipped_postures():
-    with open(DATA / grasp_postures.POSTURES_FILE) as text:
+    with open(DATA / default_synergies.POSTURES_FILE) as text:
         rows = [row for row in csv.reader(text) if not row[0].startswith("#")]
     names = [row[0] for row in rows]
     grasp_types = [row[1] for row in rows]
@@ -47,7 +47,7 @@ def solved(hand):
     plant, context, spec, instance = hand
     return [
         grasp_postures.solve_posture(task, plant, context, spec, instance)
-        for task in grasp_postures.GRASP_TASKS
+        for task in grasp_tasks.GRASP_TASKS
     ]
 
 
@@ -106,10 +106,10 @@ def joint_limits(hand):
 
 
 def test_catalogue_covers_every_grasp_type():
-    tasks = grasp_postures.GRASP_TASKS
+    tasks = grasp_tasks.GRASP_TASKS
     assert len(tasks) >= 30
-    assert {t.grasp_type for t in tasks} == set(grasp_postures.GRASP_TYPES)
-    assert set(grasp_postures.GRASP_TYPES) == {
+    assert {t.grasp_type for t in tasks} == set(grasp_tasks.GRASP_TYPES)
+    assert set(grasp_tasks.GRASP_TYPES) == {
         "bipodal",
         "tripodal",
         "sphere_five_finger",
@@ -127,7 +127,7 @@ def test_catalogue_covers_every_grasp_type():
         }.get(t.grasp_type, ("thumb", "index", "middle", "ring", "little"))
         assert t.fingers == expected
     # Several sizes per grasp type.
-    for grasp_type in grasp_postures.GRASP_TYPES:
+    for grasp_type in grasp_tasks.GRASP_TYPES:
         assert len({t.size for t in tasks if t.grasp_type == grasp_type}) >= 5
 
 
@@ -143,7 +143,7 @@ def test_catalogue_covers_every_grasp_type():
 )
 def test_bad_task_raises(field, value):
     with pytest.raises(ValueError, match=field):
-        dataclasses.replace(grasp_postures.GRASP_TASKS[0], **{field: value})
+        dataclasses.replace(grasp_tasks.GRASP_TASKS[0], **{field: value})
 
 
 def test_regenerating_gives_the_shipped_files(tmp_path, capsys):
@@ -176,7 +176,7 @@ def test_solver_reproduces_the_shipped_postures(solved):
 def test_postures_within_limits_and_coupled(hand):
     _, _, postures = shipped_postures()
     lower, upper = joint_limits(hand)
-    assert postures.shape == (len(grasp_postures.GRASP_TASKS), 20)
+    assert postures.shape == (len(grasp_tasks.GRASP_TASKS), 20)
     assert np.all(postures >= lower - 1e-12) and np.all(postures <= upper + 1e-12)
     for finger in ("index", "middle", "ring", "little"):
         pip = postures[:, PARADIGMATIC_JOINT_NAMES.index(f"{finger}_pip")]
@@ -217,7 +217,7 @@ def test_fingertips_touch_the_object(hand, solved):
             origins = joint_origins(hand, q, spec.joint_names)
             clearance = distance_to_surface(task, origins, center) - TIP_RADIUS
             if task.shape == "cylinder_normal":
-                above = origins[:, 2] - center[2] > grasp_postures.DISC_THICKNESS / 2
+                above = origins[:, 2] - center[2] > grasp_tasks.DISC_THICKNESS / 2
                 clearance = np.where(above, np.inf, clearance)
             assert clearance.min() > -1 * MM, (task.name, clearance.min())
 
@@ -231,21 +231,21 @@ def test_surface_distance_gradient_matches_finite_differences():
         ("cylinder_normal", 1.0),
         ("plate", -1.0),
     ]:
-        task = dataclasses.replace(grasp_postures.GRASP_TASKS[0], shape=shape)
+        task = dataclasses.replace(grasp_tasks.GRASP_TASKS[0], shape=shape)
         p = center + rng.normal(scale=0.03, size=3)
-        _, gradient = grasp_postures.surface_distance(task, p, center, side)
+        _, gradient = grasp_tasks.surface_distance(task, p, center, side)
         h = 1e-7
         numeric = [
             (
-                grasp_postures.surface_distance(task, p + h * e, center, side)[0]
-                - grasp_postures.surface_distance(task, p - h * e, center, side)[0]
+                grasp_tasks.surface_distance(task, p + h * e, center, side)[0]
+                - grasp_tasks.surface_distance(task, p - h * e, center, side)[0]
             )
             / (2 * h)
             for e in np.eye(3)
         ]
         np.testing.assert_allclose(gradient, numeric, atol=1e-7)
         # Hand computation of the value, e.g. the sphere: |p - c| - r.
-        value, _ = grasp_postures.surface_distance(task, p, center, side)
+        value, _ = grasp_tasks.surface_distance(task, p, center, side)
         u = p - center
         expected = {
             "sphere": np.linalg.norm(u),
@@ -261,13 +261,13 @@ def test_surface_distance_gradient_matches_finite_differences():
 )
 def test_solver_jacobian_matches_finite_differences(hand, name):
     plant, context, spec, instance = hand
-    task = next(t for t in grasp_postures.GRASP_TASKS if t.name == name)
+    task = next(t for t in grasp_tasks.GRASP_TASKS if t.name == name)
     problem = grasp_postures._GraspProblem(task, plant, context, spec, instance)
     rng = np.random.default_rng(2)
     x = np.concatenate(
         [
             grasp_postures._initial_guess(task) + rng.normal(scale=0.1, size=16),
-            grasp_postures.object_placement(task)[0] + rng.normal(scale=0.005, size=3),
+            grasp_tasks.object_placement(task)[0] + rng.normal(scale=0.005, size=3),
         ]
     )
     analytic = problem.jacobian(x)
@@ -286,7 +286,7 @@ def test_solver_rejects_another_hand(hand):
     plant, context, _, instance = hand
     with pytest.raises(ValueError, match="spec must be the paradigmatic_hand"):
         grasp_postures.solve_posture(
-            grasp_postures.GRASP_TASKS[0],
+            grasp_tasks.GRASP_TASKS[0],
             plant,
             context,
             models.hand_spec("dlr_hand_ii"),
@@ -350,4 +350,4 @@ def test_bad_n_raises(n):
 
 def test_all_shipped_synergies_load():
     assert default_paradigmatic(16).n_z == 16
-    assert default_paradigmatic(grasp_postures.SHIPPED_SYNERGIES).n_z == 16
+    assert default_paradigmatic(default_synergies.SHIPPED_SYNERGIES).n_z == 16

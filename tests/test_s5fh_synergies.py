@@ -14,7 +14,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from drake_synergy.apps import synergies_app
 from drake_synergy.hands import models
 from drake_synergy.s5fh import grasp_library, grasp_mapping
-from drake_synergy.synergies import grasp_postures
+from drake_synergy.synergies import default_synergies, grasp_postures, grasp_tasks
 
 DATA = Path(str(importlib.resources.files("drake_synergy"))) / "data"
 FILES = (
@@ -94,7 +94,7 @@ def test_regenerating_gives_the_shipped_files(regenerated):
     assert sorted(p.name for p in folder.iterdir()) == sorted(FILES)  # no temp
     _, _, variance = grasp_library.load_s5fh_synergies()
     assert f"1-3 {100 * variance.sum():.1f} %" in out
-    for grasp_type in grasp_postures.GRASP_TYPES:
+    for grasp_type in grasp_tasks.GRASP_TYPES:
         assert f"  {grasp_type} " in out
     assert "scale 1.1467" in out
 
@@ -132,7 +132,7 @@ def test_similarity_transform_from_the_models():
 
 
 def test_mapped_fingertips_are_the_images_of_the_shipped_human_postures():
-    with open(DATA / grasp_postures.POSTURES_FILE) as text:
+    with open(DATA / default_synergies.POSTURES_FILE) as text:
         rows = [row for row in csv.reader(text) if not row[0].startswith("#")]
     plant, context, spec, instance = grasp_postures.make_hand_plant()
     palm = plant.GetFrameByName("palm", instance)
@@ -156,9 +156,9 @@ def test_mapped_fingertips_are_the_images_of_the_shipped_human_postures():
 
 def test_library_covers_the_catalogue():
     library = grasp_library.load_library()
-    tasks = grasp_postures.GRASP_TASKS
+    tasks = grasp_tasks.GRASP_TASKS
     assert len(library) == len(tasks) == 36
-    assert {e.grasp_type for e in library} == set(grasp_postures.GRASP_TYPES)
+    assert {e.grasp_type for e in library} == set(grasp_tasks.GRASP_TYPES)
     for entry, task in zip(library, tasks, strict=True):
         assert (entry.task, entry.grasp_type, entry.shape) == (
             task.name,

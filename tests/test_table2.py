@@ -23,7 +23,7 @@ from drake_synergy.experiments.ficuciello import (
 from drake_synergy.hands import models
 from drake_synergy.hands.object_definitions import object_def
 from drake_synergy.s5fh import grasp_library, grasp_quality, motor_model, synergy_clik
-from drake_synergy.synergies.grasp_postures import GRASP_TYPES
+from drake_synergy.synergies.grasp_tasks import GRASP_TYPES
 from drake_synergy.systems.object_support import ObjectSupport
 from drake_synergy.systems.reference_ramp import ReferenceRamp
 

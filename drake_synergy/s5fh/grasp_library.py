@@ -33,7 +33,7 @@ from drake_synergy.s5fh.grasp_mapping import (
     palm_similarity,
     solve_motor_grasp,
 )
-from drake_synergy.synergies import grasp_postures
+from drake_synergy.synergies import grasp_postures, grasp_tasks
 from drake_synergy.synergies.basis import SynergyBasis, pca
 
 MOTOR_GRASPS_FILE = "s5fh_motor_grasps.csv"
@@ -65,7 +65,7 @@ def derive_s5fh_synergies(motor_vectors, n: int = N_SYNERGIES) -> SynergyBasis:
         n,
         joint_names=spec.motor_names,
         source=f"PCA of {len(motor_vectors)} grasps of the "
-        f"{grasp_postures.HAND_NAME} mapped onto the {HAND_NAME} "
+        f"{grasp_tasks.HAND_NAME} mapped onto the {HAND_NAME} "
         "(drake_synergy.s5fh_synergies)",
         flexion_weights=flexion_weights(spec),
     )
@@ -96,9 +96,9 @@ class PreshapeEntry:
     """One grasp of the S5FH grasp library.
 
     Attributes:
-        task: the grasp task's name (``grasp_postures.GRASP_TASKS``).
-        grasp_type: one of ``grasp_postures.GRASP_TYPES``.
-        shape: one of ``grasp_postures.SHAPES`` (named relative to the hand,
+        task: the grasp task's name (``grasp_tasks.GRASP_TASKS``).
+        grasp_type: one of ``grasp_tasks.GRASP_TYPES``.
+        shape: one of ``grasp_tasks.SHAPES`` (named relative to the hand,
             so the same for both hands).
         size: centre-to-surface distance scaled to the S5FH (m).
         position_in_palm: the mapped object centre (3,), palm frame (m).
@@ -138,8 +138,8 @@ class S5fhGenerationResult:
 
 
 def solve_human_postures(
-    tasks: tuple[grasp_postures.GraspTask, ...] = grasp_postures.GRASP_TASKS,
-) -> list[grasp_postures.GraspPosture]:
+    tasks: tuple[grasp_tasks.GraspTask, ...] = grasp_tasks.GRASP_TASKS,
+) -> list[grasp_tasks.GraspPosture]:
     """The paradigmatic-hand postures of the catalogue (as
     ``grasp_postures.generate_postures`` solves them), with their object
     centres and fingertips."""
@@ -151,7 +151,7 @@ def solve_human_postures(
 
 
 def build_library(
-    postures: Sequence[grasp_postures.GraspPosture],
+    postures: Sequence[grasp_tasks.GraspPosture],
     transform: SimilarityTransform,
     calculator: S5fhMotorKinematics,
 ) -> tuple[tuple[PreshapeEntry, ...], SynergyBasis]:
@@ -201,7 +201,7 @@ def motor_grasps_text(library: Sequence[PreshapeEntry]) -> str:
     motors back."""
     spec = models.hand_spec(HAND_NAME)
     lines = [
-        f"# Grasps of the {grasp_postures.HAND_NAME} mapped onto the {HAND_NAME}: "
+        f"# Grasps of the {grasp_tasks.HAND_NAME} mapped onto the {HAND_NAME}: "
         "motor positions (rad), one task a row (drake_synergy.s5fh_synergies)",
         "# task,grasp_type," + ",".join(spec.motor_names),
     ]
@@ -257,7 +257,7 @@ def library_text(
     """JSON text of the grasp library (see data/README.md)."""
     document = {
         "description": f"Pre-shape grasp library of the {HAND_NAME}: grasps of "
-        f"the {grasp_postures.HAND_NAME} mapped onto it by their fingertips "
+        f"the {grasp_tasks.HAND_NAME} mapped onto it by their fingertips "
         "(drake_synergy.s5fh_synergies)",
         "frame": "S5FH palm base frame (fingers along +y, flexion towards +z, "
         "thumb on the +x side)",
@@ -399,19 +399,19 @@ def select_preshape(
     on ties).
 
     Args:
-        grasp_type: one of ``grasp_postures.GRASP_TYPES``.
-        shape: one of ``grasp_postures.SHAPES``.
+        grasp_type: one of ``grasp_tasks.GRASP_TYPES``.
+        shape: one of ``grasp_tasks.SHAPES``.
         size: the object's centre-to-surface distance (m), > 0.
         library: the entries to choose from (default: ``load_library()``).
     """
-    if grasp_type not in grasp_postures.GRASP_TYPES:
+    if grasp_type not in grasp_tasks.GRASP_TYPES:
         raise ValueError(
-            f"grasp_type must be one of {list(grasp_postures.GRASP_TYPES)}, "
+            f"grasp_type must be one of {list(grasp_tasks.GRASP_TYPES)}, "
             f"got {grasp_type!r}"
         )
-    if shape not in grasp_postures.SHAPES:
+    if shape not in grasp_tasks.SHAPES:
         raise ValueError(
-            f"shape must be one of {list(grasp_postures.SHAPES)}, got {shape!r}"
+            f"shape must be one of {list(grasp_tasks.SHAPES)}, got {shape!r}"
         )
     if not (np.isfinite(size) and size > 0.0):
         raise ValueError(f"size must be a finite distance > 0 m, got {size}")

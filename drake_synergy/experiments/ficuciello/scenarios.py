@@ -22,7 +22,7 @@ from pydrake.multibody.plant import (
 from drake_synergy.experiments.scenario_files import top_level_keys
 from drake_synergy.hands import models
 from drake_synergy.hands.hand_definitions import TIP_RADII
-from drake_synergy.synergies.grasp_postures import GRASP_TYPES
+from drake_synergy.synergies.grasp_tasks import GRASP_TYPES
 
 HAND_NAME = "schunk_s5fh"
 LAWS = ("centroid", "centroid_quality")
