@@ -15,16 +15,9 @@ from __future__ import annotations
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import (
-    ApplyMultibodyPlantConfig,
-    MultibodyPlant,
-    MultibodyPlantConfig,
-)
-from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from drake_synergy.hands.kinematics import coupling_matrix
-from drake_synergy.hands.models import HandSpec, make_parser
+from drake_synergy.hands.models import HandSpec
 from drake_synergy.object_mapping.sipc_damping import (
     joint_damping_matrix,
     stiffness_block,
@@ -34,10 +27,10 @@ from drake_synergy.object_mapping.sipc_frame import object_frame
 from drake_synergy.object_mapping.sipc_params import SipcParams
 from drake_synergy.object_mapping.sipc_potentials import sipc_potential_and_gradient
 from drake_synergy.systems.finite_guard import check_finite
-
-# Tolerance of the palm pose check in AddToBuilder (m and rotation-matrix
-# entries): the weld is the same transform, up to rounding.
-_X_WP_TOLERANCE = 1e-9
+from drake_synergy.systems.hand_control_plant import (
+    HandControlPlant,
+    palm_pose_in_world,
+)
 
 
 class _Evaluation:
@@ -209,87 +202,22 @@ class SipcController(LeafSystem):
             stiffness_block(self._K_t, self._K_r, self._K_hc) if isotropic else None
         )
 
-        self._build_control_plant(hand, X_WP, gravity_vector)
-        self._index_maps(hand)
+        # A private plant of the hand, used only as a calculator.
+        control = HandControlPlant(hand, X_WP, gravity_vector)
+        self._control = control
+        self._plant, self._instance = control.plant, control.instance
+        self._plant_context = control.context
+        self._X_WP, self._tip_frames = control.X_WP, control.tip_frames
+        self._C_v, self._independent_v = control.C_v, control.independent_v
+        self._actuator_joint_names = control.actuator_joint_names
+        self._independent_of_actuator = control.independent_of_actuator
+        self._effort_limits = control.effort_limits
+        self._n_q, self._n_v = control.n_q, control.n_v
+        self._n_ind, self._n_u = control.n_ind, control.n_u
         self._declare_ports()
         self._declare_damping()
 
     # ------------------------------------------------------------------ setup
-
-    def _build_control_plant(self, hand, X_WP, gravity_vector):
-        # A plant of the hand alone, used only as a calculator of kinematics,
-        # mass matrix and gravity. Discrete with SAP because the parser turns
-        # <mimic> into coupler constraints, which need it; it is never
-        # stepped.
-        plant = MultibodyPlant(time_step=1e-3)
-        ApplyMultibodyPlantConfig(
-            MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap"),
-            plant,
-        )
-        (instance,) = make_parser(plant).AddModels(url=hand.url)
-        plant.WeldFrames(
-            plant.world_frame(), plant.GetFrameByName("palm", instance), X_WP
-        )
-        if gravity_vector is not None:
-            gravity_vector = np.asarray(gravity_vector, dtype=float)
-            if gravity_vector.shape != (3,) or not np.all(np.isfinite(gravity_vector)):
-                raise ValueError(
-                    "gravity_vector must be a finite (3,) vector, got "
-                    f"{gravity_vector!r}"
-                )
-            plant.mutable_gravity_field().set_gravity_vector(gravity_vector)
-        plant.Finalize()
-        self._plant = plant
-        self._instance = instance
-        self._X_WP = X_WP
-        # Scratch context of the calculator plant. It carries no state of this
-        # system: every use first writes the positions it needs into it.
-        self._plant_context = plant.CreateDefaultContext()
-        self._tip_frames = [plant.GetFrameByName(f, instance) for f in hand.tip_frames]
-        self._world = plant.world_frame()
-        self._origin = np.zeros(3)
-
-    def _index_maps(self, hand):
-        plant = self._plant
-        n_q, n_v = plant.num_positions(), plant.num_velocities()
-        if n_q != n_v or n_q != len(hand.joint_names):
-            raise ValueError(
-                f"hand {hand.name} must have one-DoF joints only: {n_q} positions, "
-                f"{n_v} velocities, {len(hand.joint_names)} joints"
-            )
-        independent = hand.independent_joint_names
-        C_joints = coupling_matrix(hand)  # rows in hand.joint_names order
-        # C_v: the same map with rows in the plant's velocity order.
-        self._C_v = np.zeros((n_v, len(independent)))
-        for j, name in enumerate(hand.joint_names):
-            joint = plant.GetJointByName(name, self._instance)
-            self._C_v[joint.velocity_start()] = C_joints[j]
-        self._independent_v = np.array(
-            [
-                plant.GetJointByName(name, self._instance).velocity_start()
-                for name in independent
-            ]
-        )
-        # Actuators in the instance's model order (the order of the
-        # simulation plant's actuation input port for this hand), each
-        # mapped to the independent joint it drives.
-        actuators = [
-            plant.get_joint_actuator(index)
-            for index in plant.GetJointActuatorIndices(self._instance)
-        ]
-        actuated = [actuator.joint().name() for actuator in actuators]
-        if sorted(actuated) != sorted(independent):
-            raise ValueError(
-                f"hand {hand.name} must have exactly one actuator per independent "
-                f"joint {list(independent)}, its actuators drive {actuated}"
-            )
-        self._actuator_joint_names = tuple(actuated)
-        self._independent_of_actuator = np.array(
-            [independent.index(name) for name in actuated]
-        )
-        self._effort_limits = np.array([a.effort_limit() for a in actuators])
-        self._n_q, self._n_v, self._n_ind = n_q, n_v, len(independent)
-        self._n_u = len(actuators)
 
     def _declare_ports(self):
         n, n_u = self._n, self._n_u
@@ -361,16 +289,10 @@ class SipcController(LeafSystem):
     # ------------------------------------------------------------ calculators
 
     def _set_positions(self, q):
-        self._plant.SetPositions(self._plant_context, q)
+        self._control.set_positions(q)
 
     def _tip_positions(self, q):
-        self._set_positions(q)
-        return np.array(
-            [
-                frame.CalcPoseInWorld(self._plant_context).translation()
-                for frame in self._tip_frames
-            ]
-        )
+        return self._control.tip_positions(q)
 
     def _damping_matrix(self, q, tips, frame, R_des, J_ind=None):
         """D of eq. (8) at positions q (tips, their frame and J_ind at q)."""
@@ -389,18 +311,7 @@ class SipcController(LeafSystem):
         )
 
     def _fingertip_jacobian(self, out=None):
-        if out is None:
-            out = np.empty((3 * self._n, self._n_v))
-        for i, frame in enumerate(self._tip_frames):
-            out[3 * i : 3 * i + 3] = self._plant.CalcJacobianTranslationalVelocity(
-                self._plant_context,
-                JacobianWrtVariable.kV,
-                frame,
-                self._origin,
-                self._world,
-                self._world,
-            )
-        return out
+        return self._control.fingertip_jacobian(out)
 
     def _calc_evaluation(self, context, value):
         ev = value.get_mutable_value()
@@ -553,46 +464,7 @@ class SipcController(LeafSystem):
         ``plant.get_actuation_input_port(hand_instance)``), that the palm is
         welded at X_WP and that gravity is the same.
         """
-        names = self._hand.joint_names
-        for what, start in (
-            ("position", "position_start"),
-            ("velocity", "velocity_start"),
-        ):
-            ours = [
-                getattr(self._plant.GetJointByName(n, self._instance), start)()
-                for n in names
-            ]
-            theirs = [
-                getattr(plant.GetJointByName(n, hand_instance), start)() for n in names
-            ]
-            if np.argsort(ours).tolist() != np.argsort(theirs).tolist():
-                raise ValueError(
-                    f"the {what} order of the hand's joints in plant differs from "
-                    "the controller's"
-                )
-        theirs = tuple(
-            plant.get_joint_actuator(index).joint().name()
-            for index in plant.GetJointActuatorIndices(hand_instance)
-        )
-        if theirs != self._actuator_joint_names:
-            raise ValueError(
-                f"plant's actuators of the hand drive {list(theirs)}, the "
-                f"controller expects {list(self._actuator_joint_names)}"
-            )
-        X_WP = palm_pose_in_world(plant, hand_instance)
-        if not X_WP.IsNearlyEqualTo(self._X_WP, _X_WP_TOLERANCE):
-            raise ValueError(
-                "X_WP must be the pose of the hand's palm in plant, "
-                f"{X_WP.GetAsMatrix34().tolist()}, got "
-                f"{self._X_WP.GetAsMatrix34().tolist()}"
-            )
-        gravity = plant.gravity_field().gravity_vector()
-        ours = self._plant.gravity_field().gravity_vector()
-        if not np.allclose(gravity, ours, rtol=0.0, atol=1e-12):
-            raise ValueError(
-                f"plant's gravity {gravity.tolist()} differs from the controller's "
-                f"{ours.tolist()}"
-            )
+        self._control.check_compatible(plant, hand_instance, self._hand.joint_names)
 
     @staticmethod
     def AddToBuilder(
@@ -646,19 +518,3 @@ class SipcController(LeafSystem):
             plant.get_actuation_input_port(hand_instance),
         )
         return controller
-
-
-def palm_pose_in_world(plant, hand_instance):
-    """X_WP of the ``palm`` frame of a hand welded to world in ``plant``.
-
-    Raises:
-        ValueError: if the palm can move relative to world.
-    """
-    palm = plant.GetFrameByName("palm", hand_instance)
-    welded = {body.index() for body in plant.GetBodiesWeldedTo(plant.world_body())}
-    if palm.body().index() not in welded:
-        raise ValueError(
-            "the hand's palm must be welded to world (a fixed-base hand), "
-            f"instance {plant.GetModelInstanceName(hand_instance)!r} is not"
-        )
-    return palm.CalcPoseInWorld(plant.CreateDefaultContext())

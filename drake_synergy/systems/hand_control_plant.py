@@ -1,0 +1,207 @@
+"""A private plant of a hand, used by controllers as a calculator.
+
+Kinematics (fingertip positions and Jacobians), mass matrix and gravity of
+the hand welded at X_WP, and the maps between its joints, its independent
+(actuated) joints and its actuators. Its context carries no state of any
+system: every use first writes the positions it needs into it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.multibody.plant import (
+    ApplyMultibodyPlantConfig,
+    MultibodyPlant,
+    MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import JacobianWrtVariable
+
+from drake_synergy.hands.kinematics import coupling_matrix
+from drake_synergy.hands.models import make_parser
+
+# Tolerance of the palm pose check (m and rotation-matrix entries): the weld
+# is the same transform, up to rounding.
+_X_WP_TOLERANCE = 1e-9
+
+
+class HandControlPlant:
+    """The hand alone at X_WP (see the module docstring).
+
+    Attributes:
+        plant, instance, context: the calculator plant, its hand and its
+            scratch context.
+        tip_frames: the fingertip frames, in finger order.
+        C_v: (n_v, n_ind) map from independent joint velocities to all.
+        independent_v: velocity indices of the independent joints.
+        actuator_joint_names: the actuated joints in model order (the order
+            of the simulation plant's actuation input for this hand).
+        independent_of_actuator: the independent joint each actuator drives.
+        effort_limits: the actuators' effort limits.
+    """
+
+    def __init__(self, hand, X_WP, gravity_vector=None):
+        # A plant of the hand alone, used only as a calculator of kinematics,
+        # mass matrix and gravity. Discrete with SAP because the parser turns
+        # <mimic> into coupler constraints, which need it; it is never
+        # stepped.
+        plant = MultibodyPlant(time_step=1e-3)
+        ApplyMultibodyPlantConfig(
+            MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap"),
+            plant,
+        )
+        (instance,) = make_parser(plant).AddModels(url=hand.url)
+        plant.WeldFrames(
+            plant.world_frame(), plant.GetFrameByName("palm", instance), X_WP
+        )
+        if gravity_vector is not None:
+            gravity_vector = np.asarray(gravity_vector, dtype=float)
+            if gravity_vector.shape != (3,) or not np.all(np.isfinite(gravity_vector)):
+                raise ValueError(
+                    "gravity_vector must be a finite (3,) vector, got "
+                    f"{gravity_vector!r}"
+                )
+            plant.mutable_gravity_field().set_gravity_vector(gravity_vector)
+        plant.Finalize()
+        self.plant = plant
+        self.instance = instance
+        self.X_WP = X_WP
+        # Scratch context of the calculator plant. It carries no state of this
+        # system: every use first writes the positions it needs into it.
+        self.context = plant.CreateDefaultContext()
+        self.tip_frames = [plant.GetFrameByName(f, instance) for f in hand.tip_frames]
+        self._world = plant.world_frame()
+        self._origin = np.zeros(3)
+        self._index_maps(hand)
+
+    def _index_maps(self, hand):
+        plant = self.plant
+        n_q, n_v = plant.num_positions(), plant.num_velocities()
+        if n_q != n_v or n_q != len(hand.joint_names):
+            raise ValueError(
+                f"hand {hand.name} must have one-DoF joints only: {n_q} positions, "
+                f"{n_v} velocities, {len(hand.joint_names)} joints"
+            )
+        independent = hand.independent_joint_names
+        C_joints = coupling_matrix(hand)  # rows in hand.joint_names order
+        # C_v: the same map with rows in the plant's velocity order.
+        self.C_v = np.zeros((n_v, len(independent)))
+        for j, name in enumerate(hand.joint_names):
+            joint = plant.GetJointByName(name, self.instance)
+            self.C_v[joint.velocity_start()] = C_joints[j]
+        self.independent_v = np.array(
+            [
+                plant.GetJointByName(name, self.instance).velocity_start()
+                for name in independent
+            ]
+        )
+        # Actuators in the instance's model order (the order of the
+        # simulation plant's actuation input port for this hand), each
+        # mapped to the independent joint it drives.
+        actuators = [
+            plant.get_joint_actuator(index)
+            for index in plant.GetJointActuatorIndices(self.instance)
+        ]
+        actuated = [actuator.joint().name() for actuator in actuators]
+        if sorted(actuated) != sorted(independent):
+            raise ValueError(
+                f"hand {hand.name} must have exactly one actuator per independent "
+                f"joint {list(independent)}, its actuators drive {actuated}"
+            )
+        self.actuator_joint_names = tuple(actuated)
+        self.independent_of_actuator = np.array(
+            [independent.index(name) for name in actuated]
+        )
+        self.effort_limits = np.array([a.effort_limit() for a in actuators])
+        self.n_q, self.n_v, self.n_ind = n_q, n_v, len(independent)
+        self.n_u = len(actuators)
+
+    def set_positions(self, q):
+        self.plant.SetPositions(self.context, q)
+
+    def tip_positions(self, q):
+        """World positions (n, 3) of the fingertips at positions q."""
+        self.set_positions(q)
+        return np.array(
+            [
+                frame.CalcPoseInWorld(self.context).translation()
+                for frame in self.tip_frames
+            ]
+        )
+
+    def fingertip_jacobian(self, out=None):
+        """Stacked translational Jacobians (3n, n_v) of the fingertips at the
+        last positions set."""
+        if out is None:
+            out = np.empty((3 * len(self.tip_frames), self.n_v))
+        for i, frame in enumerate(self.tip_frames):
+            out[3 * i : 3 * i + 3] = self.plant.CalcJacobianTranslationalVelocity(
+                self.context,
+                JacobianWrtVariable.kV,
+                frame,
+                self._origin,
+                self._world,
+                self._world,
+            )
+        return out
+
+    def check_compatible(self, plant, hand_instance, joint_names):
+        """Raises ValueError unless ``plant``'s ``hand_instance`` matches this
+        hand: the same relative joint position and velocity order, actuators
+        driving the same joints in the same order, the palm welded at X_WP and
+        the same gravity."""
+        names = joint_names
+        for what, start in (
+            ("position", "position_start"),
+            ("velocity", "velocity_start"),
+        ):
+            ours = [
+                getattr(self.plant.GetJointByName(n, self.instance), start)()
+                for n in names
+            ]
+            theirs = [
+                getattr(plant.GetJointByName(n, hand_instance), start)() for n in names
+            ]
+            if np.argsort(ours).tolist() != np.argsort(theirs).tolist():
+                raise ValueError(
+                    f"the {what} order of the hand's joints in plant differs from "
+                    "the controller's"
+                )
+        theirs = tuple(
+            plant.get_joint_actuator(index).joint().name()
+            for index in plant.GetJointActuatorIndices(hand_instance)
+        )
+        if theirs != self.actuator_joint_names:
+            raise ValueError(
+                f"plant's actuators of the hand drive {list(theirs)}, the "
+                f"controller expects {list(self.actuator_joint_names)}"
+            )
+        X_WP = palm_pose_in_world(plant, hand_instance)
+        if not X_WP.IsNearlyEqualTo(self.X_WP, _X_WP_TOLERANCE):
+            raise ValueError(
+                "X_WP must be the pose of the hand's palm in plant, "
+                f"{X_WP.GetAsMatrix34().tolist()}, got "
+                f"{self.X_WP.GetAsMatrix34().tolist()}"
+            )
+        gravity = plant.gravity_field().gravity_vector()
+        ours = self.plant.gravity_field().gravity_vector()
+        if not np.allclose(gravity, ours, rtol=0.0, atol=1e-12):
+            raise ValueError(
+                f"plant's gravity {gravity.tolist()} differs from the controller's "
+                f"{ours.tolist()}"
+            )
+
+
+def palm_pose_in_world(plant, hand_instance):
+    """X_WP of the ``palm`` frame of a hand welded to world in ``plant``.
+
+    Raises:
+        ValueError: if the palm can move relative to world.
+    """
+    palm = plant.GetFrameByName("palm", hand_instance)
+    welded = {body.index() for body in plant.GetBodiesWeldedTo(plant.world_body())}
+    if palm.body().index() not in welded:
+        raise ValueError(
+            "the hand's palm must be welded to world (a fixed-base hand), "
+            f"instance {plant.GetModelInstanceName(hand_instance)!r} is not"
+        )
+    return palm.CalcPoseInWorld(plant.CreateDefaultContext())
