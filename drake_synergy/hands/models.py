@@ -18,8 +18,8 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 
-from drake_synergy.hands.hand_definitions import S5FH_LEADERS, S5FH_S_M
 from drake_synergy.hands.object_definitions import OBJECTS, object_sdf
+from drake_synergy.hands.schunk_s5fh_definition import S5FH_LEADERS, S5FH_S_M
 
 PACKAGE_NAME = "drake_synergy"
 HAND_NAMES = ("paradigmatic_hand", "dlr_hand_ii", "schunk_s5fh")

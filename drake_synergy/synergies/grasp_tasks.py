@@ -14,7 +14,7 @@ import dataclasses
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
-from drake_synergy.hands.hand_definitions import TIP_RADII
+from drake_synergy.hands.dh_chains import TIP_RADII
 
 GRASP_TYPES = (
     "bipodal",

@@ -21,7 +21,7 @@ from pydrake.multibody.plant import (
 
 from drake_synergy.experiments.scenario_files import top_level_keys
 from drake_synergy.hands import models
-from drake_synergy.hands.hand_definitions import TIP_RADII
+from drake_synergy.hands.dh_chains import TIP_RADII
 from drake_synergy.synergies.grasp_tasks import GRASP_TYPES
 
 HAND_NAME = "schunk_s5fh"

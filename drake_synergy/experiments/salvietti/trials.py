@@ -17,7 +17,7 @@ from drake_synergy.experiments.salvietti import runs, scenarios
 from drake_synergy.experiments.salvietti.passivity import check_passivity
 from drake_synergy.experiments.salvietti.scenarios import Sipc
 from drake_synergy.hands import kinematics, models
-from drake_synergy.hands.hand_definitions import TIP_RADII
+from drake_synergy.hands.dh_chains import TIP_RADII
 
 # The ranges of the variants.
 SCALE_RANGE = (0.8, 1.2)  # object size factor
