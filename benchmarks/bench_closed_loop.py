@@ -22,10 +22,8 @@ from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_synergy.experiments.salvietti import scenarios
-from drake_synergy.experiments.salvietti.diagram import (
-    add_scenario_physics,
-    make_diagram,
-)
+from drake_synergy.experiments.salvietti.diagram import make_diagram
+from drake_synergy.experiments.salvietti.physics import add_scenario_physics
 
 
 def _closed_loop(scenario):

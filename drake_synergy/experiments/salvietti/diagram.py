@@ -14,14 +14,19 @@ from pathlib import Path
 import numpy as np
 from pydrake.geometry import Role
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder, PortDataType
 from pydrake.systems.primitives import VectorLogSink, ZeroOrderHold
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from drake_synergy import replay
+from drake_synergy.experiments.salvietti.physics import (
+    ScenarioPhysics,
+    add_scenario_physics,
+    check_object_clear_of_hand,
+)
 from drake_synergy.experiments.salvietti.scenarios import Scenario, Sipc, validate
-from drake_synergy.hands import kinematics, models
+from drake_synergy.hands import models
 from drake_synergy.synergies import basis as synergies
 from drake_synergy.synergies.profiles import make_evaluator
 from drake_synergy.systems.actuation_cut import ActuationCut
@@ -31,7 +36,6 @@ from drake_synergy.systems.joint_impedance import (
 )
 from drake_synergy.systems.joint_noise import JointSensorNoise
 from drake_synergy.systems.monitors import FingerForces, PoseToVector
-from drake_synergy.systems.object_support import ObjectSupport
 from drake_synergy.systems.recorder import SignalRecorder
 from drake_synergy.systems.replay_overlay import ReplayOverlay
 from drake_synergy.systems.sipc_controller import SipcController
@@ -123,85 +127,6 @@ def _sampled_by_control_loop(builder, scenario, controller, name):
     return hold.get_output_port()
 
 
-def object_start_pose(scenario: Scenario) -> RigidTransform:
-    """X_WO of the object at t = 0."""
-    X_WP = scenario.X_WP.GetDeterministicValue()
-    return X_WP @ RigidTransform(
-        np.asarray(scenario.object.position_in_palm, dtype=float)
-    )
-
-
-@dataclasses.dataclass
-class ScenarioPhysics:
-    """What add_scenario_physics adds."""
-
-    plant: MultibodyPlant
-    scene_graph: object
-    hand_instance: object
-    object_body: object
-
-
-def add_scenario_physics(builder, scenario: Scenario) -> ScenarioPhysics:
-    """The scenario's physics, everything of make_diagram but the pipeline:
-    the SAP plant (coupled joints need it) and its SceneGraph, the robot hand
-    welded at X_WP at its initial positions, the object at its start pose,
-    and the object's support and disturbances wired to the plant. The
-    plant's actuation input is left for the caller."""
-    spec = models.hand_spec(scenario.hand)
-    plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
-    hand = models.add_hand(plant, scenario.hand, scenario.X_WP.GetDeterministicValue())
-    obj = scenario.object
-    object_instance = models.add_object(
-        plant,
-        obj.name,
-        object_start_pose(scenario),
-        scale=obj.scale,
-        friction=obj.friction,
-        mass=obj.mass,
-    )
-    plant.Finalize()
-    object_body = plant.GetBodyByName(obj.name, object_instance)
-    q0 = np.asarray(
-        scenario.initial_positions or np.zeros(len(spec.independent_joint_names))
-    )
-    kinematics.set_default_hand_positions(plant, spec, hand, q0)
-    # The support (gravity cancelled until release) and the disturbances.
-    support = builder.AddNamedSystem(
-        "object_support",
-        ObjectSupport(
-            plant=plant,
-            body_index=object_body.index(),
-            release_time=scenario.support_release_time,
-            disturbances=[(d.force, d.start, d.end) for d in scenario.disturbances],
-        ),
-    )
-    builder.Connect(
-        support.GetOutputPort("spatial_forces"),
-        plant.get_applied_spatial_force_input_port(),
-    )
-    return ScenarioPhysics(plant, scene_graph, hand, object_body)
-
-
-def _check_object_clear_of_hand(diagram, plant, scene_graph, scenario) -> None:
-    """Raises before any simulation if the object starts inside the hand."""
-    context = diagram.CreateDefaultContext()
-    query = scene_graph.get_query_output_port().Eval(
-        scene_graph.GetMyContextFromRoot(context)
-    )
-    inspector = query.inspector()
-    for pair in query.ComputePointPairPenetration():
-        names = [
-            plant.GetBodyFromFrameId(inspector.GetFrameId(g)).name()
-            for g in (pair.id_A, pair.id_B)
-        ]
-        if scenario.object.name in names and pair.depth > 1e-4:
-            raise ValueError(
-                f"scenario field object.position_in_palm: the {scenario.object.name} "
-                f"starts {1e3 * pair.depth:.1f} mm inside the hand ({names}); "
-                "move it or open the hand (initial_positions)"
-            )
-
-
 def make_diagram(
     scenario: Scenario,
     meshcat=None,
@@ -209,7 +134,7 @@ def make_diagram(
     record_actuation: bool = False,
     sliders: bool = False,
 ) -> BuiltDiagram:
-    """Builds the scenario's diagram (a commented recipe).
+    """Builds the scenario's diagram: a recipe of named steps.
 
     Args:
         scenario: a validated Scenario.
@@ -223,53 +148,120 @@ def make_diagram(
     if sliders and meshcat is None:
         raise ValueError("make_diagram: sliders=True needs a meshcat")
     builder = DiagramBuilder()
-    spec = models.hand_spec(scenario.hand)
-    X_WP = scenario.X_WP.GetDeterministicValue()
+    parts = _Parts(
+        scenario=scenario,
+        spec=models.hand_spec(scenario.hand),
+        X_WP=scenario.X_WP.GetDeterministicValue(),
+        R_rh=R_ROBOT_HUMAN[scenario.hand],
+    )
+    # 1. The simulation plant with the hand, the object and its support.
+    parts.physics = add_scenario_physics(builder, scenario)
+    # 2. The paradigmatic hand, drawn beside the robot (replays only).
+    _add_human_hand(builder, parts, meshcat)
+    # 3. Synergy source → virtual-sphere mapper (eqs. (1)-(3)).
+    _add_synergy_mapping(builder, parts, meshcat if sliders else None)
+    # 4. The joint sensors the controllers read (optionally noisy).
+    _add_joint_sensors(builder, parts)
+    # 5. The hand controller: s-IPC (eqs. (4), (6)-(11)) or eq. (5) + joint
+    #    impedance. One recorder samples every logged signal.
+    parts.recorder = builder.AddNamedSystem(
+        "recorder", SignalRecorder(scenario.log_period)
+    )
+    if isinstance(scenario.controller, Sipc):
+        _add_sipc(builder, parts)
+    else:
+        _add_joint_mapping(builder, parts)
+    # 6. The control loop's sample and hold, an optional loss of a finger's
+    #    actuation, the plant's actuation input.
+    actuation_log = _add_actuation_path(builder, parts, record_actuation)
+    # 7. The other logs.
+    _record_signals(builder, parts)
+    # 8. Visualization: both hands, contact forces and the overlay.
+    visualizer = _add_visualization(builder, parts, meshcat)
 
-    # 1.-2. The simulation plant with the hand, the object and its support.
-    physics = add_scenario_physics(builder, scenario)
-    plant, scene_graph = physics.plant, physics.scene_graph
-    hand, object_body = physics.hand_instance, physics.object_body
-    object_instance = object_body.model_instance()
+    diagram = builder.Build()
+    physics = parts.physics
+    check_object_clear_of_hand(diagram, physics.plant, physics.scene_graph, scenario)
+    return BuiltDiagram(
+        diagram=diagram,
+        plant=physics.plant,
+        scene_graph=physics.scene_graph,
+        hand_instance=physics.hand_instance,
+        object_body=physics.object_body,
+        spec=parts.spec,
+        X_WP=parts.X_WP,
+        recorder=parts.recorder,
+        visualizer=visualizer,
+        meshcat=meshcat,
+        actuation_log=actuation_log,
+    )
 
-    # 3. The paradigmatic hand: a kinematic plant in the same SceneGraph,
-    #    posed from the mapper's joint positions (no proximity geometry, or
-    #    the simulation plant would meet geometry it does not own). Only
-    #    drawn: without a Meshcat it is left out (it costs a pose update of
-    #    its 20 links at every step).
-    vis = scenario.visualization
-    R_rh = R_ROBOT_HUMAN[scenario.hand]
-    X_WH = X_WP @ RigidTransform(R_rh, np.asarray(vis.human_offset, dtype=float))
-    to_pose = None
-    if meshcat is not None and vis.show_human_hand:
-        human_plant = MultibodyPlant(0.0)
-        human_plant.RegisterAsSourceForSceneGraph(scene_graph)
-        models.add_hand(human_plant, "paradigmatic_hand", X_WH)
-        human_plant.Finalize()
-        source_id = human_plant.get_source_id()
-        for body_index in human_plant.GetBodyIndices(
-            human_plant.GetModelInstanceByName("paradigmatic_hand")
-        ):
-            body = human_plant.get_body(body_index)
-            for geometry_id in human_plant.GetCollisionGeometriesForBody(body):
-                scene_graph.RemoveRole(source_id, geometry_id, Role.kProximity)
-        to_pose = builder.AddNamedSystem(
-            "human_hand_pose", MultibodyPositionToGeometryPose(human_plant)
-        )
-        builder.Connect(
-            to_pose.get_output_port(), scene_graph.get_source_pose_port(source_id)
-        )
 
-    # 4. Synergy source → virtual-sphere mapper (eqs. (1)-(3)).
+@dataclasses.dataclass
+class _Parts:
+    """What the steps of make_diagram add, for the steps after them."""
+
+    scenario: Scenario
+    spec: models.HandSpec
+    X_WP: RigidTransform
+    # The paradigmatic hand's palm in the robot's palm.
+    R_rh: RotationMatrix
+    physics: ScenarioPhysics | None = None
+    to_pose: object | None = None
+    X_WH: RigidTransform | None = None
+    source: object | None = None
+    mapper: object | None = None
+    # The plant's hand state, and what the controllers read (noisy or not).
+    true_hand_state: object | None = None
+    hand_state: object | None = None
+    recorder: SignalRecorder | None = None
+    controller: object | None = None
+    reference: object | None = None
+
+
+def _add_human_hand(builder, parts: _Parts, meshcat) -> None:
+    """A kinematic plant of the paradigmatic hand in the same SceneGraph,
+    posed from the mapper's joint positions (no proximity geometry, or the
+    simulation plant would meet geometry it does not own). Only drawn:
+    without a Meshcat it is left out (it costs a pose update of its 20
+    links at every step)."""
+    vis = parts.scenario.visualization
+    parts.X_WH = parts.X_WP @ RigidTransform(
+        parts.R_rh, np.asarray(vis.human_offset, dtype=float)
+    )
+    if meshcat is None or not vis.show_human_hand:
+        return
+    scene_graph = parts.physics.scene_graph
+    human_plant = MultibodyPlant(0.0)
+    human_plant.RegisterAsSourceForSceneGraph(scene_graph)
+    models.add_hand(human_plant, "paradigmatic_hand", parts.X_WH)
+    human_plant.Finalize()
+    source_id = human_plant.get_source_id()
+    for body_index in human_plant.GetBodyIndices(
+        human_plant.GetModelInstanceByName("paradigmatic_hand")
+    ):
+        body = human_plant.get_body(body_index)
+        for geometry_id in human_plant.GetCollisionGeometriesForBody(body):
+            scene_graph.RemoveRole(source_id, geometry_id, Role.kProximity)
+    parts.to_pose = builder.AddNamedSystem(
+        "human_hand_pose", MultibodyPositionToGeometryPose(human_plant)
+    )
+    builder.Connect(
+        parts.to_pose.get_output_port(), scene_graph.get_source_pose_port(source_id)
+    )
+
+
+def _add_synergy_mapping(builder, parts: _Parts, slider_meshcat) -> None:
+    """The synergy source (the scenario's profile, or Meshcat sliders that
+    start where the profile starts) and the virtual-sphere mapper."""
+    scenario = parts.scenario
     basis = load_basis(scenario)
-    if sliders:
-        # Interactive: the synergies follow Meshcat sliders, starting where
-        # the scenario's profile starts.
+    if slider_meshcat is not None:
         z0, _ = make_evaluator(scenario.profile, basis.n_z)(0.0)
         source = builder.AddNamedSystem(
             "synergy_sliders",
             SynergySliders(
-                meshcat=meshcat,
+                meshcat=slider_meshcat,
                 initial=z0,
                 lower=np.minimum(-1.0, z0),
                 upper=np.maximum(1.0, z0),
@@ -284,198 +276,213 @@ def make_diagram(
         "virtual_sphere_mapper",
         VirtualSphereMapper(
             synergies=basis,
-            robot=None if is_sipc else spec,
-            R_robot_human=R_rh,
+            robot=None if is_sipc else parts.spec,
+            R_robot_human=parts.R_rh,
         ),
     )
     builder.Connect(source.GetOutputPort("z"), mapper.GetInputPort("z"))
     builder.Connect(source.GetOutputPort("zdot"), mapper.GetInputPort("zdot"))
-    if to_pose is not None:
+    if parts.to_pose is not None:
         builder.Connect(
-            mapper.GetOutputPort("human_positions"), to_pose.get_input_port()
+            mapper.GetOutputPort("human_positions"), parts.to_pose.get_input_port()
         )
-    hand_state = plant.get_state_output_port(hand)
-    true_hand_state = hand_state
-    if scenario.joint_noise_std > 0:
-        # The controllers read noisy joint sensors; the logs the true state.
-        noise = builder.AddNamedSystem(
-            "joint_sensor_noise",
-            JointSensorNoise(
-                n_q=len(spec.joint_names),
-                position_std=scenario.joint_noise_std,
-                velocity_std=10 * scenario.joint_noise_std,
-                seed=scenario.noise_seed,
-                period=scenario.plant_config.time_step,
-            ),
-        )
-        builder.Connect(hand_state, noise.get_input_port())
-        hand_state = noise.get_output_port()
+    parts.source, parts.mapper = source, mapper
 
-    # 5. The hand controller. One recorder samples every logged signal.
-    recorder = builder.AddNamedSystem("recorder", SignalRecorder(scenario.log_period))
-    control = scenario.controller
-    if is_sipc:
-        # The sphere's motion → s-IPC references (eqs. (4), (11)) → s-IPC.
-        reference = builder.AddNamedSystem(
-            "sipc_reference",
-            SphereToSipcReference(
-                hand=spec,
-                X_WP=X_WP,
-                alpha=control.alpha,
-                preload=control.preload,
-                period=control.reference_period,
-                R_robot_human=R_rh,
-            ),
+
+def _add_joint_sensors(builder, parts: _Parts) -> None:
+    """The controllers read noisy joint sensors; the logs the true state."""
+    scenario, physics = parts.scenario, parts.physics
+    hand_state = physics.plant.get_state_output_port(physics.hand_instance)
+    parts.true_hand_state = parts.hand_state = hand_state
+    if scenario.joint_noise_std <= 0:
+        return
+    noise = builder.AddNamedSystem(
+        "joint_sensor_noise",
+        JointSensorNoise(
+            n_q=len(parts.spec.joint_names),
+            position_std=scenario.joint_noise_std,
+            velocity_std=10 * scenario.joint_noise_std,
+            seed=scenario.noise_seed,
+            period=scenario.plant_config.time_step,
+        ),
+    )
+    builder.Connect(hand_state, noise.get_input_port())
+    parts.hand_state = noise.get_output_port()
+
+
+def _add_sipc(builder, parts: _Parts) -> None:
+    """The sphere's motion → s-IPC references (eqs. (4), (11)) → s-IPC."""
+    scenario, control, mapper = parts.scenario, parts.scenario.controller, parts.mapper
+    reference = builder.AddNamedSystem(
+        "sipc_reference",
+        SphereToSipcReference(
+            hand=parts.spec,
+            X_WP=parts.X_WP,
+            alpha=control.alpha,
+            preload=control.preload,
+            period=control.reference_period,
+            R_robot_human=parts.R_rh,
+        ),
+    )
+    builder.Connect(mapper.GetOutputPort("sphere"), reference.GetInputPort("sphere"))
+    builder.Connect(
+        mapper.GetOutputPort("sphere_twist"), reference.GetInputPort("sphere_twist")
+    )
+    builder.Connect(parts.hand_state, reference.GetInputPort("hand_state"))
+    controller = builder.AddNamedSystem(
+        "sipc_controller",
+        SipcController(
+            parts.spec,
+            control.params,
+            parts.X_WP,
+            gravity_vector=parts.physics.plant.gravity_field().gravity_vector(),
+        ),
+    )
+    builder.Connect(parts.hand_state, controller.GetInputPort("hand_state"))
+    builder.Connect(
+        reference.GetOutputPort("X_WO_desired"),
+        controller.GetInputPort("X_WO_desired"),
+    )
+    builder.Connect(
+        reference.GetOutputPort("rest_lengths"),
+        controller.GetInputPort("rest_lengths"),
+    )
+    recorder = parts.recorder
+    for name in ("X_WO", "connection_forces", "object_wrench", "potential_energy"):
+        recorder.record(
+            builder, _sampled_by_control_loop(builder, scenario, controller, name), name
         )
-        builder.Connect(
-            mapper.GetOutputPort("sphere"), reference.GetInputPort("sphere")
-        )
-        builder.Connect(
-            mapper.GetOutputPort("sphere_twist"), reference.GetInputPort("sphere_twist")
-        )
-        builder.Connect(hand_state, reference.GetInputPort("hand_state"))
-        controller = builder.AddNamedSystem(
-            "sipc_controller",
-            SipcController(
-                spec,
-                control.params,
-                X_WP,
-                gravity_vector=plant.gravity_field().gravity_vector(),
-            ),
-        )
-        builder.Connect(hand_state, controller.GetInputPort("hand_state"))
-        builder.Connect(
-            reference.GetOutputPort("X_WO_desired"),
-            controller.GetInputPort("X_WO_desired"),
-        )
-        builder.Connect(
-            reference.GetOutputPort("rest_lengths"),
-            controller.GetInputPort("rest_lengths"),
-        )
-        for name in ("X_WO", "connection_forces", "object_wrench", "potential_energy"):
-            recorder.record(
-                builder,
-                _sampled_by_control_loop(builder, scenario, controller, name),
-                name,
-            )
-        for name in ("X_WO_desired", "rest_lengths"):
-            recorder.record(builder, reference.GetOutputPort(name), name)
-    else:
-        # Eq. (5) joint velocities → joint references → joint impedance.
-        references = builder.AddNamedSystem(
-            "joint_references",
-            JointReferenceIntegrator(
-                hand=spec,
-                offset=flexion_offset(spec, control.preload),
-                period=control.reference_period,
-            ),
-        )
-        builder.Connect(hand_state, mapper.GetInputPort("robot_state"))
-        builder.Connect(
-            mapper.GetOutputPort("robot_joint_velocities"),
-            references.GetInputPort("joint_velocities"),
-        )
-        builder.Connect(hand_state, references.GetInputPort("hand_state"))
-        controller = builder.AddNamedSystem(
-            "joint_impedance",
-            JointImpedanceController(
-                hand=spec, kp=control.kp, kd=control.kd, X_WP=X_WP
-            ),
-        )
-        builder.Connect(hand_state, controller.GetInputPort("hand_state"))
-        builder.Connect(
-            references.GetOutputPort("joint_references"),
-            controller.GetInputPort("joint_references"),
-        )
-    # The controllers stop the run on a NaN/Inf command (naming themselves,
-    # the port and the time) before it reaches the plant.
-    actuation = controller.GetOutputPort("actuation")
+    for name in ("X_WO_desired", "rest_lengths"):
+        recorder.record(builder, reference.GetOutputPort(name), name)
+    parts.controller, parts.reference = controller, reference
+
+
+def _add_joint_mapping(builder, parts: _Parts) -> None:
+    """Eq. (5) joint velocities → joint references → joint impedance."""
+    control, spec, mapper = parts.scenario.controller, parts.spec, parts.mapper
+    references = builder.AddNamedSystem(
+        "joint_references",
+        JointReferenceIntegrator(
+            hand=spec,
+            offset=flexion_offset(spec, control.preload),
+            period=control.reference_period,
+        ),
+    )
+    builder.Connect(parts.hand_state, mapper.GetInputPort("robot_state"))
+    builder.Connect(
+        mapper.GetOutputPort("robot_joint_velocities"),
+        references.GetInputPort("joint_velocities"),
+    )
+    builder.Connect(parts.hand_state, references.GetInputPort("hand_state"))
+    controller = builder.AddNamedSystem(
+        "joint_impedance",
+        JointImpedanceController(
+            hand=spec, kp=control.kp, kd=control.kd, X_WP=parts.X_WP
+        ),
+    )
+    builder.Connect(parts.hand_state, controller.GetInputPort("hand_state"))
+    builder.Connect(
+        references.GetOutputPort("joint_references"),
+        controller.GetInputPort("joint_references"),
+    )
+    parts.controller = controller
+
+
+def _add_actuation_path(builder, parts: _Parts, record_actuation: bool):
+    """Controller → sample and hold → optional actuation cut → plant; with
+    ``record_actuation`` a VectorLogSink of what the plant receives at every
+    plant step (replayed by the benchmarks), else None. The controllers
+    stop the run on a NaN/Inf command (naming themselves, the port and the
+    time) before it reaches the plant."""
+    scenario, physics = parts.scenario, parts.physics
+    actuation = parts.controller.GetOutputPort("actuation")
     if scenario.control_period > 0:
-        # The control loop's sample and hold: the controller is evaluated
-        # once per control period, not at every plant step.
+        # The controller is evaluated once per control period, not at every
+        # plant step.
         hold = builder.AddNamedSystem(
             "control_hold", ZeroOrderHold(scenario.control_period, actuation.size())
         )
         builder.Connect(actuation, hold.get_input_port())
         actuation = hold.get_output_port()
-
-    # 6. An optional one-finger loss of actuation between controller and plant.
     if scenario.contact_loss is not None:
         cut = builder.AddNamedSystem(
             "contact_loss",
             ActuationCut(
-                hand=spec,
+                hand=parts.spec,
                 finger=scenario.contact_loss.finger,
                 cut_time=scenario.contact_loss.time,
             ),
         )
         builder.Connect(actuation, cut.GetInputPort("actuation_in"))
         actuation = cut.GetOutputPort("actuation")
-    builder.Connect(actuation, plant.get_actuation_input_port(hand))
-    actuation_log = None
-    if record_actuation:
-        # What the plant receives, every plant step (replayed by the
-        # benchmarks).
-        actuation_log = builder.AddNamedSystem(
-            "actuation_log",
-            VectorLogSink(actuation.size(), scenario.plant_config.time_step),
-        )
-        builder.Connect(actuation, actuation_log.get_input_port())
-
-    # 7. The other logs.
-    recorder.record(
-        builder, plant.get_state_output_port(object_instance), "object_state"
+    builder.Connect(
+        actuation, physics.plant.get_actuation_input_port(physics.hand_instance)
     )
-    recorder.record(builder, true_hand_state, "hand_state")
-    recorder.record(builder, source.GetOutputPort("z"), "z")
-    recorder.record(builder, mapper.GetOutputPort("sphere"), "sphere")
+    if not record_actuation:
+        return None
+    actuation_log = builder.AddNamedSystem(
+        "actuation_log",
+        VectorLogSink(actuation.size(), scenario.plant_config.time_step),
+    )
+    builder.Connect(actuation, actuation_log.get_input_port())
+    return actuation_log
+
+
+def _record_signals(builder, parts: _Parts) -> None:
+    """The object's and the hand's state, z, the sphere and finger forces."""
+    physics, recorder = parts.physics, parts.recorder
+    plant, object_body = physics.plant, physics.object_body
+    recorder.record(
+        builder,
+        plant.get_state_output_port(object_body.model_instance()),
+        "object_state",
+    )
+    recorder.record(builder, parts.true_hand_state, "hand_state")
+    recorder.record(builder, parts.source.GetOutputPort("z"), "z")
+    recorder.record(builder, parts.mapper.GetOutputPort("sphere"), "sphere")
     FingerForces(
-        plant=plant, hand_instance=hand, spec=spec, object_body=object_body
+        plant=plant,
+        hand_instance=physics.hand_instance,
+        spec=parts.spec,
+        object_body=object_body,
     ).record(recorder, builder)
 
-    # 8. Visualization: both hands, contact forces and the overlay.
-    visualizer = None
-    if meshcat is not None:
-        visualizer = replay.add_visualization(
-            builder, scene_graph, plant, meshcat, vis.publish_period
-        )
-        overlay = builder.AddNamedSystem(
-            "replay_overlay",
-            ReplayOverlay(
-                meshcat=meshcat,
-                X_WH=X_WH,
-                hand=spec,
-                X_WP=X_WP,
-                period=vis.publish_period,
-                sipc=is_sipc,
-            ),
-        )
-        builder.Connect(mapper.GetOutputPort("sphere"), overlay.GetInputPort("sphere"))
-        if is_sipc:
-            builder.Connect(
-                controller.GetOutputPort("X_WO"), overlay.GetInputPort("X_WO")
-            )
-            builder.Connect(
-                reference.GetOutputPort("X_WO_desired"),
-                overlay.GetInputPort("X_WO_desired"),
-            )
-            builder.Connect(true_hand_state, overlay.GetInputPort("hand_state"))
 
-    diagram = builder.Build()
-    _check_object_clear_of_hand(diagram, plant, scene_graph, scenario)
-    return BuiltDiagram(
-        diagram=diagram,
-        plant=plant,
-        scene_graph=scene_graph,
-        hand_instance=hand,
-        object_body=object_body,
-        spec=spec,
-        X_WP=X_WP,
-        recorder=recorder,
-        visualizer=visualizer,
-        meshcat=meshcat,
-        actuation_log=actuation_log,
+def _add_visualization(builder, parts: _Parts, meshcat):
+    """Meshcat visualizer of the scene (both hands, contact forces) and the
+    replay overlay (virtual sphere; s-IPC frame and springs); None without a
+    Meshcat."""
+    if meshcat is None:
+        return None
+    vis, physics = parts.scenario.visualization, parts.physics
+    visualizer = replay.add_visualization(
+        builder, physics.scene_graph, physics.plant, meshcat, vis.publish_period
     )
+    is_sipc = parts.reference is not None
+    overlay = builder.AddNamedSystem(
+        "replay_overlay",
+        ReplayOverlay(
+            meshcat=meshcat,
+            X_WH=parts.X_WH,
+            hand=parts.spec,
+            X_WP=parts.X_WP,
+            period=vis.publish_period,
+            sipc=is_sipc,
+        ),
+    )
+    builder.Connect(
+        parts.mapper.GetOutputPort("sphere"), overlay.GetInputPort("sphere")
+    )
+    if is_sipc:
+        builder.Connect(
+            parts.controller.GetOutputPort("X_WO"), overlay.GetInputPort("X_WO")
+        )
+        builder.Connect(
+            parts.reference.GetOutputPort("X_WO_desired"),
+            overlay.GetInputPort("X_WO_desired"),
+        )
+        builder.Connect(parts.true_hand_state, overlay.GetInputPort("hand_state"))
+    return visualizer
 
 
 def object_positions_in_palm(built: BuiltDiagram, logs: dict) -> tuple:
