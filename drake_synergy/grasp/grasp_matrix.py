@@ -64,13 +64,19 @@ def grasp_matrix(points, center):
     """
     points = checks.points(points, "points")
     center = checks.vector(center, "center", 3)
+    return grasp_matrix_unchecked(points, center)
+
+
+def grasp_matrix_unchecked(points, center):
+    """grasp_matrix on checked float arrays (a controller's per-tick use)."""
     n_contacts = points.shape[0]
     r = points - center
-    G = np.zeros((6, 3 * n_contacts))
-    for i, (x, y, z) in enumerate(r):
-        G[0:3, 3 * i : 3 * i + 3] = np.eye(3)
-        G[3:6, 3 * i : 3 * i + 3] = [[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]]
-    return G
+    G = np.zeros((6, n_contacts, 3))
+    G[0, :, 0] = G[1, :, 1] = G[2, :, 2] = 1.0
+    G[3, :, 1], G[3, :, 2] = -r[:, 2], r[:, 1]
+    G[4, :, 0], G[4, :, 2] = r[:, 2], -r[:, 0]
+    G[5, :, 0], G[5, :, 1] = -r[:, 1], r[:, 0]
+    return G.reshape(6, 3 * n_contacts)
 
 
 def default_normals(points, center):

@@ -113,18 +113,6 @@ def synergy_internal_force_basis(
     return U[:, : int(np.count_nonzero(s > grasp_matrix._BASIS_RANK_RTOL * s[0]))]
 
 
-def _grasp_matrix(points, center):
-    """grasp_matrix.grasp_matrix, vectorised (6, 3 n_c): blocks [I3; S(c_i - o)]."""
-    n_c = points.shape[0]
-    r = points - center
-    G = np.zeros((6, n_c, 3))
-    G[0, :, 0] = G[1, :, 1] = G[2, :, 2] = 1.0
-    G[3, :, 1], G[3, :, 2] = -r[:, 2], r[:, 1]
-    G[4, :, 0], G[4, :, 2] = r[:, 2], -r[:, 0]
-    G[5, :, 0], G[5, :, 1] = -r[:, 1], r[:, 0]
-    return G.reshape(6, 3 * n_c)
-
-
 class SynergyQuality(NamedTuple):
     """V* of a synergy posture and the internal contact forces E y* at the
     optimum (stacked (3 n_c,), N: a warm start valid for any basis E)."""
@@ -209,7 +197,7 @@ class _QualityEvaluator:
         points = kinematics.tips()[self.fingers]
         J = kinematics.joint_jacobian()[self.rows]
         center = points.sum(axis=0) * (1.0 / len(points))
-        G = _grasp_matrix(points, center)
+        G = grasp_matrix.grasp_matrix_unchecked(points, center)
         inward = center - points
         normals = inward / np.sqrt((inward * inward).sum(axis=1))[:, None]
         E = synergy_internal_force_basis(

@@ -57,12 +57,21 @@ def centroid_correction(tips, employed, alpha_c, out=None) -> np.ndarray:
         )
     if not alpha_c >= 0:
         raise ValueError(f"alpha_c must be >= 0, got {alpha_c}")
-    n_employed = int(np.count_nonzero(employed))
-    dx = np.zeros(tips.shape) if out is None else out.reshape(tips.shape)
+    mask = employed.astype(float)
+    return centroid_correction_unchecked(
+        tips, mask, alpha_c, np.zeros(tips.size) if out is None else out
+    )
+
+
+def centroid_correction_unchecked(tips, mask, alpha_c, out) -> np.ndarray:
+    """centroid_correction on checked arguments (the CLIK's update calls it at
+    every tick): ``mask`` is 1.0 for an employed finger, else 0.0; writes
+    dx_c into ``out`` (3 n_f,) and returns it."""
+    dx = out.reshape(tips.shape)
+    n_employed = mask.sum()
     if n_employed == 0:
         dx[:] = 0.0
-        return dx.reshape(-1)
-    mask = employed.astype(float)
+        return out
     centroid = (mask / n_employed) @ tips
     np.subtract(centroid, tips, out=dx)
     dx *= mask[:, None]
@@ -73,7 +82,7 @@ def centroid_correction(tips, employed, alpha_c, out=None) -> np.ndarray:
         alpha_c, lengths, out=np.zeros_like(lengths), where=lengths > _DIRECTION_EPSILON
     )
     dx *= scale[:, None]
-    return dx.reshape(-1)
+    return out
 
 
 def quality_correction(J_hms, grad_sigma_V, alpha_q) -> np.ndarray:
@@ -103,9 +112,14 @@ def quality_correction(J_hms, grad_sigma_V, alpha_q) -> np.ndarray:
             "J_hms must have shape (n_x, n_s) and grad_sigma_V shape (n_s,), "
             f"got {J_hms.shape} and {grad_sigma_V.shape}"
         )
+    return quality_correction_unchecked(J_hms, grad_sigma_V, alpha_q)
+
+
+def quality_correction_unchecked(J_hms, grad_sigma_V, alpha_q) -> np.ndarray:
+    """quality_correction on checked arguments (the CLIK's update)."""
     dx = J_hms @ grad_sigma_V
     norm = math.sqrt(float(dx @ dx))
-    if not (np.isfinite(norm) and norm > _DIRECTION_EPSILON):
+    if not (math.isfinite(norm) and norm > _DIRECTION_EPSILON):
         return np.zeros(J_hms.shape[0])
     return dx * (-abs(alpha_q) / norm)
 

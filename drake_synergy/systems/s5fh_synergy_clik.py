@@ -244,13 +244,7 @@ class S5fhSynergyClik(LeafSystem):
         # Scratch buffers of the update (no per-step allocation where cheap).
         self._dx_c = np.zeros(3 * n_f)
         self._x_r_buffer = np.zeros(3 * n_f)
-        # synergy_clik.centroid_correction's constants for the employed fingers
-        # (the update inlines it without its argument checks).
-        mask = self._employed.astype(float)
-        self._n_employed = int(np.count_nonzero(self._employed))
-        self._centroid_weights = mask / max(self._n_employed, 1)
-        self._employed_column = mask[:, None]
-        self._no_lengths = np.zeros(n_f)
+        self._employed_mask = self._employed.astype(float)
 
     def _check_quality_period(self, quality_period):
         if quality_period is None:
@@ -289,29 +283,22 @@ class S5fhSynergyClik(LeafSystem):
 
         if self._alpha_q != 0.0:
             gradient = self._refresh_quality(state, discrete_state, sigma)
-            dx_q = _quality_correction(J_hms, gradient, self._alpha_q)
+            dx_q = synergy_clik.quality_correction_unchecked(
+                J_hms, gradient, self._alpha_q
+            )
             discrete_state.set_value(self._dx_q, dx_q)
         else:
             dx_q = 0.0
 
-        # synergy_clik.centroid_correction of the employed fingertips, inlined.
-        dx = self._dx_c.reshape(tips.shape)
-        if self._n_employed:
-            np.subtract(self._centroid_weights @ tips, tips, out=dx)
-            dx *= self._employed_column
-            lengths = np.sqrt(np.einsum("ij,ij->i", dx, dx))
-            scale = np.divide(
-                self._alpha_c,
-                lengths,
-                out=self._no_lengths.copy(),
-                where=lengths > synergy_clik._DIRECTION_EPSILON,
-            )
-            dx *= scale[:, None]
+        dx_c = synergy_clik.centroid_correction_unchecked(
+            tips, self._employed_mask, self._alpha_c, self._dx_c
+        )
         x_r = self._x_r_buffer
-        np.add(self._x_d, self._dx_c, out=x_r)
+        np.add(self._x_d, dx_c, out=x_r)
         x_r += dx_q
-        # synergy_clik.clik_sigma_rate, inlined.
-        sigma_new = sigma + self._T * (self._k * (x_r - x) @ J_hms)
+        sigma_new = sigma + self._T * synergy_clik.clik_sigma_rate(
+            J_hms, self._k, x_r, x
+        )
 
         m_d_previous = state.get_vector(self._m_d).get_value()
         frozen = state.get_vector(self._frozen).get_value() > 0.5
@@ -414,15 +401,6 @@ class S5fhSynergyClik(LeafSystem):
             servo.GetInputPort("motor_references"),
         )
         return clik
-
-
-def _quality_correction(J_hms, gradient, alpha_q):
-    """synergy_clik.quality_correction without its argument checks."""
-    dx = J_hms @ gradient
-    norm = math.sqrt(float(dx @ dx))
-    if not (math.isfinite(norm) and norm > synergy_clik._DIRECTION_EPSILON):
-        return np.zeros(J_hms.shape[0])
-    return dx * (-abs(alpha_q) / norm)
 
 
 def _vector(value, name, size):
