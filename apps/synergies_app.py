@@ -1,12 +1,12 @@
 """Derives the package's shipped synergy data (by default into the installed
 package's data folder).
 
-paradigmatic: solves the grasp catalogue of drake_synergy.grasp_postures, runs
+paradigmatic: solves the grasp catalogue of drake_synergy.synergies.grasp_postures, runs
 the PCA and writes paradigmatic_postures.csv, paradigmatic_synergies.csv and
 paradigmatic_mean.csv.
 
 s5fh: maps the catalogue's human grasps onto the SCHUNK S5FH by their
-fingertips (drake_synergy.s5fh_synergies), runs the PCA of the motor vectors
+fingertips (drake_synergy.s5fh.grasp_library), runs the PCA of the motor vectors
 and writes s5fh_motor_grasps.csv, s5fh_synergies.csv and
 s5fh_grasp_library.json."""
 

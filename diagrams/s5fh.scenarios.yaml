@@ -1,7 +1,7 @@
 # Table II of "Synergy-based Control of Underactuated Anthropomorphic Hands"
 # (Ficuciello et al.), §V, on the simulated S5FH: one scenario per grasp
 # type. `drake-synergy table2` runs each with both laws (centroid,
-# centroid_quality). Fields: drake_synergy.s5fh_experiment.S5fhGraspScenario;
+# centroid_quality). Fields: drake_synergy.experiments.ficuciello.scenarios.S5fhGraspScenario;
 # keys starting with "_" are shared settings, not scenarios.
 #
 # Common to every grasp (the paper uses the same thresholds for every grasp;

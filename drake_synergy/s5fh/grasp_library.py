@@ -66,7 +66,7 @@ def derive_s5fh_synergies(motor_vectors, n: int = N_SYNERGIES) -> SynergyBasis:
         joint_names=spec.motor_names,
         source=f"PCA of {len(motor_vectors)} grasps of the "
         f"{grasp_tasks.HAND_NAME} mapped onto the {HAND_NAME} "
-        "(drake_synergy.s5fh_synergies)",
+        "(drake_synergy.s5fh.grasp_library)",
         flexion_weights=flexion_weights(spec),
     )
 
@@ -202,7 +202,7 @@ def motor_grasps_text(library: Sequence[PreshapeEntry]) -> str:
     spec = models.hand_spec(HAND_NAME)
     lines = [
         f"# Grasps of the {grasp_tasks.HAND_NAME} mapped onto the {HAND_NAME}: "
-        "motor positions (rad), one task a row (drake_synergy.s5fh_synergies)",
+        "motor positions (rad), one task a row (drake_synergy.s5fh.grasp_library)",
         "# task,grasp_type," + ",".join(spec.motor_names),
     ]
     lines.extend(
@@ -258,7 +258,7 @@ def library_text(
     document = {
         "description": f"Pre-shape grasp library of the {HAND_NAME}: grasps of "
         f"the {grasp_tasks.HAND_NAME} mapped onto it by their fingertips "
-        "(drake_synergy.s5fh_synergies)",
+        "(drake_synergy.s5fh.grasp_library)",
         "frame": "S5FH palm base frame (fingers along +y, flexion towards +z, "
         "thumb on the +x side)",
         "units": "m, rad",

@@ -41,7 +41,7 @@ PARADIGMATIC_JOINT_NAMES = (
 )
 
 # The shipped default synergies of the paradigmatic hand (drake_synergy/data,
-# written by drake_synergy.grasp_postures; see data/README.md).
+# written by drake_synergy.synergies.grasp_postures; see data/README.md).
 PARADIGMATIC_SYNERGIES_FILE = "paradigmatic_synergies.csv"
 PARADIGMATIC_MEAN_FILE = "paradigmatic_mean.csv"
 _EXPLAINED_VARIANCE_TAG = "explained_variance,"
@@ -354,7 +354,7 @@ def default_paradigmatic(n=2):
 
     They are the principal components of 36 grasp postures of the
     paradigmatic hand model (spheres, cylinders, pinch, tripod and lateral
-    grips; DIP = 2/3 PIP), solved by `drake_synergy.grasp_postures` and
+    grips; DIP = 2/3 PIP), solved by `drake_synergy.synergies.grasp_postures` and
     shipped in `drake_synergy/data` (see its README.md). Positive activation
     of synergy 1 closes the hand.
 

@@ -36,7 +36,7 @@ def derive_synergies(postures: np.ndarray, n: int) -> SynergyBasis:
         n,
         joint_names=PARADIGMATIC_JOINT_NAMES,
         source=f"PCA of {len(postures)} grasp postures of the {HAND_NAME} "
-        "(drake_synergy.grasp_postures)",
+        "(drake_synergy.synergies.grasp_postures)",
         flexion_weights=flexion_weights(),
     )
 
@@ -51,7 +51,7 @@ def postures_text(postures: np.ndarray, tasks: tuple[GraspTask, ...]) -> str:
     angles back."""
     lines = [
         f"# Grasp postures of the {HAND_NAME} (rad), one task a row "
-        "(drake_synergy.grasp_postures)",
+        "(drake_synergy.synergies.grasp_postures)",
         "# task,grasp_type," + ",".join(PARADIGMATIC_JOINT_NAMES),
     ]
     lines.extend(

@@ -5,7 +5,7 @@ Prattichizzo, "A Static Intrinsically Passive Controller to Enhance Grasp
 Stability of Object-based Mapping between Human and Robotic Hands", on a
 fixed-base hand whose coupled joints are URDF ``<mimic>`` elements. The math
 (virtual object frame, potential, gradient, damping design) lives in
-`drake_synergy.sipc`; this module only evaluates the hand's kinematics and
+`drake_synergy.object_mapping` (sipc_*); this module only evaluates the hand's kinematics and
 dynamics, reduces them to the independent joints and maps the result to the
 hand's actuators.
 """

@@ -16,7 +16,7 @@ class SynergySource(LeafSystem):
         - zdot
 
     Both outputs depend on the context time only; zdot is the exact time
-    derivative of z (see `drake_synergy.profiles.evaluate`).
+    derivative of z (see `drake_synergy.synergies.profiles.evaluate`).
 
     Args:
         n_z: Number of synergies (size of both outputs), >= 1.
