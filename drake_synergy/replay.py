@@ -119,3 +119,40 @@ def add_visualization(builder, scene_graph, plant, meshcat, publish_period=1 / 3
         ContactVisualizerParams(publish_period=publish_period, newtons_per_meter=100.0),
     )
     return visualizer
+
+
+# Opacity of the grasped object in replays: the s-IPC's virtual object frame
+# and springs, inside the object, show through it.
+OBJECT_ALPHA = 0.35
+
+
+def make_translucent(scene_graph, plant, body, alpha: float = OBJECT_ALPHA) -> None:
+    """Gives ``body``'s illustration geometry the opacity ``alpha`` (call
+    after plant.Finalize(), before the diagram's context is created)."""
+    from pydrake.geometry import IllustrationProperties, Rgba, Role, RoleAssign
+
+    if not 0.0 <= alpha <= 1.0:
+        raise ValueError(f"alpha must be in [0, 1], got {alpha}")
+    inspector = scene_graph.model_inspector()
+    for geometry_id in plant.GetVisualGeometriesForBody(body):
+        old = inspector.GetIllustrationProperties(geometry_id)
+        if old is None:
+            continue
+        properties = IllustrationProperties(old)
+        rgba = old.GetPropertyOrDefault("phong", "diffuse", Rgba(0.8, 0.8, 0.8, 1.0))
+        properties.UpdateProperty(
+            "phong", "diffuse", Rgba(rgba.r(), rgba.g(), rgba.b(), alpha)
+        )
+        # Remove and assign anew (a replaced illustration role warns that
+        # the visualizer may have loaded the old one; it has not yet).
+        scene_graph.RemoveRole(plant.get_source_id(), geometry_id, Role.kIllustration)
+        scene_graph.AssignRole(
+            plant.get_source_id(), geometry_id, properties, RoleAssign.kNew
+        )
+
+
+def hide_world_axes(meshcat) -> None:
+    """Hides Meshcat's world triad (its long axis lines cut through a hand
+    welded near the origin) and the ground grid."""
+    meshcat.SetProperty("/Axes", "visible", False)
+    meshcat.SetProperty("/Grid", "visible", False)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, JacobianWrtVariable, ModelInstanceIndex
 from pydrake.systems.framework import Context
@@ -166,3 +167,31 @@ def set_default_hand_positions(
     q = coupling_matrix(spec) @ np.asarray(q_independent, dtype=float)
     for name, value in zip(spec.joint_names, q, strict=True):
         plant.GetJointByName(name, instance).set_default_angle(value)
+
+
+def fingertip_positions_at(
+    spec: HandSpec, q, X_WP: RigidTransform | None = None
+) -> np.ndarray:
+    """Fingertip positions (n_fingers, 3) in world of the hand ``spec``
+    welded at ``X_WP`` (identity by default) at joint positions ``q``: every
+    joint (``spec.joint_names`` order) or only the independent ones (the
+    ``<mimic>`` followers then follow). Builds a private plant of the hand;
+    inside a diagram, use FingertipKinematics on the simulation plant."""
+    from drake_synergy.hands import models
+
+    q = np.asarray(q, dtype=float)
+    n_ind = len(spec.independent_joint_names)
+    if q.shape == (n_ind,) and n_ind != len(spec.joint_names):
+        q = coupling_matrix(spec) @ q
+    if q.shape != (len(spec.joint_names),):
+        raise ValueError(
+            f"q must have {len(spec.joint_names)} values (every joint of "
+            f"{spec.name}) or {n_ind} (its independent joints), got {q.shape}"
+        )
+    plant = MultibodyPlant(0.0)
+    instance = models.add_hand(plant, spec.name, X_WP)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    for name, value in zip(spec.joint_names, q, strict=True):
+        plant.GetJointByName(name, instance).set_angle(context, value)
+    return fingertip_positions(plant, context, spec, instance)

@@ -223,8 +223,15 @@ def add_object(
     model_name: str | None = None,
     friction: float | None = None,
     mass: float | None = None,
+    check_clear: bool = True,
 ) -> ModelInstanceIndex:
     """Adds a shipped free object; its body is named like the model.
+
+    The object must start clear of the hands already in ``plant`` (the
+    shipped hands added by add_hand, at their default joint positions at
+    this call): a ValueError says how deep it starts inside which link, so
+    that a ball left at the origin (inside the palm) is not simulated
+    silently. ``grasp_poses.grasp_pose(hand)`` gives a documented pose.
 
     Args:
         plant: a plant not yet finalized.
@@ -235,6 +242,8 @@ def add_object(
         model_name: instance name, when the same object is added twice.
         friction: Coulomb friction of the object (None: the model's).
         mass: mass of the object (kg; None: the model's times scale³).
+        check_clear: False skips the check that the object starts clear of
+            the hands (e.g. to start it pressed into a grasp on purpose).
     """
     model_path(name)  # validates the name
     parser = make_parser(plant)
@@ -249,4 +258,84 @@ def add_object(
         (instance,) = parser.AddModelsFromString(text, "sdf")
     if X_WO is not None:
         plant.SetDefaultFloatingBaseBodyPose(plant.GetBodyByName(name, instance), X_WO)
+    if check_clear:
+        _check_clear_of_hands(plant, name, X_WO or RigidTransform(), scale)
     return instance
+
+
+# Deeper than this (m) counts as starting inside the hand.
+_PENETRATION_TOLERANCE = 1e-4
+
+
+def _hands_in(plant: MultibodyPlant) -> list[tuple[str, ModelInstanceIndex]]:
+    """(hand name, instance) of every shipped hand in ``plant``."""
+    hands = []
+    for i in range(plant.num_model_instances()):
+        instance = ModelInstanceIndex(i)
+        name = plant.GetModelInstanceName(instance)
+        if name in HAND_NAMES and plant.HasFrameNamed("palm", instance):
+            hands.append((name, instance))
+    return hands
+
+
+def _palm_weld(plant: MultibodyPlant, instance) -> RigidTransform | None:
+    """X_WP of a palm welded to world by add_hand, else None."""
+    for index in plant.GetJointIndices(instance):
+        joint = plant.get_joint(index)
+        if (
+            joint.type_name() == "weld"
+            and joint.frame_on_parent().index() == plant.world_frame().index()
+            and joint.frame_on_child().name() == "palm"
+        ):
+            return joint.X_FM()
+    return None
+
+
+def _check_clear_of_hands(plant, name: str, X_WO: RigidTransform, scale: float):
+    """Raises ValueError when object ``name`` at ``X_WO`` penetrates a hand of
+    ``plant`` at its default positions (checked on a private calculator
+    plant holding only that hand and the object)."""
+    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    from pydrake.systems.framework import DiagramBuilder
+
+    for hand, instance in _hands_in(plant):
+        X_WP = _palm_weld(plant, instance)
+        if X_WP is None:
+            continue
+        builder = DiagramBuilder()
+        calc, scene_graph = AddMultibodyPlant(
+            MultibodyPlantConfig(time_step=0.0), builder
+        )
+        calc_hand = add_hand(calc, hand, X_WP)
+        for j in plant.GetJointIndices(instance):
+            joint = plant.get_joint(j)
+            if joint.num_positions() == 1:
+                calc.GetJointByName(joint.name(), calc_hand).set_default_positions(
+                    joint.default_positions()
+                )
+        add_object(calc, name, X_WO, scale=scale, check_clear=False)
+        calc.Finalize()
+        diagram = builder.Build()
+        context = diagram.CreateDefaultContext()
+        query = scene_graph.get_query_output_port().Eval(
+            scene_graph.GetMyContextFromRoot(context)
+        )
+        inspector = query.inspector()
+        for pair in query.ComputePointPairPenetration():
+            bodies = [
+                calc.GetBodyFromFrameId(inspector.GetFrameId(g))
+                for g in (pair.id_A, pair.id_B)
+            ]
+            if pair.depth <= _PENETRATION_TOLERANCE:
+                continue
+            links = [b.name() for b in bodies if b.model_instance() == calc_hand]
+            if len(links) != 1:
+                continue
+            p_WO = np.round(1e3 * X_WO.translation(), 1).tolist()
+            raise ValueError(
+                f"add_object: the {name} at p_WO = {p_WO} mm starts "
+                f"{1e3 * pair.depth:.1f} mm inside the {hand}'s {links[0]}; place "
+                f"it clear of the hand (grasp_poses.grasp_pose({hand!r}) gives a "
+                "documented grasp pose), open the hand first, or pass "
+                "check_clear=False"
+            )

@@ -115,7 +115,10 @@ class HandObjectGeometry:
             builder,
         )
         self._hand = models.add_hand(plant, HAND_NAME)
-        instance = models.add_object(plant, obj.name, scale=obj.scale)
+        # A calculator: the object is posed in the context, not by default.
+        instance = models.add_object(
+            plant, obj.name, scale=obj.scale, check_clear=False
+        )
         plant.Finalize()
         self._plant = plant
         self._scene_graph = scene_graph

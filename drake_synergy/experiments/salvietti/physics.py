@@ -49,6 +49,8 @@ def add_scenario_physics(builder, scenario: Scenario) -> ScenarioPhysics:
         scale=obj.scale,
         friction=obj.friction,
         mass=obj.mass,
+        # Checked at the scenario's start posture by check_object_clear_of_hand.
+        check_clear=False,
     )
     plant.Finalize()
     object_body = plant.GetBodyByName(obj.name, object_instance)
