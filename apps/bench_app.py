@@ -7,13 +7,18 @@ from __future__ import annotations
 import argparse
 import json
 
-from drake_synergy import replay
+from drake_synergy import progress, replay
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", help="write the figures as JSON to this file")
     parser.add_argument(
         "--quick", action="store_true", help="short runs (a smoke check, noisy figures)"
+    )
+    parser.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress bar (there is none either when stderr is no terminal)",
     )
 
 
@@ -22,7 +27,12 @@ def run(args: argparse.Namespace) -> int:
         replay.check_writable(args.json, "--json")
     from drake_synergy.benchmarks import suite
 
-    results = suite.run(quick=args.quick)
+    # The suite's stages: per-step costs, closed loop, V*.
+    stages = progress.StageBar(3, desc="bench", enabled=progress.wanted(args.quiet))
+    try:
+        results = suite.run(quick=args.quick, progress=stages)
+    finally:
+        stages.close()
     print(suite.format_table(results))
     if args.json:
         replay.write_atomically(args.json, json.dumps(results, indent=2) + "\n")

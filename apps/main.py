@@ -24,6 +24,9 @@ from drake_synergy.apps import (
     trials_app,
 )
 
+# The shell's code for a command ended by Ctrl-C (128 + SIGINT).
+EXIT_INTERRUPTED = 130
+
 
 class _ListCommand:
     """Lists the named scenarios."""
@@ -68,6 +71,14 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as error:
         print(f"drake-synergy {args.command}: error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        # Outputs are written whole (temp file + rename) after the work, so
+        # an interrupted command leaves none behind.
+        print(
+            f"drake-synergy {args.command}: interrupted; nothing written",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

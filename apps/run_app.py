@@ -1,11 +1,18 @@
-"""Runs a named scenario of diagrams/*.scenarios.yaml: simulates it and writes
-an HTML replay, the paper's plots and a metrics JSON."""
+"""Runs a scenario: a named one of diagrams/*.scenarios.yaml (see list) or one
+of your own files, FILE.yaml[:NAME] (fields: Scenario of
+drake_synergy/experiments/salvietti/scenarios.py; NAME may be left out when
+the file holds one scenario). Simulates it and writes an HTML replay, the
+paper's plots (Fig. 6 for a grasp, Fig. 7 for a manipulation) and a metrics
+JSON."""
 
 from __future__ import annotations
 
 import argparse
 import json
 
+from drake_synergy import progress
+from drake_synergy.experiments import scenario_files
+from drake_synergy.experiments.ficuciello import scenarios as s5fh_scenarios
 from drake_synergy.experiments.salvietti import runs, scenarios
 
 DEFAULT_SCENARIO = "sipc_ball_manipulation"
@@ -19,15 +26,28 @@ def add_list_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_list(args: argparse.Namespace) -> int:
     del args
-    for name in scenarios.scenario_names():
-        marker = "  (default)" if name == DEFAULT_SCENARIO else ""
-        print(f"{name}{marker}")
+    print("Salvietti et al. scenarios (drake-synergy run NAME):")
+    rows = [
+        (f"{name}{'  (default)' if name == DEFAULT_SCENARIO else ''}", text)
+        for name, text in scenarios.scenario_descriptions().items()
+    ]
+    rows_s5fh = list(s5fh_scenarios.scenario_descriptions().items())
+    width = max(len(name) for name, _ in rows + rows_s5fh)
+    for name, text in rows:
+        print(f"  {name:{width}s}  {text}")
+    print("S5FH grasps of Table II (drake-synergy table2 --grasps NAME):")
+    for name, text in rows_s5fh:
+        print(f"  {name:{width}s}  {text}")
     return 0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "name", nargs="?", default=DEFAULT_SCENARIO, help="scenario name (see list)"
+        "name",
+        nargs="?",
+        default=DEFAULT_SCENARIO,
+        metavar="NAME|FILE.yaml[:NAME]",
+        help="a shipped scenario (see list) or a scenario file of your own",
     )
     parser.add_argument("--html", help="write the HTML replay to this file")
     parser.add_argument("--plots", help="write fig6.png / fig7.png into this folder")
@@ -45,7 +65,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="localhost",
         help="interface the replay's Meshcat binds to (default localhost)",
     )
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress bar (there is none either when stderr is no terminal)",
+    )
     parser.add_argument(
         "--interactive",
         action="store_true",
@@ -55,8 +79,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _scenario_label(argument: str) -> str:
+    """The name a run reports: the scenario's, for FILE.yaml[:NAME] its NAME
+    (or the file's only scenario, or the file's stem for a bare one)."""
+    if not scenario_files.is_file_reference(argument):
+        return argument
+    path, name = scenario_files.split_file_reference(argument)
+    return scenario_files.resolve_name(path, name, scenarios.Scenario) or path.stem
+
+
 def run(args: argparse.Namespace) -> int:
     scenario = scenarios.load_scenario(args.name)
+    label = _scenario_label(args.name)
     for assignment in args.set:
         scenarios.apply_override(scenario, assignment)
     if args.duration is not None:
@@ -74,17 +108,18 @@ def run(args: argparse.Namespace) -> int:
 
     result = runs.run_scenario(
         scenario,
-        name=args.name,
+        name=label,
         html=args.html,
         plots=args.plots,
         metrics=args.metrics,
-        progress=not args.quiet,
+        progress=progress.wanted(args.quiet),
         host=args.host,
         interactive=args.interactive,
         on_meshcat=announce if args.interactive else None,
     )
     print(json.dumps(result.metrics, indent=2))
-    for label, path in (("replay", args.html), ("plots", args.plots)):
+    outputs = (("replay", args.html), ("plots", args.plots), ("metrics", args.metrics))
+    for label, path in outputs:
         if path:
             print(f"wrote {label}: {path}")
     return 0

@@ -14,13 +14,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import textwrap
 import time
 from pathlib import Path
 
 import numpy as np
 
-from drake_synergy import replay
+from drake_synergy import progress, replay
 from drake_synergy.experiments.ficuciello import grasp_run, scenarios
+from drake_synergy.hands import models
 
 # The documented fields of every JSON row (with their types); each row
 # also carries the run's other metrics (measurement.grasp_metrics).
@@ -51,7 +53,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--grasps",
         nargs="+",
         metavar="SCENARIO",
-        help="grasp scenarios to run (default: all of diagrams/s5fh.scenarios.yaml)",
+        help="grasp scenarios to run (default: all of the scenario file)",
+    )
+    parser.add_argument(
+        "--scenarios",
+        metavar="FILE.yaml",
+        help="a grasp scenario file of your own (fields: S5fhGraspScenario of "
+        "drake_synergy/experiments/ficuciello/scenarios.py; default "
+        "diagrams/s5fh.scenarios.yaml)",
+    )
+    parser.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress bar (there is none either when stderr is no terminal)",
     )
     parser.add_argument(
         "--trials",
@@ -82,23 +96,63 @@ def _format(value, fmt):
     return format(value, fmt)
 
 
+# The fingers of the tripodal contact triangle.
+_TRIPOD = ("thumb", "index", "middle")
+# Printed under the table: what every column means.
+LEGEND = (
+    "V*: force-closure cost min_y V at the final contacts (1/N^2; smaller is "
+    "better; - with < 2 contacts). regime: feasible = every contact force "
+    "within [f_min, f_max] and its friction cone and the weight balanced "
+    "(V* = sum 1/(2 sigma^2)), else infeasible (V* from the quadratic "
+    "penalty or an unbalanced load). held: moved < held_tolerance "
+    "after the release, >= 2 fingers on. area: tripodal thumb-index-middle "
+    "contact triangle (mm^2; – when one of them does not touch). line: "
+    "bipodal object centre to thumb-index contact line (mm)."
+)
+
+
+def _area_mm2(row: dict) -> str:
+    """The tripod area column: "–" when a tripod finger does not touch."""
+    area = row["contact_polygon_area_m2"]
+    fingers = row.get("fingers_in_contact", [])
+    if area is None:
+        return _format(None, "9.1f")
+    if not all(f in fingers for f in _TRIPOD):
+        return "–".rjust(9)
+    return format(area * 1e6, "9.1f")
+
+
+def _in_hand_order(row: dict) -> list[str]:
+    """The row's fingers in contact, thumb first."""
+    order = models.hand_spec(scenarios.HAND_NAME).fingers
+    return sorted(row.get("fingers_in_contact", []), key=order.index)
+
+
 def print_table(rows: list[dict]) -> None:
-    """Table II: one line per grasp and law (V*, held, area mm², line mm)."""
+    """Table II: one line per grasp and law (V* and its regime, held, the
+    fingers in contact, area mm², line mm), then the legend."""
+    fingers = [",".join(_in_hand_order(row)) or "-" for row in rows]
+    width = max([len("fingers in contact"), *map(len, fingers)])
     header = (
-        f"{'grasp':22s} {'law':17s} {'V*':>10s} {'held':>5s} "
+        f"{'grasp':22s} {'law':17s} {'V* (1/N^2)':>10s} {'regime':10s} "
+        f"{'held':>5s} {'fingers in contact':{width}s} "
         f"{'area mm2':>9s} {'line mm':>8s}"
     )
     print(header)
     print("-" * len(header))
-    for row in rows:
-        area = row["contact_polygon_area_m2"]
+    for row, touching in zip(rows, fingers, strict=True):
         line = row["center_to_thumb_index_line_m"]
+        regime = "feasible" if row.get("feasible") else "infeasible"
+        if row["v_star"] is None:
+            regime = "-"
         print(
             f"{row['scenario']:22s} {row['law']:17s} "
-            f"{_format(row['v_star'], '10.3g')} {str(row['held']):>5s} "
-            f"{_format(None if area is None else area * 1e6, '9.1f')} "
+            f"{_format(row['v_star'], '10.3g')} {regime:10s} "
+            f"{str(row['held']):>5s} {touching:{width}s} "
+            f"{_area_mm2(row)} "
             f"{_format(None if line is None else line * 1e3, '8.2f')}"
         )
+    print(textwrap.fill(LEGEND, width=max(len(header), 72)))
 
 
 def _check_folder(folder, field):
@@ -152,7 +206,8 @@ def print_summary(rows: list[dict]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    names = args.grasps or scenarios.scenario_names()
+    path = args.scenarios
+    names = args.grasps or scenarios.scenario_names(path)
     laws = args.laws or list(scenarios.LAWS)
     # Every input is checked before the first simulation.
     for law in laws:
@@ -161,7 +216,7 @@ def run(args: argparse.Namespace) -> int:
                 f"--laws must name laws of {list(scenarios.LAWS)}, got {law!r}"
             )
     for name in names:
-        scenarios.load_grasp_scenario(name)
+        scenarios.load_grasp_scenario(name, path=path)
     if args.trials < 1:
         raise ValueError(f"--trials must be >= 1, got {args.trials}")
     if not 0 <= args.jitter <= 0.01:
@@ -171,33 +226,47 @@ def run(args: argparse.Namespace) -> int:
     _check_folder(args.plots, "--plots")
     _check_folder(args.html, "--html")
 
-    rows, runs = [], {}
+    rows, runs, replays = [], {}, {}
     start = time.perf_counter()
-    for name in names:
-        for trial, offset in enumerate(trial_offsets(args.trials, args.jitter)):
-            for law in laws:
-                scenario = scenarios.load_grasp_scenario(name, law)
-                scenario.object.position_offset = offset.tolist()
-                record = trial == 0 and args.html
-                meshcat = replay.make_meshcat() if record else None
-                result = grasp_run.run_grasp(scenario, meshcat)
-                rows.append(dict(result.metrics, scenario=name, trial=trial))
-                if trial == 0:
-                    runs[(name, law)] = result
-                if meshcat is not None:
-                    Path(args.html).mkdir(parents=True, exist_ok=True)
-                    _set_camera(meshcat, scenario, result)
-                    replay.export_html(meshcat, Path(args.html) / f"{name}_{law}.html")
+    offsets = trial_offsets(args.trials, args.jitter)
+    bar = progress.counter(
+        len(names) * len(offsets) * len(laws),
+        desc="table2",
+        unit="run",
+        enabled=progress.wanted(args.quiet),
+    )
+    with bar:
+        for name in names:
+            for trial, offset in enumerate(offsets):
+                for law in laws:
+                    bar.set_postfix_str(f"{name} {law}")
+                    scenario = scenarios.load_grasp_scenario(name, law, path=path)
+                    scenario.object.position_offset = offset.tolist()
+                    record = trial == 0 and args.html
+                    meshcat = replay.make_meshcat() if record else None
+                    result = grasp_run.run_grasp(scenario, meshcat)
+                    rows.append(dict(result.metrics, scenario=name, trial=trial))
+                    if trial == 0:
+                        runs[(name, law)] = result
+                    if meshcat is not None:
+                        _set_camera(meshcat, scenario, result)
+                        replays[f"{name}_{law}.html"] = meshcat.StaticHtml()
+                    bar.update()
     print_table([row for row in rows if row["trial"] == 0])
     if args.trials > 1:
         print()
         print_summary(rows)
     print(f"{len(rows)} runs in {time.perf_counter() - start:.1f} s wall time")
+    # The outputs, once every run is done (an interrupted table2 writes none).
     if args.plots:
         from drake_synergy.experiments.ficuciello.plots import write_sigma_plots
 
         Path(args.plots).mkdir(parents=True, exist_ok=True)
         write_sigma_plots(Path(args.plots), runs)
+    if replays:
+        Path(args.html).mkdir(parents=True, exist_ok=True)
+        for file_name, html in replays.items():
+            replay.write_atomically(Path(args.html) / file_name, html)
     if args.json:
         replay.write_atomically(args.json, json.dumps({"rows": rows}, indent=2) + "\n")
     return 0

@@ -10,12 +10,16 @@ import json
 
 import numpy as np
 
-from drake_synergy import replay
+from drake_synergy import progress, replay
 from drake_synergy.experiments.salvietti import trials
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("name", help="scenario name (see drake-synergy list)")
+    parser.add_argument(
+        "name",
+        metavar="NAME|FILE.yaml[:NAME]",
+        help="a shipped scenario (see drake-synergy list) or a file of your own",
+    )
     parser.add_argument("--n", type=int, default=20, help="number of trials (>= 1)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the variants")
     parser.add_argument(
@@ -33,6 +37,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="KEY=VALUE",
         help="override a scenario field for every trial",
     )
+    parser.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress bar (there is none either when stderr is no terminal)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -49,6 +58,7 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         scheduler=args.scheduler,
         overrides=tuple(args.set),
+        progress=progress.wanted(args.quiet),
     )
     displacement = np.array(report["max_displacement_m"]) * 1e3
     print(f"{report['scenario']}: {report['n']} trials, seed {report['seed']}")

@@ -66,6 +66,7 @@ sipc_ball_grasp_contact_loss:
     time: 2.0
   duration: 3.5
 
+# The baseline's grasp, with the index finger losing its actuation at t = 2 s.
 joint_mapping_ball_grasp_contact_loss:
   <<: *joint_mapping_ball_grasp
   contact_loss:

@@ -10,15 +10,16 @@ dataclass loaded with yaml_load_typed and checked by ``validate``.
 """
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 from pydrake.common.schema import Transform
-from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import (
     MultibodyPlantConfig,
 )
 
+from drake_synergy.experiments import scenario_files
 from drake_synergy.experiments.scenario_files import top_level_keys
 from drake_synergy.hands import models
 from drake_synergy.hands.dh_chains import TIP_RADII
@@ -117,30 +118,48 @@ def _scenario_file():
     return models.data_folder("diagrams") / "s5fh.scenarios.yaml"
 
 
-def scenario_names() -> list[str]:
-    """The named grasps of diagrams/s5fh.scenarios.yaml, in file order (keys
-    starting with "_" hold shared settings, not scenarios)."""
-    return [n for n in top_level_keys(_scenario_file()) if not n.startswith("_")]
+def scenario_names(path=None) -> list[str]:
+    """The named grasps of ``path`` (default diagrams/s5fh.scenarios.yaml),
+    in file order (keys starting with "_" hold shared settings, not
+    scenarios)."""
+    path = _scenario_file() if path is None else Path(path)
+    if not path.is_file():
+        raise ValueError(f"--scenarios: scenario file {path} does not exist")
+    return [n for n in top_level_keys(path) if not n.startswith("_")]
 
 
-def load_grasp_scenario(name: str, law: str | None = None) -> S5fhGraspScenario:
-    """The named scenario, with ``law`` (one of LAWS) if given, validated."""
-    names = scenario_names()
+def scenario_descriptions() -> dict[str, str]:
+    """{name: one-line description} of the shipped grasps (grasp type and
+    object, both laws run by table2)."""
+    found = {}
+    for name in scenario_names():
+        scenario = load_grasp_scenario(name)
+        obj = scenario.object
+        found[name] = (
+            f"Table II: {scenario.grasp_type.replace('_', ' ')} grasp of the "
+            f"{obj.name.replace('_', ' ')} (scale {obj.scale:g}), laws "
+            f"{' and '.join(LAWS)}"
+        )
+    return found
+
+
+def load_grasp_scenario(
+    name: str, law: str | None = None, *, path=None
+) -> S5fhGraspScenario:
+    """The named scenario of ``path`` (default: the shipped
+    diagrams/s5fh.scenarios.yaml), with ``law`` (one of LAWS) if given,
+    validated. Errors are one ValueError line naming the file and scenario
+    (a YAML syntax error: its line and column)."""
+    path = _scenario_file() if path is None else Path(path)
+    names = scenario_names(path)
     if name not in names:
         raise ValueError(
-            f"unknown S5FH grasp scenario {name!r}; they are: {', '.join(names)}"
+            f"unknown S5FH grasp scenario {name!r} in {path.name}; they are: "
+            f"{', '.join(names)}"
         )
     if law is not None and law not in LAWS:
         raise ValueError(f"law must be one of {list(LAWS)}, got {law!r}")
-    try:
-        scenario = yaml_load_typed(
-            schema=S5fhGraspScenario,
-            filename=str(_scenario_file()),
-            child_name=name,
-            defaults=S5fhGraspScenario(),
-        )
-    except RuntimeError as error:
-        raise ValueError(f"scenario {name!r}: {error}") from None
+    scenario = scenario_files.load_typed(S5fhGraspScenario, name=name, filename=path)
     if law is not None:
         scenario.law = law
     validate(scenario)

@@ -22,6 +22,7 @@ from drake_synergy.experiments.salvietti.diagram import (
     object_positions_in_palm,
 )
 from drake_synergy.experiments.salvietti.scenarios import Scenario, Sipc
+from drake_synergy.progress import SimulationBar
 
 # Documented fields of the metrics JSON (name: meaning).
 METRIC_FIELDS = {
@@ -99,18 +100,6 @@ def compute_metrics(
     }
 
 
-def _progress(duration: float, enabled: bool):
-    if not enabled:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(
-        total=round(duration, 3),
-        unit="sim s",
-        bar_format=("{l_bar}{bar}| {n:.2f}/{total:.2f} sim s [{elapsed}<{remaining}]"),
-    )
-
-
 def run_scenario(
     scenario: Scenario,
     *,
@@ -162,20 +151,22 @@ def run_scenario(
         replay.set_camera_for_scene(meshcat, built, scenario)
     if on_meshcat is not None and meshcat is not None:
         on_meshcat(meshcat)
-    bar = _progress(scenario.duration, progress and not interactive)
+    bar = SimulationBar(
+        scenario.duration, enabled=progress and not interactive, desc=name
+    )
     start = time.perf_counter()
     step = 0.05 if interactive else max(scenario.duration / 100, 0.01)
     t = 0.0
-    while t < scenario.duration - 1e-12:
-        if interactive and meshcat.GetButtonClicks(stop_button) > 0:
-            break
-        t = min(t + step, scenario.duration)
-        simulator.AdvanceTo(t)
-        if bar is not None:
-            bar.update(round(t - bar.n, 6))
-    wall = time.perf_counter() - start
-    if bar is not None:
+    try:
+        while t < scenario.duration - 1e-12:
+            if interactive and meshcat.GetButtonClicks(stop_button) > 0:
+                break
+            t = min(t + step, scenario.duration)
+            simulator.AdvanceTo(t)
+            bar.advance_to(t)
+    finally:
         bar.close()
+    wall = time.perf_counter() - start
     if interactive:
         meshcat.DeleteButton(stop_button)
         built.diagram.GetSubsystemByName("synergy_sliders").remove_sliders()

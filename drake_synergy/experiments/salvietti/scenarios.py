@@ -12,9 +12,9 @@ import math
 from pathlib import Path
 
 from pydrake.common.schema import Transform
-from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 
+from drake_synergy.experiments import scenario_files as _scenario_files
 from drake_synergy.experiments.scenario_files import top_level_keys
 from drake_synergy.hands import models
 from drake_synergy.object_mapping.sipc_params import SipcParams
@@ -172,6 +172,10 @@ class Scenario:
     visualization: Visualization = dataclasses.field(default_factory=Visualization)
 
 
+# A run lasts at least this many control periods (control_period, or the
+# plant's time step without one): shorter, its metrics mean nothing.
+MIN_CONTROL_PERIODS = 5
+
 # The S5FH grasps of Ficuciello et al. have their own schema (s5fh_experiment).
 _OTHER_SCHEMAS = ("s5fh.scenarios.yaml",)
 
@@ -197,23 +201,44 @@ def _file_of(name: str) -> Path:
 
 
 def load_scenario(name: str, *, text: str | None = None) -> Scenario:
-    """The named scenario of the shipped files (or of ``text``), validated."""
-    try:
-        if text is not None:
-            scenario = yaml_load_typed(
-                schema=Scenario, data=text, child_name=name, defaults=Scenario()
-            )
-        else:
-            scenario = yaml_load_typed(
-                schema=Scenario,
-                filename=str(_file_of(name)),
-                child_name=name,
-                defaults=Scenario(),
-            )
-    except RuntimeError as error:
-        raise ValueError(f"scenario {name!r}: {error}") from None
+    """The named scenario of the shipped files (or of ``text``), validated.
+
+    ``name`` may also be a file of your own, ``FILE.yaml[:NAME]`` (see
+    load_scenario_file). Every error is one ValueError line naming the file,
+    the scenario and the field (a YAML syntax error: the line and column).
+    """
+    if text is not None:
+        scenario = _scenario_files.load_typed(Scenario, name=name, text=text)
+    elif _scenario_files.is_file_reference(name):
+        return load_scenario_file(*_scenario_files.split_file_reference(name))
+    else:
+        scenario = _scenario_files.load_typed(
+            Scenario, name=name, filename=_file_of(name)
+        )
     validate(scenario)
     return scenario
+
+
+def load_scenario_file(path: str | Path, name: str | None = None) -> Scenario:
+    """Scenario ``name`` of the YAML file ``path`` (fields: Scenario),
+    validated. Without a name: the file's only scenario, or the whole file
+    when it is one bare scenario (its top-level keys are Scenario fields)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"scenario file {path} does not exist")
+    child = _scenario_files.resolve_name(path, name, Scenario)
+    scenario = _scenario_files.load_typed(Scenario, name=child, filename=path)
+    validate(scenario)
+    return scenario
+
+
+def scenario_descriptions() -> dict[str, str]:
+    """{name: one-line description} of the shipped scenarios (the first
+    sentence of the comment above each in its file)."""
+    found = {}
+    for path in scenario_files():
+        found.update(_scenario_files.descriptions(path))
+    return {name: found.get(name, "") for name in scenario_names()}
 
 
 def _fail(field: str, allowed: str, got) -> None:
@@ -319,6 +344,15 @@ def validate(scenario: Scenario) -> None:
             _fail(f"disturbances[{k}].end", ">= start", disturbance.end)
     if not (_finite(scenario.duration) and scenario.duration > 0):
         _fail("duration", "> 0 (s)", scenario.duration)
+    control_period = scenario.control_period or config.time_step
+    shortest = MIN_CONTROL_PERIODS * control_period
+    if scenario.duration < shortest - 1e-12:
+        _fail(
+            "duration",
+            f">= {shortest:g} s ({MIN_CONTROL_PERIODS} control periods of "
+            f"{control_period:g} s)",
+            scenario.duration,
+        )
     if not (_finite(scenario.held_tolerance) and scenario.held_tolerance > 0):
         _fail("held_tolerance", "> 0 (m)", scenario.held_tolerance)
     vis = scenario.visualization

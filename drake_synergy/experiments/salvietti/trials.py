@@ -18,6 +18,7 @@ from drake_synergy.experiments.salvietti.passivity import check_passivity
 from drake_synergy.experiments.salvietti.scenarios import Sipc
 from drake_synergy.hands import kinematics, models
 from drake_synergy.hands.dh_chains import TIP_RADII
+from drake_synergy.progress import counter
 
 # The ranges of the variants.
 SCALE_RANGE = (0.8, 1.2)  # object size factor
@@ -163,25 +164,37 @@ def run_trials(
     workers: int = 1,
     scheduler: str | None = None,
     overrides: tuple[str, ...] = (),
+    progress: bool = False,
 ) -> dict:
     """Runs n trials locally (``workers`` processes) or on a Dask cluster
-    (``scheduler`` address); ``overrides`` are ``key=value`` assignments."""
+    (``scheduler`` address); ``overrides`` are ``key=value`` assignments;
+    ``progress`` draws a bar of the finished trials on stderr."""
     scenario = scenarios.load_scenario(name)  # a bad name fails before any work
     for assignment in overrides:
         scenarios.apply_override(scenario, assignment)
     scenarios.validate(scenario)
     indices = list(range(n))
     args = ([name] * n, [seed] * n, indices, [tuple(overrides)] * n)
-    if scheduler is not None:
-        from dask.distributed import Client
+    bar = counter(n, desc=f"trials {name}", unit="trial", enabled=progress)
+    trials = []
+    with bar:
+        if scheduler is not None:
+            from dask.distributed import Client, as_completed
 
-        with Client(scheduler) as client:
-            trials = client.gather(client.map(run_trial, *args, pure=True))
-    elif workers > 1:
-        from concurrent.futures import ProcessPoolExecutor
+            with Client(scheduler) as client:
+                futures = client.map(run_trial, *args, pure=True)
+                for future in as_completed(futures):
+                    trials.append(future.result())
+                    bar.update()
+        elif workers > 1:
+            from concurrent.futures import ProcessPoolExecutor
 
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            trials = list(pool.map(run_trial, *args))
-    else:
-        trials = [run_trial(*a) for a in zip(*args, strict=True)]
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                for trial in pool.map(run_trial, *args):
+                    trials.append(trial)
+                    bar.update()
+        else:
+            for job in zip(*args, strict=True):
+                trials.append(run_trial(*job))
+                bar.update()
     return summarize(name, n, seed, trials)
