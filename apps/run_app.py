@@ -50,7 +50,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="a shipped scenario (see list) or a scenario file of your own",
     )
     parser.add_argument("--html", help="write the HTML replay to this file")
-    parser.add_argument("--plots", help="write fig6.png / fig7.png into this folder")
+    parser.add_argument(
+        "--plots",
+        help="write the paper's figure into this folder: fig6.png (a grasp) or "
+        "fig7.png (a manipulation)",
+    )
     parser.add_argument("--metrics", help="write the metrics JSON to this file")
     parser.add_argument("--duration", type=float, help="override the duration (s)")
     parser.add_argument(
@@ -64,6 +68,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--host",
         default="localhost",
         help="interface the replay's Meshcat binds to (default localhost)",
+    )
+    parser.add_argument(
+        "--opaque-object",
+        action="store_true",
+        help="draw the object opaque in the replay (default: translucent, "
+        "showing the s-IPC frame and springs inside it)",
     )
     parser.add_argument(
         "--quiet",
@@ -93,6 +103,8 @@ def run(args: argparse.Namespace) -> int:
     label = _scenario_label(args.name)
     for assignment in args.set:
         scenarios.apply_override(scenario, assignment)
+    if args.opaque_object:
+        scenario.visualization.opaque_object = True
     if args.duration is not None:
         scenario.duration = args.duration
     elif args.interactive:

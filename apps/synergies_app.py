@@ -1,5 +1,6 @@
-"""Derives the package's shipped synergy data (by default into the installed
-package's data folder).
+"""Derives the package's shipped synergy data into --output-dir (default: the
+current folder; the installed package is never changed unless you name its
+data folder) and prints how the files differ from the shipped ones.
 
 paradigmatic: solves the grasp catalogue of drake_synergy.synergies.grasp_postures, runs
 the PCA and writes paradigmatic_postures.csv, paradigmatic_synergies.csv and
@@ -35,14 +36,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("which", choices=WHICH, help="the synergy set to derive")
     parser.add_argument(
         "--output-dir",
-        help="folder for the data files (default: the package's own data folder)",
+        default=".",
+        help="folder for the data files (default: the current folder)",
     )
 
 
 def run(args: argparse.Namespace) -> int:
     if args.which not in WHICH:
         raise ValueError(f"which must be one of {list(WHICH)}, got {args.which!r}")
-    folder = Path(args.output_dir) if args.output_dir else package_data_folder()
+    folder = Path(args.output_dir or ".")
     if not folder.is_dir():
         raise ValueError(f"--output-dir: folder {folder} does not exist")
     if not os.access(folder, os.W_OK):
@@ -50,6 +52,43 @@ def run(args: argparse.Namespace) -> int:
     if args.which == "s5fh":
         return _run_s5fh(folder)
     return _run_paradigmatic(folder)
+
+
+def describe_differences(paths, shipped_folder: Path | None = None) -> list[str]:
+    """One line per written file: identical to the shipped file of the same
+    name, or how many lines differ, with the first differing line of each."""
+    shipped_folder = package_data_folder() if shipped_folder is None else shipped_folder
+    lines = []
+    for path in map(Path, paths):
+        shipped = shipped_folder / path.name
+        if not shipped.is_file():
+            lines.append(f"{path.name}: new (no shipped file of that name)")
+            continue
+        if path.resolve() == shipped.resolve():
+            lines.append(f"{path.name}: written over the shipped file")
+            continue
+        new, old = path.read_text().splitlines(), shipped.read_text().splitlines()
+        if new == old:
+            lines.append(f"{path.name}: identical to the shipped {shipped}")
+            continue
+        changed = [
+            i for i in range(max(len(new), len(old)))
+            if i >= len(new) or i >= len(old) or new[i] != old[i]
+        ]  # fmt: skip
+        first = changed[0]
+        lines.append(
+            f"{path.name}: {len(changed)} of {len(old)} lines differ from the "
+            f"shipped {shipped}; first, line {first + 1}:"
+        )
+        lines.append(f"  - {old[first] if first < len(old) else '(none)'}")
+        lines.append(f"  + {new[first] if first < len(new) else '(none)'}")
+    return lines
+
+
+def _print_differences(paths) -> None:
+    print("against the shipped data:")
+    for line in describe_differences(paths):
+        print(f"  {line}")
 
 
 def _print_variance(variance) -> None:
@@ -71,6 +110,7 @@ def _run_paradigmatic(folder: Path) -> int:
     _print_variance(result.basis.explained_variance)
     for path in result.paths:
         print(f"wrote {path}")
+    _print_differences(result.paths)
     return 0
 
 
@@ -99,4 +139,5 @@ def _run_s5fh(folder: Path) -> int:
     _print_variance(result.basis.explained_variance)
     for path in result.paths:
         print(f"wrote {path}")
+    _print_differences(result.paths)
     return 0

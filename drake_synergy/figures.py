@@ -20,11 +20,13 @@ def new_figure(rows: int):
     return plt, figure, np.atleast_1d(axes)
 
 
-def save_figure(plt, figure, path: Path) -> Path:
+def save_figure(plt, figure, path: Path, metadata: dict | None = None) -> Path:
+    """Writes ``figure`` as a PNG atomically; ``metadata`` (e.g. Title,
+    Description) goes into the PNG's text chunks."""
     import io
 
     figure.tight_layout()
     buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=110)
+    figure.savefig(buffer, format="png", dpi=110, metadata=metadata)
     plt.close(figure)
     return replay.write_atomically(path, buffer.getvalue())

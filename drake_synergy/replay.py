@@ -100,12 +100,19 @@ def set_camera_for_scene(meshcat: Meshcat, built, scenario) -> None:
     set_camera_to_fit(meshcat, points, direction=direction)
 
 
-def add_visualization(builder, scene_graph, plant, meshcat, publish_period=1 / 30):
+def add_visualization(
+    builder, scene_graph, plant, meshcat, publish_period=1 / 30, translucent=()
+):
     """Adds Meshcat drawing of the illustration geometry and of the
-    plant's contact forces; returns the MeshcatVisualizer (to record)."""
+    plant's contact forces, with the world triad hidden; the bodies of
+    ``translucent`` are drawn with opacity OBJECT_ALPHA. Returns the
+    MeshcatVisualizer (to record)."""
     from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
     from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 
+    for body in translucent:
+        make_translucent(scene_graph, plant, body)
+    hide_world_axes(meshcat)
     visualizer = MeshcatVisualizer.AddToBuilder(
         builder,
         scene_graph,
@@ -152,7 +159,16 @@ def make_translucent(scene_graph, plant, body, alpha: float = OBJECT_ALPHA) -> N
 
 
 def hide_world_axes(meshcat) -> None:
-    """Hides Meshcat's world triad (its long axis lines cut through a hand
-    welded near the origin) and the ground grid."""
+    """Hides Meshcat's world triad: its long axis lines cut through a hand
+    welded near the origin."""
     meshcat.SetProperty("/Axes", "visible", False)
-    meshcat.SetProperty("/Grid", "visible", False)
+
+
+def draw_on_top(meshcat, path: str, order: float = 10.0) -> None:
+    """Draws the object at ``path`` over everything else (no depth test, in
+    the transparent pass after the scene's objects): the s-IPC's frames and
+    springs, which lie inside the grasped object."""
+    node = f"{path}/<object>"
+    meshcat.SetProperty(node, "renderOrder", order)
+    meshcat.SetProperty(node, "material.depthTest", False)
+    meshcat.SetProperty(node, "material.transparent", True)

@@ -11,6 +11,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import LeafSystem
 
+from drake_synergy import replay
 from drake_synergy.hands import kinematics, models
 
 _ROOT = "/synergy"
@@ -84,6 +85,7 @@ class ReplayOverlay(LeafSystem):
                 meshcat.SetObject(
                     path, Cylinder(0.0015, length), Rgba(*color.rgba[:3], alpha)
                 )
+                replay.draw_on_top(meshcat, path)
                 axis = np.eye(3)[k] * length / 2
                 R = RotationMatrix.MakeFromOneVector(np.eye(3)[k], 2)
                 meshcat.SetTransform(path, RigidTransform(R, axis))
@@ -91,6 +93,7 @@ class ReplayOverlay(LeafSystem):
             meshcat.SetObject(
                 f"{_ROOT}/spring{i}", Cylinder(0.001, 1.0), Rgba(0.95, 0.7, 0.1, 0.9)
             )
+            replay.draw_on_top(meshcat, f"{_ROOT}/spring{i}")
 
     def _set(self, path, X, t, scale=None):
         self._meshcat.SetTransform(path, X, t)

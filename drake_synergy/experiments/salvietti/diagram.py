@@ -456,7 +456,12 @@ def _add_visualization(builder, parts: _Parts, meshcat):
         return None
     vis, physics = parts.scenario.visualization, parts.physics
     visualizer = replay.add_visualization(
-        builder, physics.scene_graph, physics.plant, meshcat, vis.publish_period
+        builder,
+        physics.scene_graph,
+        physics.plant,
+        meshcat,
+        vis.publish_period,
+        translucent=() if vis.opaque_object else (physics.object_body,),
     )
     is_sipc = parts.reference is not None
     overlay = builder.AddNamedSystem(

@@ -1,64 +1,129 @@
-"""The Salvietti et al. figures from a run's logs (PNG, matplotlib's Agg backend)."""
+"""The Salvietti et al. figures from a run's logs (PNG, matplotlib's Agg backend),
+numbered as in the paper:
+
+* a grasp (only synergy 1 moves) writes fig6.png, Fig. 6 (a) synergy
+  activations, (b) forces on the s-IPC object, (c) connection forces,
+  (d) contact forces;
+* a manipulation (a further synergy moves) writes fig7.png, Fig. 7 (a)
+  synergy activations, (b) forces on the s-IPC object, (c) contact forces,
+  (d) desired (s-IPC frame) vs actual object trajectory, in the palm frame.
+
+Without an s-IPC (the eq. (5) baseline) the s-IPC panels are left out. Each
+figure is titled with the scenario's name, the support release is a labelled
+line, and legends sit beside the panels, off the curves. The PNG's metadata
+holds the title and the panel titles.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from drake_synergy.experiments.salvietti.diagram import object_positions_in_palm
 from drake_synergy.figures import new_figure, save_figure
 
+# A synergy other than the first counts as moving above this activation.
+_MOVING = 1e-9
 
-def write_plots(folder: Path, scenario, built, logs: dict) -> list[Path]:
-    """fig6.png (synergies, s-IPC object forces, connection forces, contact
-    forces) and, with an s-IPC, fig7.png (desired vs actual object motion)."""
 
-    folder = Path(folder)
-    written = []
-    has_sipc = "object_wrench" in logs
-    plt, figure, axes = new_figure(4 if has_sipc else 2)
+def is_manipulation(logs: dict) -> bool:
+    """Whether a synergy beyond the first moves (Fig. 7) or not (Fig. 6)."""
+    _, z = logs["z"]
+    return z.shape[1] > 1 and bool(np.abs(z[:, 1:] - z[0, 1:]).max() > _MOVING)
+
+
+def _legend(axis):
+    axis.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+
+
+def _synergies(axis, logs):
     t, z = logs["z"]
     for k in range(z.shape[1]):
-        axes[0].plot(t, z[:, k], label=f"z{k + 1}")
-    axes[0].set_ylabel("synergy activation (rad)")
-    axes[0].legend(loc="upper right", fontsize=8)
-    row = 1
-    if has_sipc:
-        t, wrench = logs["object_wrench"]
-        for k, axis in enumerate("xyz"):
-            axes[row].plot(t, wrench[:, 3 + k], label=f"f_{axis}")
-        axes[row].set_ylabel("force on s-IPC object (N)")
-        axes[row].legend(loc="upper right", fontsize=8)
-        row += 1
-        t, connection = logs["connection_forces"]
-        for k, finger in enumerate(built.spec.fingers):
-            axes[row].plot(t, connection[:, k], label=finger)
-        axes[row].set_ylabel("connection force (N)")
-        axes[row].legend(loc="upper right", fontsize=8)
-        row += 1
+        axis.plot(t, z[:, k], label=f"z{k + 1}")
+    axis.set_ylabel("activation (rad)")
+    return "synergy activations"
+
+
+def _object_force(axis, logs, built):
+    t, wrench = logs["object_wrench"]
+    R_PW = built.X_WP.inverse().rotation().matrix()
+    force_P = wrench[:, 3:] @ R_PW.T
+    for k, name in enumerate("xyz"):
+        axis.plot(t, force_P[:, k], label=f"f_{name}")
+    axis.set_ylabel("force (N)")
+    return "forces on the s-IPC object (palm frame)"
+
+
+def _connection_forces(axis, logs, built):
+    t, connection = logs["connection_forces"]
+    for k, finger in enumerate(built.spec.fingers):
+        axis.plot(t, connection[:, k], label=finger)
+    axis.set_ylabel("force (N)")
+    return "connection forces K_i (|x_i - x_O| - l_i)"
+
+
+def _contact_forces(axis, logs, built):
     t, forces = logs["finger_forces"]
     for k, finger in enumerate(built.spec.fingers):
-        axes[row].plot(t, forces[:, k], label=finger)
-    axes[row].set_ylabel("contact force (N)")
-    axes[row].set_xlabel("time (s)")
-    axes[row].legend(loc="upper right", fontsize=8)
-    for axis in axes:
-        axis.axvline(scenario.support_release_time, color="0.6", lw=0.8, ls="--")
+        axis.plot(t, forces[:, k], label=finger)
+    axis.set_ylabel("force (N)")
+    return "contact forces on the object"
+
+
+def _trajectory(axis, logs, built):
+    t_obj, p_P = object_positions_in_palm(built, logs)
+    t_des, desired = logs["X_WO_desired"]
+    X_PW = built.X_WP.inverse()
+    d_P = (X_PW.rotation().matrix() @ desired[:, :3].T).T + X_PW.translation()
+    for k, name in enumerate("xyz"):
+        (line,) = axis.plot(t_obj, 1e3 * (p_P[:, k] - p_P[0, k]), label=f"{name}")
+        axis.plot(
+            t_des,
+            1e3 * (d_P[:, k] - d_P[0, k]),
+            ls="--",
+            color=line.get_color(),
+            label=f"{name} desired",
+        )
+    axis.set_ylabel("motion (mm)")
+    return "object (solid) vs desired s-IPC frame (dashed), palm frame"
+
+
+def write_plots(
+    folder: Path, scenario, built, logs: dict, name: str = "scenario"
+) -> list[Path]:
+    """Writes the paper's figure for the run (fig6.png for a grasp,
+    fig7.png for a manipulation) into ``folder``; returns the paths."""
+    has_sipc = "object_wrench" in logs
+    manipulation = is_manipulation(logs)
+    if manipulation:
+        number, file_name = 7, "fig7.png"
+        panels = [_synergies, _object_force, _contact_forces, _trajectory]
+        task = "manipulation"
+    else:
+        number, file_name = 6, "fig6.png"
+        panels = [_synergies, _object_force, _connection_forces, _contact_forces]
+        task = "grasp"
+    if not has_sipc:
+        panels = [p for p in panels if p in (_synergies, _contact_forces)]
+    plt, figure, axes = new_figure(len(panels))
+    titles = []
+    release = scenario.support_release_time
+    for letter, (axis, panel) in zip("abcd", zip(axes, panels, strict=True)):
+        if panel is _synergies:
+            text = panel(axis, logs)
+        else:
+            text = panel(axis, logs, built)
+        title = f"({letter}) {text}"
+        axis.set_title(title, fontsize=9, loc="left")
+        titles.append(title)
+        if release >= 0:
+            axis.axvline(release, color="0.5", lw=0.8, ls=":", label="support released")
         axis.grid(alpha=0.3)
-    written.append(save_figure(plt, figure, folder / "fig6.png"))
-    if has_sipc:
-        plt, figure, axes = new_figure(3)
-        t_obj, p_P = object_positions_in_palm(built, logs)
-        t_des, desired = logs["X_WO_desired"]
-        X_PW = built.X_WP.inverse()
-        d_P = (X_PW.rotation().matrix() @ desired[:, :3].T).T + X_PW.translation()
-        for k, axis in enumerate("xyz"):
-            axes[k].plot(
-                t_des, 1e3 * (d_P[:, k] - d_P[0, k]), label="desired (s-IPC frame)"
-            )
-            axes[k].plot(t_obj, 1e3 * (p_P[:, k] - p_P[0, k]), label="object")
-            axes[k].set_ylabel(f"{axis} motion (mm)")
-            axes[k].grid(alpha=0.3)
-        axes[0].legend(loc="upper right", fontsize=8)
-        axes[-1].set_xlabel("time (s)")
-        written.append(save_figure(plt, figure, folder / "fig7.png"))
-    return written
+        _legend(axis)
+    axes[-1].set_xlabel("time (s)")
+    controller = "s-IPC" if has_sipc else "eq. (5) joint mapping, no s-IPC"
+    title = f"Fig. {number}: {name} — {task}, {controller}"
+    figure.suptitle(title, fontsize=10)
+    metadata = {"Title": title, "Description": "; ".join(titles)}
+    return [save_figure(plt, figure, Path(folder) / file_name, metadata=metadata)]

@@ -180,7 +180,7 @@ def run_scenario(
         replay.export_html(meshcat, html)
     if plots is not None:
         plots.mkdir(parents=True, exist_ok=True)
-        plotting.write_plots(plots, scenario, built, logs)
+        plotting.write_plots(plots, scenario, built, logs, name=name)
     if metrics is not None:
         replay.write_atomically(metrics, json.dumps(result_metrics, indent=2) + "\n")
     return RunResult(scenario, built, logs, result_metrics, wall)

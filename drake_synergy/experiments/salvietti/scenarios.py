@@ -108,6 +108,9 @@ class Visualization:
     )
     # Recording frame period (s, > 0).
     publish_period: float = 1.0 / 30.0
+    # Draw the object opaque; by default it is translucent, so that the
+    # s-IPC's virtual object frame and springs inside it show.
+    opaque_object: bool = False
 
 
 @dataclasses.dataclass
