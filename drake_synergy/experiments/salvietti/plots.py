@@ -109,7 +109,8 @@ def write_plots(
     plt, figure, axes = new_figure(len(panels))
     titles = []
     release = scenario.support_release_time
-    for letter, (axis, panel) in zip("abcd", zip(axes, panels, strict=True)):
+    letters = "abcd"[: len(panels)]
+    for letter, axis, panel in zip(letters, axes, panels, strict=True):
         if panel is _synergies:
             text = panel(axis, logs)
         else:
