@@ -63,9 +63,11 @@ def test_sipc_grasp_holds_the_ball(grasp_run):
     assert np.all(connection[times > 1.5] > -1.0)
 
 
-def test_sipc_manipulation_moves_the_ball_with_the_frame():
+def test_sipc_manipulation_moves_the_ball_with_the_frame(tmp_path):
     scenario = scenarios.load_scenario("sipc_ball_manipulation")
-    result = runs.run_scenario(scenario, name="sipc_ball_manipulation")
+    result = runs.run_scenario(
+        scenario, name="sipc_ball_manipulation", plots=tmp_path / "plots"
+    )
     metrics = result.metrics
     assert metrics["object_held"]
     assert metrics["tracking_rms_m"] < 0.010
@@ -73,9 +75,25 @@ def test_sipc_manipulation_moves_the_ball_with_the_frame():
     times, p = runs.object_positions_in_palm(result.built, result.logs)
     after = times > scenario.support_release_time
     assert np.ptp(p[after], axis=0).max() > 0.005
+    # A manipulation writes the paper's Fig. 7 (a-d), d the desired vs the
+    # actual object trajectory in the palm frame; no Fig. 6.
+    assert [f.name for f in (tmp_path / "plots").iterdir()] == ["fig7.png"]
+    info = _png_text(tmp_path / "plots" / "fig7.png")
+    assert info["Title"].startswith("Fig. 7: sipc_ball_manipulation")
+    panels = info["Description"].split("; ")
+    assert [panel[:3] for panel in panels] == ["(a)", "(b)", "(c)", "(d)"]
+    assert "contact forces" in panels[2]
+    assert "desired" in panels[3] and "palm frame" in panels[3]
 
 
-def test_contact_loss_sipc_keeps_the_ball_joint_mapping_reported(capsys):
+def _png_text(path):
+    from PIL import Image
+
+    with Image.open(path) as image:
+        return dict(image.info)
+
+
+def test_contact_loss_sipc_keeps_the_ball_joint_mapping_reported():
     table = {}
     for name in (
         "sipc_ball_grasp_contact_loss",
@@ -84,14 +102,12 @@ def test_contact_loss_sipc_keeps_the_ball_joint_mapping_reported(capsys):
         table[name] = runs.run_scenario(
             scenarios.load_scenario(name), name=name
         ).metrics
-    with capsys.disabled():
-        print("\ncontact loss (index finger):")
-        for name, m in table.items():
-            print(
-                f"  {name}: held={m['object_held']} "
-                f"displacement={1e3 * m['max_object_displacement_m']:.1f} mm"
-            )
-    assert table["sipc_ball_grasp_contact_loss"]["object_held"]
+    report = ", ".join(
+        f"{name}: held={m['object_held']} "
+        f"displacement={1e3 * m['max_object_displacement_m']:.1f} mm"
+        for name, m in table.items()
+    )
+    assert table["sipc_ball_grasp_contact_loss"]["object_held"], report
 
 
 def test_metrics_json_has_the_documented_fields(grasp_run):
@@ -113,10 +129,17 @@ def test_plots_are_written(grasp_run):
     folder, _ = grasp_run
     from PIL import Image
 
-    for name in ("fig6.png", "fig7.png"):
-        image = np.asarray(Image.open(folder / "plots" / name).convert("L"))
-        assert image.shape[0] > 300 and image.shape[1] > 300
-        assert image.std() > 10  # not blank
+    # A grasp writes the paper's Fig. 6 (a-d), titled with the scenario.
+    assert [p.name for p in (folder / "plots").iterdir()] == ["fig6.png"]
+    image = np.asarray(Image.open(folder / "plots" / "fig6.png").convert("L"))
+    assert image.shape[0] > 300 and image.shape[1] > 300
+    assert image.std() > 10  # not blank
+    info = _png_text(folder / "plots" / "fig6.png")
+    assert info["Title"] == "Fig. 6: sipc_ball_grasp — grasp, s-IPC"
+    panels = info["Description"].split("; ")
+    assert [panel[:3] for panel in panels] == ["(a)", "(b)", "(c)", "(d)"]
+    assert "synergy" in panels[0] and "s-IPC object" in panels[1]
+    assert "connection" in panels[2] and "contact forces" in panels[3]
 
 
 @pytest.mark.skipif(browser.CHROMIUM is None, reason="chromium is not installed")

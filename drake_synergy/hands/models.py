@@ -22,6 +22,10 @@ from drake_synergy.hands.object_definitions import OBJECTS, object_sdf
 from drake_synergy.hands.schunk_s5fh_definition import S5FH_LEADERS, S5FH_S_M
 
 PACKAGE_NAME = "drake_synergy"
+# The shipped scenes (diagrams/*.dmd.yaml) are a second package, so that
+# package://drake_synergy_diagrams/<scene>.dmd.yaml finds them (the models'
+# package, drake_synergy, is the urdf/ folder).
+SCENES_PACKAGE_NAME = "drake_synergy_diagrams"
 HAND_NAMES = ("paradigmatic_hand", "dlr_hand_ii", "schunk_s5fh")
 OBJECT_NAMES = tuple(OBJECTS)
 
@@ -134,12 +138,36 @@ def model_path(name: str) -> Path:
 
 
 def make_parser(plant: MultibodyPlant) -> Parser:
-    """A Parser whose package map knows ``drake_synergy``."""
+    """A Parser whose package map knows ``drake_synergy`` (the models) and
+    ``drake_synergy_diagrams`` (the scenes)."""
     parser = Parser(plant)
     package_map = parser.package_map()
     if not package_map.Contains(PACKAGE_NAME):
         package_map.AddPackageXml(package_xml())
+    if not package_map.Contains(SCENES_PACKAGE_NAME):
+        package_map.Add(SCENES_PACKAGE_NAME, str(data_folder("diagrams")))
     return parser
+
+
+def scene_names() -> list[str]:
+    """The shipped scenes: diagrams/<name>.dmd.yaml."""
+    folder = data_folder("diagrams")
+    return sorted(p.name.removesuffix(".dmd.yaml") for p in folder.glob("*.dmd.yaml"))
+
+
+def scene_url(name: str) -> str:
+    """``package://drake_synergy_diagrams/<name>.dmd.yaml`` of a shipped scene
+    (load it with a parser from make_parser, or with add_scene)."""
+    names = scene_names()
+    if name not in names:
+        raise ValueError(f"scene name must be one of {names}, got {name!r}")
+    return f"package://{SCENES_PACKAGE_NAME}/{name}.dmd.yaml"
+
+
+def add_scene(plant: MultibodyPlant, name: str) -> list[ModelInstanceIndex]:
+    """Adds a shipped scene (its hand welded, its object) to ``plant``;
+    returns the model instances it added."""
+    return make_parser(plant).AddModels(url=scene_url(name))
 
 
 @functools.cache
