@@ -260,10 +260,17 @@ def test_ctrl_c_in_a_subprocess_exits_130(tmp_path):
     import sys
 
     metrics = tmp_path / "m.json"
+    # The program says "ready" once the run has started (the imports and
+    # the parsing done): the signal then lands inside the command.
     program = (
         "import sys\n"
         "from drake_synergy.apps import main\n"
-        "print('ready', flush=True)\n"
+        "from drake_synergy.experiments.salvietti import runs\n"
+        "real = runs.make_diagram\n"
+        "def make_diagram(*args, **kwargs):\n"
+        "    print('ready', flush=True)\n"
+        "    return real(*args, **kwargs)\n"
+        "runs.make_diagram = make_diagram\n"
         "sys.exit(main.main(sys.argv[1:]))\n"
     )
     process = subprocess.Popen(
@@ -274,7 +281,7 @@ def test_ctrl_c_in_a_subprocess_exits_130(tmp_path):
         text=True,
         cwd=tmp_path,
     )
-    # Once main runs (the imports done), interrupt the > 20 s run.
+    # Interrupt the > 20 s run.
     assert process.stdout.readline() == "ready\n"
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=120)
