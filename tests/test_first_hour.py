@@ -138,10 +138,17 @@ def test_table2_runs_a_grasp_file_of_ones_own(tmp_path, capsys):
     )
     out = tmp_path / "rows.json"
     argv = ["table2", "--scenarios", str(path), "--laws", "centroid", "--json"]
-    assert cli.main([*argv, str(out)]) == 0
+    assert cli.main([*argv, str(out), "--plots", str(tmp_path / "plots")]) == 0
     (row,) = json.loads(out.read_text())["rows"]
     assert (row["scenario"], row["grasp"]) == ("my_tripod", "tripodal")
     assert "my_tripod" in capsys.readouterr().out
+    # Its sigma(t) plot is titled with the paper's figure and the grasp.
+    from PIL import Image
+
+    with Image.open(tmp_path / "plots" / "sigma_my_tripod.png") as image:
+        assert (
+            image.info["Title"] == "Fig. 7: synergy coordinates σ(t), my_tripod grasp"
+        )
     path.write_text("my_tripod:\n  grasp_type: tripodal\n   law: centroid\n")
     assert cli.main(["table2", "--scenarios", str(path)]) == 2
     assert f"{path}:3:" in capsys.readouterr().err
@@ -194,6 +201,16 @@ def test_simulation_bar_never_overruns_its_duration(capsys):
     for stage in ("one", "two", "three"):  # one more than announced
         stages(stage)
     stages.close()
+
+
+def test_trials_show_a_bar_of_finished_trials(capsys):
+    from drake_synergy.experiments.salvietti import trials
+
+    report = trials.run_trials(
+        "sipc_ball_grasp", 2, 0, overrides=("duration=0.05",), progress=True
+    )
+    assert report["n"] == 2 and len(report["trials"]) == 2
+    assert "2/2" in capsys.readouterr().err
 
 
 def test_contact_loss_run_with_progress_does_not_warn(capsys):

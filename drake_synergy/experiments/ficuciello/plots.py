@@ -24,12 +24,18 @@ def write_sigma_plots(folder: Path, runs: dict) -> list[Path]:
             for k in range(sigma.shape[1]):
                 axes[0].plot(t, sigma[:, k], style, label=f"σ{k + 1} ({law})")
         axes[0].axvline(
-            result.scenario.support_release_time, color="0.6", lw=0.8, ls="--"
+            result.scenario.support_release_time,
+            color="0.5",
+            lw=0.8,
+            ls=":",
+            label="stand removed",
         )
         axes[0].set_xlabel("time (s)")
         axes[0].set_ylabel("synergy coefficient (rad)")
-        axes[0].set_title(grasp)
-        axes[0].legend(fontsize=7, ncol=2)
+        title = f"Fig. 7: synergy coordinates σ(t), {grasp} grasp"
+        axes[0].set_title(f"{title}\n(solid: centroid_quality, dashed: centroid)")
+        axes[0].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
         axes[0].grid(alpha=0.3)
-        written.append(save_figure(plt, figure, folder / f"sigma_{grasp}.png"))
+        path = folder / f"sigma_{grasp}.png"
+        written.append(save_figure(plt, figure, path, metadata={"Title": title}))
     return written
