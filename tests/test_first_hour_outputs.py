@@ -1,0 +1,142 @@
+"""A Drake user's first hour (issue 13), the outputs: the synergies
+command's folder and diff, table2's self-explaining table, the replay's
+translucent object and s-IPC overlay on top."""
+
+import argparse
+
+import pytest
+
+from drake_synergy import replay
+from drake_synergy.apps import main as cli
+from drake_synergy.apps import synergies_app, table2_app
+from drake_synergy.experiments.salvietti import scenarios
+from drake_synergy.hands import models
+
+
+def test_synergies_writes_to_the_current_folder_by_default(tmp_path):
+    parser = cli.make_parser()
+    args = parser.parse_args(["synergies", "paradigmatic"])
+    assert args.output_dir == "."
+    # The diff against the shipped data: identical, then one changed line.
+    shipped = synergies_app.package_data_folder()
+    name = "paradigmatic_mean.csv"
+    copy = tmp_path / name
+    copy.write_text((shipped / name).read_text())
+    (line,) = synergies_app.describe_differences([copy])
+    assert line.startswith(f"{name}: identical to the shipped")
+    rows = copy.read_text().splitlines()
+    rows[1] = rows[1] + "9"
+    copy.write_text("\n".join(rows) + "\n")
+    lines = synergies_app.describe_differences([copy])
+    assert lines[0].startswith(f"{name}: 1 of {len(rows)} lines differ")
+    assert lines[1].startswith("  - ") and lines[2] == f"  + {rows[1]}"
+    with pytest.raises(ValueError, match="--output-dir"):
+        synergies_app.run(
+            argparse.Namespace(which="s5fh", output_dir=str(tmp_path / "no"))
+        )
+
+
+def _row(**fields):
+    row = {
+        "scenario": "tripodal",
+        "law": "centroid",
+        "v_star": 0.191,
+        "feasible": True,
+        "held": True,
+        "fingers_in_contact": ["index", "thumb"],
+        "contact_polygon_area_m2": 0.0,
+        "center_to_thumb_index_line_m": None,
+    }
+    row.update(fields)
+    return row
+
+
+def test_table2_table_explains_itself(capsys):
+    table2_app.print_table(
+        [
+            _row(),
+            _row(
+                fingers_in_contact=["index", "middle", "thumb"],
+                contact_polygon_area_m2=1.5e-4,
+                feasible=False,
+                v_star=3.2e5,
+            ),
+            _row(scenario="bipodal", v_star=None, contact_polygon_area_m2=None),
+        ]
+    )
+    lines = capsys.readouterr().out.splitlines()
+    header = lines[0]
+    for column in ("V* (1/N^2)", "regime", "fingers in contact", "area mm2"):
+        assert column in header
+    tripod_without_middle, tripod, bipodal = lines[2:5]
+    # No middle finger: no triangle, "–" instead of 0.0; fingers thumb first.
+    assert "feasible" in tripod_without_middle and "thumb,index " in header + (
+        tripod_without_middle
+    )
+    assert tripod_without_middle.split()[-2] == "–"
+    assert "infeasible" in tripod and "thumb,index,middle" in tripod
+    assert tripod.split()[-2] == "150.0"
+    assert bipodal.split()[2] == "-"  # no V* with < 2 contacts
+    legend = " ".join(lines[5:])
+    assert legend.startswith("V*: force-closure cost") and "1/N^2" in legend
+    assert "–" in legend and "feasible" in legend
+
+
+class _RecordingMeshcat:
+    """A Meshcat that records the SetProperty calls made on it."""
+
+    def __init__(self):
+        self.meshcat = replay.make_meshcat()
+        self.properties = {}
+
+    def __getattr__(self, name):
+        return getattr(self.meshcat, name)
+
+    def SetProperty(self, path, name, value, *args):
+        self.properties[(path, name)] = value
+        return self.meshcat.SetProperty(path, name, value, *args)
+
+
+def test_replay_draws_the_object_translucent_and_the_overlay_on_top(monkeypatch):
+    from drake_synergy.experiments.salvietti.diagram import make_diagram
+    from drake_synergy.systems.replay_overlay import ReplayOverlay
+
+    hidden = []
+    real_hide = replay.hide_world_axes
+    monkeypatch.setattr(
+        replay, "hide_world_axes", lambda m: (hidden.append(m), real_hide(m))
+    )
+
+    def ball_alpha(opaque):
+        scenario = scenarios.load_scenario("sipc_ball_grasp")
+        scenario.visualization.opaque_object = opaque
+        built = make_diagram(scenario, replay.make_meshcat())
+        inspector = built.scene_graph.model_inspector()
+        (geometry,) = built.plant.GetVisualGeometriesForBody(built.object_body)
+        properties = inspector.GetIllustrationProperties(geometry)
+        return properties.GetProperty("phong", "diffuse").a()
+
+    assert ball_alpha(False) == pytest.approx(replay.OBJECT_ALPHA)
+    assert ball_alpha(True) == 1.0
+    # Every replay hides the world triad (whose axis line cut the hand).
+    assert len(hidden) == 2
+    recording = _RecordingMeshcat()
+    replay.hide_world_axes(recording)
+    assert recording.properties[("/Axes", "visible")] is False
+    # The s-IPC frames and springs skip the depth test: drawn over the object.
+    from pydrake.math import RigidTransform
+
+    ReplayOverlay(
+        meshcat=recording,
+        X_WH=RigidTransform(),
+        hand=models.hand_spec("dlr_hand_ii"),
+        X_WP=RigidTransform(),
+        period=0.1,
+    )
+    on_top = {
+        path.split("/")[-2] if "spring" in path else path.split("/")[-3]
+        for (path, name), value in recording.properties.items()
+        if name == "material.depthTest" and value is False
+    }
+    assert on_top == {"X_WO", "X_WO_desired", "spring0", "spring1", "spring2",
+                      "spring3"}  # fmt: skip
