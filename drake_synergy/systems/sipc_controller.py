@@ -5,9 +5,9 @@ Prattichizzo, "A Static Intrinsically Passive Controller to Enhance Grasp
 Stability of Object-based Mapping between Human and Robotic Hands", on a
 fixed-base hand whose coupled joints are URDF ``<mimic>`` elements. The math
 (virtual object frame, potential, gradient, damping design) lives in
-`drake_synergy.object_mapping` (sipc_*); this module only evaluates the hand's kinematics and
-dynamics, reduces them to the independent joints and maps the result to the
-hand's actuators.
+`drake_synergy.object_mapping` (sipc_*); this module only evaluates the hand's
+kinematics and dynamics, reduces them to the independent joints and maps the
+result to the hand's actuators.
 """
 
 from __future__ import annotations
