@@ -31,8 +31,15 @@ sipc_ball_grasp: &sipc_ball_grasp
       K_hc: [300.0]
       # D refreshed at 50 Hz (a held D is still positive definite).
       damping_period: 0.02
+    # Eq. (11) as l_i = l_i(0) + alpha l_off,i rho, rho the integral of the
+    # human sphere's r_h dot / r_h (eq. (3)): synergy 1 shrinks the sphere
+    # (rho = -0.131 at z1 = 1), shortening every spring by ~1.4 mm; with
+    # eq. (4)'s motion towards the palm this is the whole grip.
     alpha: 0.2
-    preload: 0.03
+    # The springs start with each tip at contact (its 7.5-8.1 mm gap to the
+    # ball taken off its rest length) and zero force: no squeeze that does
+    # not come from the synergy.
+    preload_to_contact: true
   # The hand's control loop runs at 250 Hz (sample and hold).
   control_period: 0.004
   support_release_time: 1.5

@@ -49,11 +49,22 @@ class FingerForces:
     """ContactResults → per-finger contact force magnitude (n_fingers,), N.
 
     Sums |f| of the point contacts between each finger's links and the
-    object body (0 where a finger does not touch). A plain callable, so a
-    SignalRecorder can apply it when it samples (no system of its own).
+    object body (0 where a finger does not touch); with ``normal=True`` the
+    normal components |f·n̂| instead (the finger's grip force). A plain
+    callable, so a SignalRecorder can apply it when it samples (no system
+    of its own).
     """
 
-    def __init__(self, *, plant, hand_instance, spec: models.HandSpec, object_body):
+    def __init__(
+        self,
+        *,
+        plant,
+        hand_instance,
+        spec: models.HandSpec,
+        object_body,
+        normal: bool = False,
+    ):
+        self._normal = normal
         self._finger_of = {}
         for index in plant.GetBodyIndices(hand_instance):
             finger = finger_of_body(plant.get_body(index).name(), spec)
@@ -83,5 +94,10 @@ class FingerForces:
             other = b if a == target else a if b == target else None
             finger = finger_of.get(other)
             if finger is not None:
-                forces[finger] += math.hypot(*info.contact_force())
+                f = info.contact_force()
+                if self._normal:
+                    n = info.point_pair().nhat_BA_W
+                    forces[finger] += abs(f[0] * n[0] + f[1] * n[1] + f[2] * n[2])
+                else:
+                    forces[finger] += math.hypot(*f)
         return np.array(forces)

@@ -24,6 +24,8 @@ from drake_synergy.experiments.salvietti.physics import (
     ScenarioPhysics,
     add_scenario_physics,
     check_object_clear_of_hand,
+    joint_reference_offset,
+    sipc_preload,
 )
 from drake_synergy.experiments.salvietti.scenarios import Scenario, Sipc, validate
 from drake_synergy.hands import models
@@ -65,15 +67,19 @@ class BuiltDiagram:
     object_body: object
     spec: models.HandSpec
     X_WP: RigidTransform
-    # The logs: object_state, hand_state, z, sphere, finger_forces, and for
-    # the s-IPC: X_WO, X_WO_desired (as [x, y, z, qw, qx, qy, qz]),
-    # rest_lengths, connection_forces, object_wrench, potential_energy.
+    # The logs: object_state, hand_state, z, sphere, finger_forces,
+    # finger_normal_forces, and for the s-IPC: X_WO, X_WO_desired (as
+    # [x, y, z, qw, qx, qy, qz]), rest_lengths, sphere_integrals,
+    # connection_forces, object_wrench, potential_energy.
     recorder: SignalRecorder
     visualizer: object | None = None
     meshcat: object | None = None
     # With make_diagram(record_actuation=True): a VectorLogSink of what the
     # plant's actuation input receives at every plant step.
     actuation_log: VectorLogSink | None = None
+    # With make_diagram(record_energy=True): {"hand_state", "object_state",
+    # "V_d"} VectorLogSinks sampled at every plant step.
+    energy_logs: dict | None = None
 
     def logs(self, root_context) -> dict:
         """{name: (times (k,), samples (k, n))} of a simulation's context."""
@@ -90,17 +96,6 @@ def load_basis(scenario: Scenario) -> synergies.SynergyBasis:
             f'scenario field synergies must be "default" or a CSV file, got {path}'
         )
     return synergies.load_synergies(path, n=scenario.num_synergies)
-
-
-def flexion_offset(spec: models.HandSpec, angle: float) -> np.ndarray:
-    """``angle`` on every flexion joint of the independent joints, else 0."""
-    flexing = ("_prox", "_med", "_mcp", "_pip", "_cmc", "_flexion")
-    return np.array(
-        [
-            angle if name.endswith(flexing) else 0.0
-            for name in spec.independent_joint_names
-        ]
-    )
 
 
 def _sampled_by_control_loop(builder, scenario, controller, name):
@@ -132,6 +127,7 @@ def make_diagram(
     meshcat=None,
     *,
     record_actuation: bool = False,
+    record_energy: bool = False,
     sliders: bool = False,
 ) -> BuiltDiagram:
     """Builds the scenario's diagram: a recipe of named steps.
@@ -141,6 +137,9 @@ def make_diagram(
         meshcat: a Meshcat for the replay, or None (no visualization).
         record_actuation: also log the plant's actuation at every plant step
             (BuiltDiagram.actuation_log; the benchmarks replay it).
+        record_energy: also log, at every plant step, the hand's and the
+            object's states and the s-IPC's V_d (BuiltDiagram.energy_logs;
+            passivity.check_deployed_passivity).
         sliders: drive the synergies from Meshcat sliders (SynergySliders)
             instead of the scenario's profile; needs ``meshcat``.
     """
@@ -176,6 +175,7 @@ def make_diagram(
     actuation_log = _add_actuation_path(builder, parts, record_actuation)
     # 7. The other logs.
     _record_signals(builder, parts)
+    energy_logs = _add_energy_logs(builder, parts) if record_energy else None
     # 8. Visualization: both hands, contact forces and the overlay.
     visualizer = _add_visualization(builder, parts, meshcat)
 
@@ -194,6 +194,7 @@ def make_diagram(
         visualizer=visualizer,
         meshcat=meshcat,
         actuation_log=actuation_log,
+        energy_logs=energy_logs,
     )
 
 
@@ -319,7 +320,7 @@ def _add_sipc(builder, parts: _Parts) -> None:
             hand=parts.spec,
             X_WP=parts.X_WP,
             alpha=control.alpha,
-            preload=control.preload,
+            preload=sipc_preload(scenario),
             period=control.reference_period,
             R_robot_human=parts.R_rh,
         ),
@@ -352,7 +353,7 @@ def _add_sipc(builder, parts: _Parts) -> None:
         recorder.record(
             builder, _sampled_by_control_loop(builder, scenario, controller, name), name
         )
-    for name in ("X_WO_desired", "rest_lengths"):
+    for name in ("X_WO_desired", "rest_lengths", "sphere_integrals"):
         recorder.record(builder, reference.GetOutputPort(name), name)
     parts.controller, parts.reference = controller, reference
 
@@ -364,7 +365,7 @@ def _add_joint_mapping(builder, parts: _Parts) -> None:
         "joint_references",
         JointReferenceIntegrator(
             hand=spec,
-            offset=flexion_offset(spec, control.preload),
+            offset=joint_reference_offset(parts.scenario),
             period=control.reference_period,
         ),
     )
@@ -440,12 +441,38 @@ def _record_signals(builder, parts: _Parts) -> None:
     recorder.record(builder, parts.true_hand_state, "hand_state")
     recorder.record(builder, parts.source.GetOutputPort("z"), "z")
     recorder.record(builder, parts.mapper.GetOutputPort("sphere"), "sphere")
-    FingerForces(
-        plant=plant,
-        hand_instance=physics.hand_instance,
-        spec=parts.spec,
-        object_body=object_body,
-    ).record(recorder, builder)
+    for name, normal in (("finger_forces", False), ("finger_normal_forces", True)):
+        FingerForces(
+            plant=plant,
+            hand_instance=physics.hand_instance,
+            spec=parts.spec,
+            object_body=object_body,
+            normal=normal,
+        ).record(recorder, builder, name)
+
+
+def _add_energy_logs(builder, parts: _Parts) -> dict:
+    """VectorLogSinks at every plant step (each sees the state before that
+    step) of the hand's and the object's states and the s-IPC's V_d."""
+    physics = parts.physics
+    plant = physics.plant
+    sources = {
+        "hand_state": parts.true_hand_state,
+        "object_state": plant.get_state_output_port(
+            physics.object_body.model_instance()
+        ),
+    }
+    if parts.reference is not None:
+        sources["V_d"] = parts.controller.GetOutputPort("potential_energy")
+    logs = {}
+    for key, port in sources.items():
+        sink = builder.AddNamedSystem(
+            f"energy_log_{key}",
+            VectorLogSink(port.size(), parts.scenario.plant_config.time_step),
+        )
+        builder.Connect(port, sink.get_input_port())
+        logs[key] = sink
+    return logs
 
 
 def _add_visualization(builder, parts: _Parts, meshcat):

@@ -8,10 +8,15 @@ import dataclasses
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
+from pydrake.systems.framework import DiagramBuilder
 
-from drake_synergy.experiments.salvietti.scenarios import Scenario
+from drake_synergy.experiments.salvietti.scenarios import Scenario, Sipc
 from drake_synergy.hands import kinematics, models
+from drake_synergy.systems.monitors import finger_of_body
 from drake_synergy.systems.object_support import ObjectSupport
+
+# Suffixes of the flexion joints among a hand's independent joints.
+FLEXION_SUFFIXES = ("_prox", "_med", "_mcp", "_pip", "_cmc", "_flexion")
 
 
 def object_start_pose(scenario: Scenario) -> RigidTransform:
@@ -91,3 +96,145 @@ def check_object_clear_of_hand(diagram, plant, scene_graph, scenario) -> None:
                 f"starts {1e3 * pair.depth:.1f} mm inside the hand ({names}); "
                 "move it or open the hand (initial_positions)"
             )
+
+
+def flexion_offset(spec: models.HandSpec, angle) -> np.ndarray:
+    """``angle`` on every flexion joint of the independent joints, else 0;
+    ``angle``: one value, or one per finger."""
+    angles = np.broadcast_to(np.asarray(angle, dtype=float), (spec.num_fingers,))
+    offset = np.zeros(len(spec.independent_joint_names))
+    for j, name in enumerate(spec.independent_joint_names):
+        finger = finger_of_body(name, spec)
+        if name.endswith(FLEXION_SUFFIXES) and finger is not None:
+            offset[j] = angles[finger]
+    return offset
+
+
+class _Geometry:
+    """A scratch copy of the scenario's physics, for distance queries."""
+
+    def __init__(self, scenario: Scenario):
+        self.spec = models.hand_spec(scenario.hand)
+        self.name = scenario.object.name
+        builder = DiagramBuilder()
+        physics = add_scenario_physics(builder, scenario)
+        self.plant, self.scene_graph = physics.plant, physics.scene_graph
+        self.instance = physics.hand_instance
+        self.diagram = builder.Build()
+        self.context = self.diagram.CreateDefaultContext()
+        self.plant_context = self.plant.GetMyMutableContextFromRoot(self.context)
+        self.q0 = np.asarray(
+            scenario.initial_positions
+            or np.zeros(len(self.spec.independent_joint_names)),
+            dtype=float,
+        )
+
+    def finger_gaps(self, q_independent=None) -> np.ndarray:
+        """Each finger's smallest signed distance (m) between its links and
+        the object (inf for a finger with no geometry)."""
+        if q_independent is not None:
+            kinematics.set_hand_positions(
+                self.plant, self.plant_context, self.spec, self.instance, q_independent
+            )
+        query = self.scene_graph.get_query_output_port().Eval(
+            self.scene_graph.GetMyContextFromRoot(self.context)
+        )
+        inspector = query.inspector()
+        gaps = np.full(self.spec.num_fingers, np.inf)
+        for pair in query.ComputeSignedDistancePairwiseClosestPoints():
+            names = [
+                self.plant.GetBodyFromFrameId(inspector.GetFrameId(g)).name()
+                for g in (pair.id_A, pair.id_B)
+            ]
+            if self.name not in names:
+                continue
+            other = names[1] if names[0] == self.name else names[0]
+            finger = finger_of_body(other, self.spec)
+            if finger is not None:
+                gaps[finger] = min(gaps[finger], pair.distance)
+        return gaps
+
+
+def contact_gaps(scenario: Scenario) -> np.ndarray:
+    """Each finger's gap (m, >= 0) between its links and the object at t = 0.
+
+    The largest preload of the s-IPC's connecting springs that only brings
+    the tips to contact: with the tip centroid at the object centre (the
+    experimenter's start posture, trials.opening_posture), shortening the
+    rest length of finger i by its gap moves its tip onto the surface.
+    SceneGraph's signed distances, on a scratch copy of the scenario's
+    physics.
+    """
+    gaps = _Geometry(scenario).finger_gaps()
+    if not np.all(np.isfinite(gaps)):
+        raise ValueError("contact_gaps: a finger has no geometry near the object")
+    return np.maximum(gaps, 0.0)
+
+
+# Largest flexion offset (rad) contact_flexion_offsets searches, and the
+# bisection's resolution.
+_MAX_FLEXION = 1.0
+_FLEXION_RESOLUTION = 1e-5
+
+
+def contact_flexion_offsets(scenario: Scenario) -> np.ndarray:
+    """Per finger, the flexion offset (rad, >= 0) that brings it onto the
+    object: the same angle added to each of the finger's flexion joints
+    (flexion_offset) closes it from the scenario's start posture until its
+    links touch the object. The joint-mapping baseline's "preload only to
+    contact", the analogue of contact_gaps; by bisection on SceneGraph's
+    signed distances."""
+    geometry = _Geometry(scenario)
+    spec = geometry.spec
+    offsets = np.zeros(spec.num_fingers)
+    for finger in range(spec.num_fingers):
+        one = np.zeros(spec.num_fingers)
+        one[finger] = 1.0
+        direction = flexion_offset(spec, one)
+
+        def gap(angle, direction=direction, finger=finger):
+            return geometry.finger_gaps(geometry.q0 + angle * direction)[finger]
+
+        if gap(0.0) <= 0.0:
+            continue
+        low, high = 0.0, _MAX_FLEXION
+        if gap(high) > 0.0:
+            raise ValueError(
+                f"contact_flexion_offsets: {spec.fingers[finger]} does not reach "
+                f"the object within {_MAX_FLEXION} rad of flexion"
+            )
+        while high - low > _FLEXION_RESOLUTION:
+            middle = 0.5 * (low + high)
+            low, high = (middle, high) if gap(middle) > 0.0 else (low, middle)
+        offsets[finger] = high
+    return offsets
+
+
+def sipc_preload(scenario: Scenario):
+    """The s-IPC springs' preload (m; one per finger, or one for all): each
+    tip's contact gap (preload_to_contact), else the scenario's preload,
+    which must not exceed the smallest gap (the springs may start no shorter
+    than what brings the tips to contact)."""
+    control = scenario.controller
+    assert isinstance(control, Sipc)
+    gaps = contact_gaps(scenario)
+    if control.preload_to_contact:
+        return gaps
+    if control.preload > gaps.min() + 1e-6:
+        raise ValueError(
+            f"scenario field controller.preload must be <= the smallest fingertip "
+            f"gap to the object ({gaps.min():.4f} m): a larger one squeezes the "
+            f"object beyond contact; got {control.preload!r}"
+        )
+    return control.preload
+
+
+def joint_reference_offset(scenario: Scenario) -> np.ndarray:
+    """The joint-mapping baseline's initial joint-reference offset (rad, per
+    independent joint): each finger's contact flexion (preload_to_contact),
+    else the scenario's preload on every flexion joint."""
+    control = scenario.controller
+    spec = models.hand_spec(scenario.hand)
+    if control.preload_to_contact:
+        return flexion_offset(spec, contact_flexion_offsets(scenario))
+    return flexion_offset(spec, control.preload)

@@ -11,38 +11,21 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.primitives import ZeroOrderHold
 
 from drake_synergy import replay
 from drake_synergy.experiments.salvietti import plots as plotting
 from drake_synergy.experiments.salvietti.diagram import (
     BuiltDiagram,
     make_diagram,
-    object_positions_in_palm,
+    object_positions_in_palm,  # noqa: F401 (re-exported)
 )
-from drake_synergy.experiments.salvietti.scenarios import Scenario, Sipc
-
-# Documented fields of the metrics JSON (name: meaning).
-METRIC_FIELDS = {
-    "scenario": "name of the scenario",
-    "object_held": "after release the object centre never strayed more than "
-    "held_tolerance from its intended motion (the desired s-IPC frame's; none "
-    "for the other controllers), palm frame, and >= 2 fingers touch it at the "
-    "end (bool)",
-    "max_object_displacement_m": "largest distance of the object centre from its "
-    "release position, in the palm frame, after release (m)",
-    "tracking_rms_m": "RMS distance between the desired s-IPC frame's motion and the "
-    "object's motion after release (m); null without an s-IPC",
-    "min_contacts": "fewest fingers touching the object at once after release",
-    "max_contact_force_n": "largest contact force of one finger on the object "
-    "(N), over the logged samples (scenario log_period)",
-    "real_time_factor": "simulated time / wall time of the simulation",
-    "sim_time_s": "simulated duration (s)",
-    "nan_count": "non-finite values in the logged states",
-}
-# A finger counts as touching above this force (N).
-CONTACT_THRESHOLD_N = 0.05
+from drake_synergy.experiments.salvietti.metrics import (  # noqa: F401 (re-exported)
+    METRIC_FIELDS,
+    compute_metrics,
+)
+from drake_synergy.experiments.salvietti.scenarios import Scenario
 
 
 @dataclasses.dataclass
@@ -54,49 +37,19 @@ class RunResult:
     wall_time_s: float
 
 
-def compute_metrics(
-    name: str, scenario: Scenario, built: BuiltDiagram, logs: dict, wall_time: float
-) -> dict:
-    """The metrics of METRIC_FIELDS from a run's logs."""
-    times, p_P = object_positions_in_palm(built, logs)
-    release = max(scenario.support_release_time, 0.0)
-    after = times >= release
-    if not after.any():
-        after = times >= times[-1]
-    i0 = int(np.argmax(after))
-    displacement = np.linalg.norm(p_P[after] - p_P[i0], axis=1)
-    max_displacement = float(displacement.max())
-    # The object's motion the scenario intends after release: the desired
-    # s-IPC frame's (a manipulation), none for the other controllers.
-    intended = np.zeros_like(p_P[after])
-    tracking = None
-    if isinstance(scenario.controller, Sipc) and "X_WO_desired" in logs:
-        _, desired = logs["X_WO_desired"]
-        X_PW = built.X_WP.inverse()
-        d_P = (X_PW.rotation().matrix() @ desired[:, :3].T).T
-        intended = d_P[after] - d_P[i0]
-    deviation = np.linalg.norm((p_P[after] - p_P[i0]) - intended, axis=1)
-    if isinstance(scenario.controller, Sipc) and "X_WO_desired" in logs:
-        tracking = float(np.sqrt(np.mean(deviation**2)))
-    # Held: the object never strays from its intended motion by more than
-    # the tolerance.
-    slip = float(deviation.max())
-    _, forces = logs["finger_forces"]
-    touching = (forces[after] > CONTACT_THRESHOLD_N).sum(axis=1)
-    nan_count = int(sum(np.count_nonzero(~np.isfinite(d)) for _, d in logs.values()))
-    return {
-        "scenario": name,
-        "object_held": bool(slip < scenario.held_tolerance)
-        and int(touching[-1]) >= 2
-        and nan_count == 0,
-        "max_object_displacement_m": max_displacement,
-        "tracking_rms_m": tracking,
-        "min_contacts": int(touching.min()),
-        "max_contact_force_n": float(forces.max()),
-        "real_time_factor": float(scenario.duration / wall_time),
-        "sim_time_s": float(scenario.duration),
-        "nan_count": nan_count,
-    }
+def initialize_holds(built: BuiltDiagram, root_context) -> None:
+    """Sets every ZeroOrderHold of the diagram to its input's value now.
+
+    Call after Simulator.Initialize(): Drake's holds start at zero and take
+    their first sample at t = 0 in the same step as the plant's first
+    update, which still reads the zero; without this the first plant step
+    runs with no actuation (no gravity compensation either), an energy rise
+    that the deployed-loop passivity check sees at t = 0.
+    """
+    for system in built.diagram.GetSystems():
+        if isinstance(system, ZeroOrderHold):
+            context = system.GetMyMutableContextFromRoot(root_context)
+            system.SetVectorState(context, system.get_input_port().Eval(context))
 
 
 def _progress(duration: float, enabled: bool):
@@ -158,6 +111,8 @@ def run_scenario(
         meshcat.AddButton(stop_button)
         simulator.set_target_realtime_rate(1.0)
     simulator.Initialize()
+    # The control loop's holds start from the controller's first output.
+    initialize_holds(built, context)
     if interactive:
         replay.set_camera_for_scene(meshcat, built, scenario)
     if on_meshcat is not None and meshcat is not None:

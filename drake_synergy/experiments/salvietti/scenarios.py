@@ -30,8 +30,16 @@ class Sipc:
     params: SipcParams = dataclasses.field(default_factory=SipcParams)
     # α of eq. (11): rest-length rate per relative sphere-radius rate.
     alpha: float = 0.2
-    # Initial rest lengths are the fingertip-centroid distances minus this (m).
-    preload: float = 0.015
+    # True: each finger's initial rest length is its fingertip-centroid
+    # distance l_off minus that tip's gap to the object at t = 0
+    # (physics.contact_gaps): the springs start with the tips at contact and
+    # zero force, so the grip comes from the mapped synergy (eqs. (4), (11))
+    # alone; ``preload`` is then ignored.
+    preload_to_contact: bool = True
+    # Otherwise the rest lengths are l_off minus this (m, >= 0); make_diagram
+    # rejects a preload larger than the smallest fingertip gap (a squeeze
+    # that does not come from the synergy).
+    preload: float = 0.0
     # Period (s) at which the sphere twist is integrated into the references
     # (and so the mapper evaluated): human synergy motion is slow (profiles
     # change over ~1 s). 50 Hz instead of 100 Hz changes the default run's
@@ -49,8 +57,13 @@ class JointMapping:
     # Joint stiffness (N m/rad) and damping (N m s/rad), per independent joint.
     kp: float = 3.0
     kd: float = 0.05
-    # Initial joint references are the initial joints plus this closing
-    # offset on every flexion joint (rad), the analogue of the s-IPC preload.
+    # True: each finger's initial joint references are its initial joints
+    # plus the flexion offset that brings the finger onto the object at t = 0
+    # (physics.contact_flexion_offsets), the s-IPC's "preload only to
+    # contact"; ``preload`` is then ignored.
+    preload_to_contact: bool = False
+    # Otherwise the initial joint references are the initial joints plus this
+    # closing offset on every flexion joint (rad).
     preload: float = 0.15
     # Period (s) at which the mapped joint velocities are integrated (and so
     # the eq. (5) mapping evaluated).
@@ -164,10 +177,6 @@ class Scenario:
     # peaks shorter than it (e.g. of contact forces) can be missed. Each
     # sample costs ~0.3 ms of wall time.
     log_period: float = 0.02
-    # The object counts as held when, after release, it never strays more
-    # than this (m) from its intended motion (the desired s-IPC frame's, none
-    # otherwise) and at least two fingers touch it at the end.
-    held_tolerance: float = 0.02
     # What the replay shows.
     visualization: Visualization = dataclasses.field(default_factory=Visualization)
 
@@ -319,8 +328,6 @@ def validate(scenario: Scenario) -> None:
             _fail(f"disturbances[{k}].end", ">= start", disturbance.end)
     if not (_finite(scenario.duration) and scenario.duration > 0):
         _fail("duration", "> 0 (s)", scenario.duration)
-    if not (_finite(scenario.held_tolerance) and scenario.held_tolerance > 0):
-        _fail("held_tolerance", "> 0 (m)", scenario.held_tolerance)
     vis = scenario.visualization
     if not (_finite(vis.publish_period) and vis.publish_period > 0):
         _fail("visualization.publish_period", "> 0 (s)", vis.publish_period)
