@@ -63,7 +63,12 @@ joint_mapping_ball_grasp: &joint_mapping_ball_grasp
   controller: !JointMapping
     kp: 3.0
     kd: 0.05
-    preload: 0.15
+    # Like the s-IPC: the joint references start with each fingertip at
+    # contact (the least joint change that closes its 7.5-8.1 mm gap), so
+    # the grip comes from the mapped synergy. (The former fixed 0.15 rad on
+    # every flexion joint pressed the thumb and middle finger ~15 mm into
+    # the ball: `--set controller.preload_to_contact=false` restores it.)
+    preload_to_contact: true
 
 # The grasp, with the index finger losing its actuation at t = 2 s.
 sipc_ball_grasp_contact_loss:

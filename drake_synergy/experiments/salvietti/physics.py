@@ -171,43 +171,59 @@ def contact_gaps(scenario: Scenario) -> np.ndarray:
     return np.maximum(gaps, 0.0)
 
 
-# Largest flexion offset (rad) contact_flexion_offsets searches, and the
-# bisection's resolution.
-_MAX_FLEXION = 1.0
-_FLEXION_RESOLUTION = 1e-5
+def contact_flexion_offsets(scenario: Scenario, iterations: int = 20) -> np.ndarray:
+    """The joint-mapping baseline's "preload only to contact", the analogue
+    of contact_gaps: per independent joint (rad), the smallest change (least
+    norm) of each finger's joints that brings its fingertip sphere from the
+    scenario's start posture onto the (spherical) object. Gauss-Newton on
+    the tip-to-centre distance, finger by finger.
 
+    Flexion alone does not do it. Equal angles on every flexion joint
+    (flexion_offset, the fixed preload) push the DLR Hand II's thumb and
+    middle finger into the ball and move the index and ring fingers away
+    from it; no flexion of the index or ring finger brings its tip closer
+    than 4.8 mm from the ball (their abduction does).
+    """
+    from drake_synergy.experiments.salvietti.metrics import object_radius
+    from drake_synergy.hands.dh_chains import TIP_RADII
+    from drake_synergy.hands.object_definitions import OBJECTS
 
-def contact_flexion_offsets(scenario: Scenario) -> np.ndarray:
-    """Per finger, the flexion offset (rad, >= 0) that brings it onto the
-    object: the same angle added to each of the finger's flexion joints
-    (flexion_offset) closes it from the scenario's start posture until its
-    links touch the object. The joint-mapping baseline's "preload only to
-    contact", the analogue of contact_gaps; by bisection on SceneGraph's
-    signed distances."""
-    geometry = _Geometry(scenario)
-    spec = geometry.spec
-    offsets = np.zeros(spec.num_fingers)
+    if OBJECTS[scenario.object.name].shape != "sphere":
+        raise ValueError(
+            "scenario field controller.preload_to_contact: the joint mapping's "
+            f"contact flexion needs a spherical object, got {scenario.object.name}"
+        )
+    spec = models.hand_spec(scenario.hand)
+    plant = MultibodyPlant(0.0)
+    instance = models.add_hand(plant, spec.name)  # in the palm frame
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    tips = kinematics.FingertipKinematics(plant, spec, instance)
+    C = kinematics.coupling_matrix(spec)
+    centre = np.asarray(scenario.object.position_in_palm, dtype=float)
+    reach = object_radius(scenario) + TIP_RADII[spec.name]
+    q0 = np.asarray(
+        scenario.initial_positions or np.zeros(len(spec.independent_joint_names)),
+        dtype=float,
+    )
+    q = q0.copy()
     for finger in range(spec.num_fingers):
-        one = np.zeros(spec.num_fingers)
-        one[finger] = 1.0
-        direction = flexion_offset(spec, one)
-
-        def gap(angle, direction=direction, finger=finger):
-            return geometry.finger_gaps(geometry.q0 + angle * direction)[finger]
-
-        if gap(0.0) <= 0.0:
-            continue
-        low, high = 0.0, _MAX_FLEXION
-        if gap(high) > 0.0:
-            raise ValueError(
-                f"contact_flexion_offsets: {spec.fingers[finger]} does not reach "
-                f"the object within {_MAX_FLEXION} rad of flexion"
-            )
-        while high - low > _FLEXION_RESOLUTION:
-            middle = 0.5 * (low + high)
-            low, high = (middle, high) if gap(middle) > 0.0 else (low, middle)
-        offsets[finger] = high
-    return offsets
+        joints = [
+            j
+            for j, name in enumerate(spec.independent_joint_names)
+            if finger_of_body(name, spec) == finger
+        ]
+        for _ in range(iterations):
+            kinematics.set_hand_positions(plant, context, spec, instance, q)
+            offset = tips.positions(context)[finger] - centre
+            distance = float(np.linalg.norm(offset))
+            J = (tips.jacobian(context)[3 * finger : 3 * finger + 3] @ C)[:, joints]
+            row = (offset / distance) @ J
+            step = -(distance - reach) * row / (row @ row)
+            q[joints] += step
+            if np.abs(step).max() < 1e-9:
+                break
+    return q - q0
 
 
 def sipc_preload(scenario: Scenario):
@@ -236,5 +252,5 @@ def joint_reference_offset(scenario: Scenario) -> np.ndarray:
     control = scenario.controller
     spec = models.hand_spec(scenario.hand)
     if control.preload_to_contact:
-        return flexion_offset(spec, contact_flexion_offsets(scenario))
+        return contact_flexion_offsets(scenario)
     return flexion_offset(spec, control.preload)
