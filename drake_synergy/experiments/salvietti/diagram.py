@@ -478,7 +478,16 @@ def _add_energy_logs(builder, parts: _Parts) -> dict:
 def _add_visualization(builder, parts: _Parts, meshcat):
     """Meshcat visualizer of the scene (both hands, contact forces) and the
     replay overlay (virtual sphere; s-IPC frame and springs); None without a
-    Meshcat."""
+    Meshcat.
+
+    The sphere drawn is the mapper's minimum enclosing sphere of the human
+    fingertips. The references integrate eq. (3)'s twist instead (eq. (4):
+    the centre ∫ ȯ_h; eq. (11): the radius strain ρ = ∫ ṙ_h / r_h), which
+    the least-squares fit of all the reference points gives: the drawn
+    centre departs from the integrated one by up to 4 mm along synergy 1,
+    and the drawn radius is not monotone in z1 (smallest near z1 = 0.7)
+    while ρ is. The metrics' human_sphere_displacement_m and Fig. 6's radius
+    are the integrated ones."""
     if meshcat is None:
         return None
     vis, physics = parts.scenario.visualization, parts.physics

@@ -1,14 +1,26 @@
-"""Passivity check of the s-IPC: with constant references the closed-loop
-energy E = ½ vᵀM v + V_d(q) of the hand must never grow (Salvietti et al. §III)."""
+"""Passivity checks of the s-IPC: with constant references the closed-loop
+energy E = ½ vᵀM v + V_d(q) must never grow (Salvietti et al. §III).
+
+``check_passivity``: the controller alone, evaluated at every 1 ms plant step
+(a unit check of the control law). ``check_deployed_passivity``: the loop a
+scenario runs, with its sample and hold, the damping refresh and the object
+(what ``trials`` counts). ``colgate_numbers``: the discrete-time condition
+b > K T / 2 of a sampled spring.
+"""
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    MultibodyPlant,
+    MultibodyPlantConfig,
+)
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (
@@ -17,8 +29,19 @@ from pydrake.systems.primitives import (
     LogVectorOutput,
 )
 
+from drake_synergy.experiments.salvietti import scenarios
+from drake_synergy.experiments.salvietti.diagram import make_diagram
+from drake_synergy.experiments.salvietti.runs import initialize_holds
+from drake_synergy.experiments.salvietti.scenarios import Sipc
 from drake_synergy.hands import kinematics, models
+from drake_synergy.object_mapping.sipc_damping import (
+    joint_damping_matrix,
+    stiffness_block,
+    task_jacobian_from_tips,
+)
+from drake_synergy.object_mapping.sipc_frame import object_frame
 from drake_synergy.object_mapping.sipc_params import SipcParams
+from drake_synergy.synergies.profiles import Ramp, make_evaluator
 from drake_synergy.systems.sipc_controller import SipcController
 
 # Per-step tolerance on a rise of E (J): the plant holds the actuation over a
@@ -95,3 +118,201 @@ def check_passivity(
         kinetic[k] = 0.5 * v @ plant.CalcMassMatrix(context) @ v
     E = kinetic + V
     return PassivityResult(float(np.diff(E).max()), float(E[0]), float(E[-1]))
+
+
+# ------------------------------------------------------- the deployed loop
+
+
+@dataclasses.dataclass
+class DeployedPassivityResult:
+    """Energy balance of the deployed loop, per plant step."""
+
+    max_rise: float  # largest per-step rise of H (J)
+    violations: int  # steps whose rise exceeds ENERGY_TOLERANCE
+    steps: int
+    initial_energy: float
+    final_energy: float
+    first_violation_time: float | None
+
+    @property
+    def passive(self) -> bool:
+        return self.violations == 0
+
+
+def deployed_scenario(
+    name_or_scenario="sipc_ball_grasp",
+    *,
+    seed: int = 0,
+    with_object: bool = True,
+    overrides=(),
+    duration: float = 0.5,
+    speed: float = 0.5,
+):
+    """(scenario, v0): the scenario's deployed loop (its control period,
+    sample and hold, damping refresh) with constant references: the
+    synergies held at their start values, so the sphere twist, hence every
+    reference, is constant. With the object, the hand starts at the
+    scenario's posture around it and the object has no support (gravity
+    acts). Without it, the object floats supported 1 m away, the hand starts
+    at random joints and the springs are loaded by a random 0-10 mm. v0:
+    random initial joint speeds, N(0, speed) rad/s per independent joint."""
+    if isinstance(name_or_scenario, str):
+        scenario = scenarios.load_scenario(name_or_scenario)
+    else:  # e.g. a trial's variant: work on a copy
+        scenario = copy.deepcopy(name_or_scenario)
+    for assignment in overrides:
+        scenarios.apply_override(scenario, assignment)
+    if not isinstance(scenario.controller, Sipc):
+        raise ValueError("deployed_scenario: the scenario's controller is not an s-IPC")
+    z0, _ = make_evaluator(scenario.profile, scenario.num_synergies)(0.0)
+    scenario.profile = Ramp(start_time=0.0, duration=1.0, start=list(z0), end=list(z0))
+    scenario.duration = duration
+    scenario.contact_loss = None
+    scenario.disturbances = []
+    scenario.joint_noise_std = 0.0
+    spec = models.hand_spec(scenario.hand)
+    rng = np.random.default_rng(seed)
+    if with_object:
+        scenario.support_release_time = -1.0
+    else:
+        scenario.support_release_time = 1e9
+        scenario.object.position_in_palm = [0.0, 0.0, 1.0]
+        scenario.controller.preload_to_contact = False
+        scenario.controller.preload = float(rng.uniform(0.0, 0.01))
+        plant = MultibodyPlant(0.0)
+        instance = models.add_hand(plant, scenario.hand)
+        plant.Finalize()
+        joints = [
+            plant.GetJointByName(n, instance) for n in spec.independent_joint_names
+        ]
+        lower = np.array([j.position_lower_limits()[0] for j in joints])
+        upper = np.array([j.position_upper_limits()[0] for j in joints])
+        scenario.initial_positions = rng.uniform(
+            lower + 0.2 * (upper - lower), upper - 0.2 * (upper - lower)
+        ).tolist()
+    scenarios.validate(scenario)
+    v0 = rng.normal(0.0, speed, len(spec.independent_joint_names))
+    return scenario, v0
+
+
+def check_deployed_passivity(
+    name_or_scenario="sipc_ball_grasp",
+    *,
+    seed: int = 0,
+    with_object: bool = True,
+    overrides=(),
+    duration: float = 0.5,
+    speed: float = 0.5,
+    initialize_hold: bool = True,
+) -> DeployedPassivityResult:
+    """The energy balance of the loop the scenario runs (make_diagram, as
+    deployed_scenario sets it up), at every plant step.
+
+    H = T (hand and object) + V_d + the object's gravity potential. The
+    hand's gravity is the controller's to compensate (its held compensation
+    counts as the controller's); the contacts are internal (they dissipate
+    and store, the object's potential counted in H); with constant
+    references H must not rise by more than ENERGY_TOLERANCE per step.
+
+    ``initialize_hold``: start the control loop's holds from the
+    controller's output at t = 0 (runs.initialize_holds, as every run does);
+    False leaves Drake's zero start.
+    """
+    scenario, v0 = deployed_scenario(
+        name_or_scenario,
+        seed=seed,
+        with_object=with_object,
+        overrides=overrides,
+        duration=duration,
+        speed=speed,
+    )
+    built = make_diagram(scenario, record_energy=True)
+    plant, hand = built.plant, built.hand_instance
+    simulator = Simulator(built.diagram)
+    root = simulator.get_mutable_context()
+    C = kinematics.coupling_matrix(built.spec)
+    plant.SetVelocities(plant.GetMyMutableContextFromRoot(root), hand, C @ v0)
+    simulator.Initialize()
+    if initialize_hold:
+        initialize_holds(built, root)
+    simulator.AdvanceTo(scenario.duration)
+    logs = {k: sink.FindLog(root) for k, sink in built.energy_logs.items()}
+    x_h = logs["hand_state"].data()
+    x_o = logs["object_state"].data()
+    V = logs["V_d"].data()[0]
+    scratch = plant.CreateDefaultContext()
+    obj = built.object_body.model_instance()
+    mass = built.object_body.default_mass()
+    g = -plant.gravity_field().gravity_vector()
+    H = np.empty(x_h.shape[1])
+    for k in range(x_h.shape[1]):
+        plant.SetPositionsAndVelocities(scratch, hand, x_h[:, k])
+        plant.SetPositionsAndVelocities(scratch, obj, x_o[:, k])
+        H[k] = plant.CalcKineticEnergy(scratch) + V[k] + mass * g @ x_o[4:7, k]
+    rises = np.diff(H)
+    bad = np.flatnonzero(rises > ENERGY_TOLERANCE)
+    times = logs["hand_state"].sample_times()
+    return DeployedPassivityResult(
+        max_rise=float(rises.max()),
+        violations=int(bad.size),
+        steps=int(rises.size),
+        initial_energy=float(H[0]),
+        final_energy=float(H[-1]),
+        first_violation_time=float(times[bad[0]]) if bad.size else None,
+    )
+
+
+def colgate_numbers(name_or_scenario="sipc_ball_grasp", q_independent=None) -> dict:
+    """Colgate and Schenkel's discrete-time condition for a sampled spring,
+    b > K T / 2, at the scenario's start posture (or ``q_independent``).
+
+    K: the largest eigenvalue of the s-IPC's joint stiffness J_totᵀ K_x J_tot
+    (eqs. (9)-(10)); T: the control period; b: the plant's smallest physical
+    joint damping (the URDF's), the damping the condition counts. The
+    controller's own D (its largest eigenvalue is reported too) is sampled
+    and held with the spring, so it does not count as b."""
+    if isinstance(name_or_scenario, str):
+        scenario = scenarios.load_scenario(name_or_scenario)
+    else:
+        scenario = name_or_scenario
+    params = scenario.controller.params
+    spec = models.hand_spec(scenario.hand)
+    plant = MultibodyPlant(0.0)
+    instance = models.add_hand(
+        plant, scenario.hand, scenario.X_WP.GetDeterministicValue()
+    )
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    q = np.asarray(
+        scenario.initial_positions if q_independent is None else q_independent, float
+    )
+    kinematics.set_hand_positions(plant, context, spec, instance, q)
+    tips_kinematics = kinematics.FingertipKinematics(plant, spec, instance)
+    tips = tips_kinematics.positions(context)
+    C = kinematics.coupling_matrix(spec)
+    frame = object_frame(tips)
+    J_tot = task_jacobian_from_tips(frame, tips) @ tips_kinematics.jacobian(context) @ C
+    K_x = stiffness_block(
+        params.K_t_matrix(),
+        params.K_r_matrix(),
+        params.K_hc_vector(spec.num_fingers),
+        frame.R,
+    )
+    K = float(np.linalg.eigvalsh(J_tot.T @ K_x @ J_tot).max())
+    M = C.T @ plant.CalcMassMatrix(context) @ C
+    D = joint_damping_matrix(J_tot, M, K_x, params.xi, params.joint_damping)
+    b = min(
+        plant.GetJointByName(n, instance).default_damping()
+        for n in spec.independent_joint_names
+    )
+    T = scenario.control_period
+    return {
+        "joint_stiffness_max": K,  # N m/rad
+        "control_period_s": T,
+        "KT_over_2": K * T / 2,  # N m s/rad
+        "KT_over_2_at_1ms": K * 1e-3 / 2,
+        "physical_joint_damping": float(b),  # N m s/rad
+        "controller_damping_max": float(np.linalg.eigvalsh(D).max()),
+        "condition_met": bool(b > K * T / 2),
+        "condition_met_at_1ms": bool(b > K * 1e-3 / 2),
+    }

@@ -9,8 +9,10 @@ from drake_synergy.figures import new_figure, save_figure
 
 
 def write_plots(folder: Path, scenario, built, logs: dict) -> list[Path]:
-    """fig6.png (synergies, s-IPC object forces, connection forces, contact
-    forces) and, with an s-IPC, fig7.png (desired vs actual object motion)."""
+    """fig6.png (synergies, s-IPC object forces, the connection forces with
+    the human sphere's radius and the rest lengths of eq. (11) on a twin
+    axis, normal contact forces) and, with an s-IPC, fig7.png (desired vs
+    actual object motion)."""
 
     folder = Path(folder)
     written = []
@@ -33,12 +35,13 @@ def write_plots(folder: Path, scenario, built, logs: dict) -> list[Path]:
         for k, finger in enumerate(built.spec.fingers):
             axes[row].plot(t, connection[:, k], label=finger)
         axes[row].set_ylabel("connection force (N)")
-        axes[row].legend(loc="upper right", fontsize=8)
+        axes[row].legend(loc="upper left", fontsize=8)
+        _radius_and_rest_lengths(axes[row].twinx(), built, logs)
         row += 1
-    t, forces = logs["finger_forces"]
+    t, forces = logs["finger_normal_forces"]
     for k, finger in enumerate(built.spec.fingers):
         axes[row].plot(t, forces[:, k], label=finger)
-    axes[row].set_ylabel("contact force (N)")
+    axes[row].set_ylabel("normal contact force (N)")
     axes[row].set_xlabel("time (s)")
     axes[row].legend(loc="upper right", fontsize=8)
     for axis in axes:
@@ -62,3 +65,30 @@ def write_plots(folder: Path, scenario, built, logs: dict) -> list[Path]:
         axes[-1].set_xlabel("time (s)")
         written.append(save_figure(plt, figure, folder / "fig7.png"))
     return written
+
+
+def _radius_and_rest_lengths(axis, built, logs) -> None:
+    """Eq. (11) beside the connection forces: the change of the human
+    sphere's radius that drives them (r_h0 ρ, ρ the integral of eq. (3)'s
+    ṙ_h / r_h) and of each rest length (mm)."""
+    t_ref, integrals = logs["sphere_integrals"]
+    _, sphere = logs["sphere"]
+    axis.plot(
+        t_ref,
+        1e3 * sphere[0, 3] * integrals[:, 3],
+        "k",
+        lw=2.5,
+        alpha=0.5,
+        label="human radius r_h0 ρ",
+    )
+    t_l, lengths = logs["rest_lengths"]
+    for k, finger in enumerate(built.spec.fingers):
+        axis.plot(
+            t_l,
+            1e3 * (lengths[:, k] - lengths[0, k]),
+            ls=":",
+            color=f"C{k}",
+            label=f"rest length {finger}",
+        )
+    axis.set_ylabel("change (mm)")
+    axis.legend(loc="lower right", fontsize=7)

@@ -14,7 +14,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from drake_synergy.experiments.salvietti import runs, scenarios
-from drake_synergy.experiments.salvietti.passivity import check_passivity
+from drake_synergy.experiments.salvietti.passivity import check_deployed_passivity
 from drake_synergy.experiments.salvietti.scenarios import Sipc
 from drake_synergy.hands import kinematics, models
 from drake_synergy.hands.dh_chains import TIP_RADII
@@ -25,6 +25,13 @@ OFFSET_RANGE = 0.005  # m, each axis, object start position
 FRICTION_RANGE = (0.6, 1.2)
 NOISE_RANGE = (0.0, 0.002)  # rad, joint position sensor noise std
 LOSS_TIME_RANGE = (1.8, 2.5)  # s, for scenarios with a contact loss
+# Simulated time (s) of each deployed-loop passivity check of a trial.
+PASSIVITY_DURATION = 0.3
+# The claim "controller A beats controller B" needs both, fixed before any
+# comparison was run: medians of the paired displacements apart by at least
+# CLAIM_RATIO, and a Wilcoxon signed-rank p-value below CLAIM_P.
+CLAIM_RATIO = 1.5
+CLAIM_P = 0.01
 # The experimenter's rule: start with every fingertip this far (m) from the
 # object's surface, their centroid at the object centre.
 START_GAP = 0.008
@@ -126,15 +133,27 @@ def run_trial(name: str, seed: int, index: int, overrides=()) -> dict:
     result = runs.run_scenario(varied, name=name)
     passive = None
     if isinstance(scenario.controller, Sipc):
-        passive = check_passivity(
-            int(np.random.default_rng([seed, index, 1]).integers(2**31)),
-            params=scenario.controller.params,
-        ).passive
+        # The loop this trial ran (its variant, control period, hold and
+        # damping refresh) with constant references, with and without the
+        # object.
+        energy_seed = int(np.random.default_rng([seed, index, 1]).integers(2**31))
+        passive = all(
+            check_deployed_passivity(
+                varied,
+                seed=energy_seed,
+                with_object=with_object,
+                duration=PASSIVITY_DURATION,
+            ).passive
+            for with_object in (True, False)
+        )
     return {
         "index": index,
         "variant": dataclasses.asdict(variant),
         "held": result.metrics["object_held"],
         "max_displacement_m": result.metrics["max_object_displacement_m"],
+        "max_deviation_m": result.metrics["max_deviation_m"],
+        "grip_force_n": result.metrics["grip_force_n"],
+        "fingers_in_contact": result.metrics["fingers_in_contact"],
         "nan_count": result.metrics["nan_count"],
         "passive": passive,
     }
@@ -185,3 +204,53 @@ def run_trials(
     else:
         trials = [run_trial(*a) for a in zip(*args, strict=True)]
     return summarize(name, n, seed, trials)
+
+
+def compare_paired(
+    name_a: str,
+    name_b: str,
+    n: int = 20,
+    seed: int = 0,
+    overrides_a: tuple[str, ...] = (),
+    overrides_b: tuple[str, ...] = (),
+    workers: int = 1,
+) -> dict:
+    """Paired trials of two scenarios over the same n variants (same seed and
+    index, hence the same object, offset, friction, noise and contact loss):
+    the median displacements and a Wilcoxon signed-rank test on the pairs.
+
+    ``verdict`` is "a beats b" / "b beats a" only where the medians differ
+    by >= CLAIM_RATIO and p < CLAIM_P, else "no difference shown"."""
+    from scipy.stats import wilcoxon
+
+    a = run_trials(name_a, n, seed, workers=workers, overrides=overrides_a)["trials"]
+    b = run_trials(name_b, n, seed, workers=workers, overrides=overrides_b)["trials"]
+    for ta, tb in zip(a, b, strict=True):
+        if ta["variant"] != tb["variant"]:
+            raise ValueError(
+                f"trial {ta['index']}: the variants differ: "
+                f"{ta['variant']} vs {tb['variant']}"
+            )
+    da = np.array([t["max_displacement_m"] for t in a])
+    db = np.array([t["max_displacement_m"] for t in b])
+    p = float(wilcoxon(da, db).pvalue)
+    ma, mb = float(np.median(da)), float(np.median(db))
+    verdict = "no difference shown"
+    if p < CLAIM_P and mb >= CLAIM_RATIO * ma:
+        verdict = "a beats b"
+    elif p < CLAIM_P and ma >= CLAIM_RATIO * mb:
+        verdict = "b beats a"
+    return {
+        "a": name_a,
+        "b": name_b,
+        "n": n,
+        "seed": seed,
+        "median_displacement_a_m": ma,
+        "median_displacement_b_m": mb,
+        "held_rate_a": float(np.mean([t["held"] for t in a])),
+        "held_rate_b": float(np.mean([t["held"] for t in b])),
+        "wilcoxon_p": p,
+        "verdict": verdict,
+        "trials_a": a,
+        "trials_b": b,
+    }
