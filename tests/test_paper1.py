@@ -68,14 +68,18 @@ def test_sipc_manipulation_moves_the_ball_with_the_frame():
     result = runs.run_scenario(scenario, name="sipc_ball_manipulation")
     metrics = result.metrics
     assert metrics["object_held"]
-    assert metrics["tracking_rms_m"] < 0.010
+    # Relative to the intended motion, over the same window (the bound the
+    # ball would meet by never moving is 1.0).
+    assert metrics["tracking_rms_run_m"] <= 0.3 * metrics["desired_motion_rms_m"]
     # The ball really moved: synergy 2 swings the desired frame by cm.
     times, p = runs.object_positions_in_palm(result.built, result.logs)
     after = times > scenario.support_release_time
     assert np.ptp(p[after], axis=0).max() > 0.005
 
 
-def test_contact_loss_sipc_keeps_the_ball_joint_mapping_reported(capsys):
+def test_contact_loss_both_controllers_reported(capsys):
+    # The default variant of both, with the continuous figures; the verdict
+    # is the paired comparison's (test_salvietti_criteria).
     table = {}
     for name in (
         "sipc_ball_grasp_contact_loss",
@@ -89,9 +93,13 @@ def test_contact_loss_sipc_keeps_the_ball_joint_mapping_reported(capsys):
         for name, m in table.items():
             print(
                 f"  {name}: held={m['object_held']} "
-                f"displacement={1e3 * m['max_object_displacement_m']:.1f} mm"
+                f"deviation={1e3 * m['max_deviation_m']:.1f} mm "
+                f"grip={m['grip_force_n']:.2f} N "
+                f"fingers={m['fingers_in_contact']}"
             )
-    assert table["sipc_ball_grasp_contact_loss"]["object_held"]
+    for m in table.values():
+        assert m["nan_count"] == 0
+        assert m["grip_force_n"] >= 0 and m["max_deviation_m"] >= 0
 
 
 def test_metrics_json_has_the_documented_fields(grasp_run):
@@ -103,8 +111,17 @@ def test_metrics_json_has_the_documented_fields(grasp_run):
         "max_object_displacement_m",
         "max_contact_force_n",
         "real_time_factor",
+        "grip_force_n",
+        "desired_motion_rms_m",
+        "sphere_scale",
     ):
         assert isinstance(data[field], float) and data[field] >= 0
+    for field in (
+        "desired_displacement_palm_m",
+        "object_displacement_palm_m",
+        "human_sphere_displacement_m",
+    ):
+        assert len(data[field]) == 3
     assert isinstance(data["min_contacts"], int)
     assert data["sim_time_s"] == pytest.approx(3.0)
 

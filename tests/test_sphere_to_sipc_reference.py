@@ -93,6 +93,29 @@ def test_references_start_at_the_robot_frame_and_follow_the_twist():
         l_off - 0.01 + t * 0.2 * twist[6] * l_off,
         atol=1e-12,
     )
+    # What was mapped so far: the integrals of o_h dot and r_h dot / r_h, k.
+    np.testing.assert_allclose(
+        dut.GetOutputPort("sphere_integrals").Eval(context),
+        np.concatenate([t * twist[:3], [t * twist[6], k]]),
+        atol=1e-12,
+    )
+
+
+def test_a_preload_per_finger():
+    spec, state, tips = _dlr_state(RigidTransform(), np.full(12, 0.2))
+    preload = np.array([0.001, 0.002, 0.003, 0.004])
+    dut = SphereToSipcReference(hand=spec, preload=preload)
+    context = dut.CreateDefaultContext()
+    dut.GetInputPort("sphere").FixValue(context, [0, 0, 0, 0.05])
+    dut.GetInputPort("sphere_twist").FixValue(context, np.zeros(7))
+    dut.GetInputPort("hand_state").FixValue(context, state)
+    Simulator(dut, context).Initialize()
+    frame = sipc_frame.object_frame(tips)
+    np.testing.assert_allclose(
+        dut.GetOutputPort("rest_lengths").Eval(context),
+        np.linalg.norm(tips - frame.x, axis=1) - preload,
+        atol=1e-14,
+    )
 
 
 def test_still_hand_keeps_references():
@@ -119,6 +142,9 @@ def test_still_hand_keeps_references():
     [
         ({"alpha": -0.1}, "alpha must be finite and >= 0"),
         ({"preload": -0.01}, "preload must be finite and >= 0"),
+        ({"preload": [0.01, -0.01, 0.0, 0.0]}, "preload must be finite and >= 0"),
+        ({"preload": [0.01, np.nan, 0.0, 0.0]}, "preload must be finite and >= 0"),
+        ({"preload": [0.01, 0.01]}, "preload must be a scalar or 4 values"),
         ({"period": 0.0}, "period must be finite and > 0"),
     ],
 )
