@@ -38,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override a scenario field, e.g. --set controller.preload=0.02",
+        help="override a scenario field, e.g. --set controller.alpha=0.4",
     )
     parser.add_argument(
         "--host",

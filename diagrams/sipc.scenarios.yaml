@@ -66,11 +66,14 @@ joint_mapping_ball_grasp: &joint_mapping_ball_grasp
     # Like the s-IPC: the joint references start with each fingertip at
     # contact (the least joint change that closes its 7.5-8.1 mm gap), so
     # the grip comes from the mapped synergy. (The former fixed 0.15 rad on
-    # every flexion joint pressed the thumb and middle finger ~15 mm into
-    # the ball: `--set controller.preload_to_contact=false` restores it.)
+    # every flexion joint put the thumb's and middle finger's references
+    # ~25 mm inside the ball and moved the index and ring fingers away;
+    # `--set controller.preload_to_contact=false` restores it.)
     preload_to_contact: true
 
-# The grasp, with the index finger losing its actuation at t = 2 s.
+# The grasp, with the index finger losing its actuation at t = 2 s. With
+# the grip coming from the synergy alone (2.2 N) the s-IPC drops the ball;
+# the joint mapping keeps it in 13 of 20 paired variants (README).
 sipc_ball_grasp_contact_loss:
   <<: *sipc_ball_grasp
   contact_loss:
