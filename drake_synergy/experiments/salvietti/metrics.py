@@ -23,8 +23,9 @@ from drake_synergy.experiments.salvietti.diagram import (
     BuiltDiagram,
     object_positions_in_palm,
 )
+from drake_synergy.experiments.salvietti.physics import object_radius
 from drake_synergy.experiments.salvietti.scenarios import Scenario, Sipc
-from drake_synergy.hands.object_definitions import OBJECTS, scaled_size
+from drake_synergy.hands.object_definitions import OBJECTS
 
 # A finger counts as touching above this force (N).
 CONTACT_THRESHOLD_N = 0.05
@@ -89,15 +90,6 @@ METRIC_FIELDS = {
     "sim_time_s": "simulated duration (s)",
     "nan_count": "non-finite values in the logged states",
 }
-
-
-def object_radius(scenario: Scenario) -> float:
-    """The object's radius (m): a sphere's or a cylinder's, else half the
-    box's smallest extent."""
-    size = scaled_size(scenario.object.name, scenario.object.scale)
-    if OBJECTS[scenario.object.name].shape in ("sphere", "cylinder"):
-        return float(size[0])
-    return 0.5 * float(min(size))
 
 
 def min_grip_force(scenario: Scenario, built: BuiltDiagram) -> float:

@@ -12,11 +12,22 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_synergy.experiments.salvietti.scenarios import Scenario, Sipc
 from drake_synergy.hands import kinematics, models
+from drake_synergy.hands.dh_chains import TIP_RADII
+from drake_synergy.hands.object_definitions import OBJECTS, scaled_size
 from drake_synergy.systems.monitors import finger_of_body
 from drake_synergy.systems.object_support import ObjectSupport
 
 # Suffixes of the flexion joints among a hand's independent joints.
 FLEXION_SUFFIXES = ("_prox", "_med", "_mcp", "_pip", "_cmc", "_flexion")
+
+
+def object_radius(scenario: Scenario) -> float:
+    """The object's radius (m): a sphere's or a cylinder's, else half the
+    box's smallest extent."""
+    size = scaled_size(scenario.object.name, scenario.object.scale)
+    if OBJECTS[scenario.object.name].shape in ("sphere", "cylinder"):
+        return float(size[0])
+    return 0.5 * float(min(size))
 
 
 def object_start_pose(scenario: Scenario) -> RigidTransform:
@@ -184,10 +195,6 @@ def contact_flexion_offsets(scenario: Scenario, iterations: int = 20) -> np.ndar
     from it; no flexion of the index or ring finger brings its tip closer
     than 4.8 mm from the ball (their abduction does).
     """
-    from drake_synergy.experiments.salvietti.metrics import object_radius
-    from drake_synergy.hands.dh_chains import TIP_RADII
-    from drake_synergy.hands.object_definitions import OBJECTS
-
     if OBJECTS[scenario.object.name].shape != "sphere":
         raise ValueError(
             "scenario field controller.preload_to_contact: the joint mapping's "
