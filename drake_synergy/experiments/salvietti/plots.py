@@ -60,15 +60,16 @@ def _connection_forces(axis, logs, built):
     for k, finger in enumerate(built.spec.fingers):
         axis.plot(t, connection[:, k], label=finger)
     axis.set_ylabel("force (N)")
-    return "connection forces K_i (|x_i - x_O| - l_i)"
+    _radius_and_rest_lengths(axis.twinx(), built, logs)
+    return "connection forces K_i (|x_i - x_O| - l_i); eq. (11): radius, rest lengths"
 
 
 def _contact_forces(axis, logs, built):
-    t, forces = logs["finger_forces"]
+    t, forces = logs["finger_normal_forces"]
     for k, finger in enumerate(built.spec.fingers):
         axis.plot(t, forces[:, k], label=finger)
     axis.set_ylabel("force (N)")
-    return "contact forces on the object"
+    return "normal contact forces on the object"
 
 
 def _trajectory(axis, logs, built):
@@ -128,3 +129,30 @@ def write_plots(
     figure.suptitle(title, fontsize=10)
     metadata = {"Title": title, "Description": "; ".join(titles)}
     return [save_figure(plt, figure, Path(folder) / file_name, metadata=metadata)]
+
+
+def _radius_and_rest_lengths(axis, built, logs) -> None:
+    """Eq. (11) beside the connection forces: the change of the human
+    sphere's radius that drives them (r_h0 ρ, ρ the integral of eq. (3)'s
+    ṙ_h / r_h) and of each rest length (mm)."""
+    t_ref, integrals = logs["sphere_integrals"]
+    _, sphere = logs["sphere"]
+    axis.plot(
+        t_ref,
+        1e3 * sphere[0, 3] * integrals[:, 3],
+        "k",
+        lw=2.5,
+        alpha=0.5,
+        label="human radius r_h0 ρ",
+    )
+    t_l, lengths = logs["rest_lengths"]
+    for k, finger in enumerate(built.spec.fingers):
+        axis.plot(
+            t_l,
+            1e3 * (lengths[:, k] - lengths[0, k]),
+            ls=":",
+            color=f"C{k}",
+            label=f"rest length {finger}",
+        )
+    axis.set_ylabel("change (mm)")
+    axis.legend(loc="lower right", fontsize=7)
