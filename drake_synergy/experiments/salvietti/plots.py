@@ -61,7 +61,9 @@ def _connection_forces(axis, logs, built):
         axis.plot(t, connection[:, k], label=finger)
     axis.set_ylabel("force (N)")
     _radius_and_rest_lengths(axis.twinx(), built, logs)
-    return "connection forces K_i (|x_i - x_O| - l_i); eq. (11): radius, rest lengths"
+    return (
+        "connection forces K_i (|x_i - x_O| - l_i), with eq. (11): radius, rest lengths"
+    )
 
 
 def _contact_forces(axis, logs, built):
