@@ -33,8 +33,23 @@ def is_manipulation(logs: dict) -> bool:
     return z.shape[1] > 1 and bool(np.abs(z[:, 1:] - z[0, 1:]).max() > _MOVING)
 
 
-def _legend(axis):
-    axis.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+def _legend(axis, figure):
+    """A legend beside the panel, clear of the curves; with a twin axis (the
+    same place in the figure) its curves too, beside the twin's labels."""
+    handles, labels = axis.get_legend_handles_labels()
+    twins = [
+        other
+        for other in figure.axes
+        if other is not axis
+        and other.get_position().bounds == axis.get_position().bounds
+    ]
+    for twin in twins:
+        more = twin.get_legend_handles_labels()
+        handles, labels = handles + more[0], labels + more[1]
+    offset = 1.13 if twins else 1.01
+    axis.legend(
+        handles, labels, loc="upper left", bbox_to_anchor=(offset, 1.0), fontsize=8
+    )
 
 
 def _synergies(axis, logs):
@@ -124,7 +139,7 @@ def write_plots(
         if release >= 0:
             axis.axvline(release, color="0.5", lw=0.8, ls=":", label="support released")
         axis.grid(alpha=0.3)
-        _legend(axis)
+        _legend(axis, figure)
     axes[-1].set_xlabel("time (s)")
     controller = "s-IPC" if has_sipc else "eq. (5) joint mapping, no s-IPC"
     title = f"Fig. {number}: {name} — {task}, {controller}"
@@ -157,4 +172,3 @@ def _radius_and_rest_lengths(axis, built, logs) -> None:
             label=f"rest length {finger}",
         )
     axis.set_ylabel("change (mm)")
-    axis.legend(loc="lower right", fontsize=7)
