@@ -10,18 +10,30 @@
 #   of 3 rad/s per motor takes the servos to the CLIK's references, which
 #   start at the synergy home (thumb flexion 3.1 rad away from m = 0: a
 #   step would saturate the motors and trip every current threshold);
-# * the object waits on a stand (gravity cancelled, 300 N/m spring) that is
-#   removed at 1.5 s; the run ends 1 s later;
-# * position: empty position_in_palm = the rule of
-#   s5fh_experiment.stand_position: the pre-shape's employed fingertips
-#   (x_d) sink preshape_depth = 5 mm into the object, the thumb's tip
-#   touches it (thumb_depth 0, weighted 10x: the synergies barely move the
-#   thumb, which is the fingers' only opposition), least squares; kept 5 mm
-#   off the open hand;
-# * size: the object's scale is the one for which that rule holds at every
-#   employed fingertip (least-squares sphere/cylinder fit to the pre-shape,
-#   consistent with the pre-shape its size selects), within the catalogue's
-#   shape for the grasp (urdf/objects/README.md).
+# * the set-point ramp's rate is scaled to each motor's travel to the
+#   pre-shape (reference_rate_scaling: travel), so that the thumb does not
+#   arrive last;
+# * the object waits on a near-rigid stand (§V: "held up by supports
+#   appropriate to the grasp ... always disposed in the same position"; a
+#   SAP weld, support_kind: weld) that is released once every employed
+#   finger has a frozen motor, or at 1.5 s if some never do
+#   (support_release: frozen); the run ends 1 s after the release;
+# * pre-shape: the library grasp's sigma refitted to its employed
+#   fingertips within the synergy subspace (preshape_fit: fingertips);
+# * position (placement, not a gain): empty position_in_palm = the rule of
+#   experiments.ficuciello.placement.stand_position: the pre-shape's
+#   employed fingertips (x_d) sink preshape_depth = 5 mm into the object,
+#   the thumb's tip thumb_depth = 4 mm (weighted 10x: the synergies barely
+#   move the thumb, which is the fingers' only opposition), least squares;
+#   kept 5 mm off the open hand. The thumb sinks too because the stand no
+#   longer yields: with thumb_depth 0 the thumb stopped 0.3-0.8 mm short of
+#   the object and never froze (measured, issue 12);
+# * size (a rule, not a scan): the object's size is the size of the object
+#   of the library grasp the scenario's pre-shape comes from, mapped to the
+#   S5FH (PreshapeEntry.size, the centre-to-surface distance: a sphere's or
+#   cylinder's radius, a plate's half thickness): scale = entry size /
+#   catalogue size (urdf/objects/README.md). The scale therefore selects
+#   that same entry (tests/test_s5fh_object_quality.py checks both).
 
 _clik: &clik
   # The gains of the closed-loop CLIK example of tests/test_s5fh_control.py:
@@ -38,42 +50,37 @@ _clik: &clik
 
 bipodal:
   grasp_type: bipodal
-  # R = 11.3 mm: the ball that pinch_r10mm's thumb and index tips (35.6 mm
-  # apart) hold with the index 5 mm deep (library size 11.5 mm).
-  object: { name: small_sphere, scale: 0.906 }
+  # pinch_r10mm: R = 11.47 mm (small_sphere R = 12.5 mm).
+  object: { name: small_sphere, scale: 0.9174, thumb_depth: 0.004 }
   clik: *clik
 
 tripodal:
   grasp_type: tripodal
-  # R = 15.8 mm, sized for tripod_r15mm's thumb and index: its middle
-  # fingertip lies far outside any sphere the other two hold (the three
-  # tip centres are nearly in line, 68 mm from thumb to middle, and the
-  # smallest sphere through them has R = 44 mm), so the middle is not fitted.
-  object: { name: small_sphere, scale: 1.264 }
+  # tripod_r15mm: R = 17.2 mm (small_sphere R = 12.5 mm).
+  object: { name: small_sphere, scale: 1.3761, thumb_depth: 0.004 }
   clik: *clik
 
 sphere_five_finger:
   grasp_type: sphere_five_finger
-  # R = 38.5 mm selects sphere_r35mm. No size is consistent with its own
-  # pre-shape: sphere_r30mm's five tips fit R = 38.5 mm, sphere_r35mm's fit
-  # R = 36.6 mm (its fingertips sink ~7 mm instead of 5).
-  object: { name: ball, scale: 1.1 }
+  # sphere_r30mm: R = 34.4 mm (ball R = 35 mm).
+  object: { name: ball, scale: 0.9829, thumb_depth: 0.004 }
   clik: *clik
 
 cylinder_five_finger:
   grasp_type: cylinder_five_finger
   # A can standing along the palm normal (cylinder_normal, the library's
-  # lid grasp), R = 19.9 mm, L = 79 mm: cylinder_normal_r20mm's five tips
-  # fit it. Across the palm (cylinder_across), the thumb, which sweeps in a
-  # plane parallel to the palm from the open hand, meets the end face
-  # before the side, and the fitted cylinders are 0.15 m long.
-  object: { name: cylinder, scale: 0.662 }
+  # lid grasp): cylinder_normal_r20mm, R = 22.93 mm, L = 92 mm (cylinder
+  # R = 30 mm, L = 120 mm). Across the palm (cylinder_across), the thumb,
+  # which sweeps in a plane parallel to the palm from the open hand, meets
+  # the end face before the side.
+  object: { name: cylinder, scale: 0.7645, thumb_depth: 0.004 }
   clik: *clik
 
 lateral:
   grasp_type: lateral
   # A plate with its normal along the palm x axis, between the thumb pad and
-  # the radial side of the curled index: 2.5 mm thick (38 x 51 mm), the
-  # thickness lateral_h1mm's two tips fit (the library's thinnest plate).
-  object: { name: plate, scale: 0.636, rpy_deg: [0.0, 90.0, 0.0] }
+  # the radial side of the curled index: lateral_h1mm, 2.29 mm thick
+  # (plate 4 mm; 34 x 46 mm).
+  object:
+    { name: plate, scale: 0.5734, rpy_deg: [0.0, 90.0, 0.0], thumb_depth: 0.004 }
   clik: *clik

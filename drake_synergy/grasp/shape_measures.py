@@ -2,6 +2,8 @@
 distance of a point to a line (Ficuciello et al., Figs. 9-11).
 """
 
+import math
+
 import numpy as np
 
 from drake_synergy import checks
@@ -76,3 +78,29 @@ def distance_point_to_line(p, a, b):
     if length == 0.0:
         raise ValueError("a and b must be distinct points to define a line")
     return float(np.linalg.norm(np.cross(p - a, direction)) / length)
+
+
+def polygon_in_plane(points) -> np.ndarray:
+    """The points projected on their best-fit plane (2-D), in angular order
+    about their centroid."""
+    points = np.asarray(points, dtype=float)
+    centered = points - points.mean(axis=0)
+    _, _, Vt = np.linalg.svd(centered)
+    uv = centered @ Vt[:2].T
+    order = np.argsort(np.arctan2(uv[:, 1], uv[:, 0]))
+    return uv[order]
+
+
+def polygon_area_and_min_angle(points) -> tuple[float, float]:
+    """(area m², smallest interior angle rad) of the polygon of the points
+    in angular order in their best-fit plane (shoelace formula)."""
+    uv = polygon_in_plane(points)
+    x, y = uv[:, 0], uv[:, 1]
+    area = 0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+    angles = []
+    n = len(uv)
+    for i in range(n):
+        a, b = uv[i - 1] - uv[i], uv[(i + 1) % n] - uv[i]
+        cos = a @ b / (np.linalg.norm(a) * np.linalg.norm(b))
+        angles.append(math.acos(float(np.clip(cos, -1.0, 1.0))))
+    return float(area), float(min(angles))

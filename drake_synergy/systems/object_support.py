@@ -16,8 +16,12 @@ class ObjectSupport(LeafSystem):
     .. pydrake_system::
 
         name: ObjectSupport
+        input_ports:
+        - object_state (with hold_stiffness > 0)
+        - frozen (with release_groups)
         output_ports:
         - spatial_forces
+        - release_time (with release_groups)
 
     The support is the force −m g at the body's centre of mass while
     t < ``release_time`` (the object floats until released); with
@@ -32,6 +36,12 @@ class ObjectSupport(LeafSystem):
     start <= t < end. Connect ``spatial_forces`` to
     ``plant.get_applied_spatial_force_input_port()``.
 
+    With ``release_groups`` (lists of motor indices, one per employed finger)
+    the release comes earlier, once every group has a frozen motor (the
+    ``frozen`` input, 0/1 per motor, sampled every ``release_period``), or
+    at ``release_time`` if some group never freezes; the release's time is
+    latched in the Context and reported on ``release_time`` (inf before).
+
     Args:
         plant: the finalized simulation plant.
         body_index: the object's body.
@@ -40,6 +50,9 @@ class ObjectSupport(LeafSystem):
         hold_stiffness: stand stiffness (N/m), 0 for none.
         p_WO: the position the stand holds (default: the body's default pose).
         rotation_time_constant: τ of the stand's rotational damping (s).
+        release_groups: motor indices per employed finger (see above).
+        num_motors: size of the ``frozen`` input.
+        release_period: sampling period of the release rule (s).
     """
 
     def __init__(
@@ -52,6 +65,9 @@ class ObjectSupport(LeafSystem):
         hold_stiffness=0.0,
         p_WO=None,
         rotation_time_constant=0.02,
+        release_groups=None,
+        num_motors=9,
+        release_period=1e-3,
     ):
         super().__init__()
         body = plant.get_body(body_index)
@@ -70,6 +86,18 @@ class ObjectSupport(LeafSystem):
                 p_WO = plant.GetDefaultFloatingBaseBodyPose(body).translation()
             self._p_hold = np.asarray(p_WO, dtype=float)
             self._state = self.DeclareVectorInputPort("object_state", 13)
+        # Issue 12: release once every group (the motors of one employed
+        # finger) has a frozen motor, or at release_time if some never do.
+        # The latched release time is discrete state, so it is reported.
+        self._release_groups = None
+        if release_groups is not None:
+            self._release_groups = [list(g) for g in release_groups]
+            self._frozen = self.DeclareVectorInputPort("frozen", num_motors)
+            self._released_at = self.DeclareDiscreteState(np.array([np.inf]))
+            self.DeclarePeriodicDiscreteUpdateEvent(
+                release_period, 0.0, self._latch_release
+            )
+            self.DeclareStateOutputPort("release_time", self._released_at)
         self._body_index = body_index
         self._p_BoBcm = body.default_spatial_inertia().get_com()
         self._support = -body.default_mass() * plant.gravity_field().gravity_vector()
@@ -97,9 +125,23 @@ class ObjectSupport(LeafSystem):
                 force += f
         return force
 
+    def _latch_release(self, context, discrete_state):
+        if np.isfinite(context.get_discrete_state(self._released_at).get_value()[0]):
+            return
+        t = context.get_time()
+        frozen = self._frozen.Eval(context) > 0.5
+        if t >= self._release_time or all(
+            frozen[g].any() for g in self._release_groups
+        ):
+            discrete_state.set_value(self._released_at, [min(t, self._release_time)])
+
     def _calc(self, context, output):
         t = context.get_time()
         supported = t < self._release_time
+        if self._release_groups is not None:
+            supported = supported and not np.isfinite(
+                context.get_discrete_state(self._released_at).get_value()[0]
+            )
         if not supported and not self._disturbances:
             output.set_value([])  # released: nothing to apply (the common case)
             return

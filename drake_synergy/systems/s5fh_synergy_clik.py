@@ -11,7 +11,8 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from drake_synergy.hands import models
-from drake_synergy.s5fh import grasp_quality, motor_model, synergy_clik
+from drake_synergy.s5fh import grasp_quality, motor_model, object_quality, synergy_clik
+from drake_synergy.s5fh.object_geometry import ObjectModel
 from drake_synergy.systems.finite_guard import check_finite
 
 # Default current thresholds c_d, as a fraction of the current limits.
@@ -125,6 +126,10 @@ class S5fhSynergyClik(LeafSystem):
         gradient_step: float = 1e-3,
         hand: models.HandSpec | None = None,
         jacobian_safety_factor: float = synergy_clik.DEFAULT_SAFETY_FACTOR,
+        object_model: ObjectModel | None = None,
+        freeze_aware: bool = True,
+        exclude_saturated: bool = True,
+        gradient_deadband: object_quality.GradientDeadband | None = None,
     ):
         super().__init__()
         hand = hand if hand is not None else models.hand_spec("schunk_s5fh")
@@ -200,6 +205,18 @@ class S5fhSynergyClik(LeafSystem):
         self._evaluate_quality = grasp_quality._QualityEvaluator(
             **self._quality_arguments
         )
+        self._freeze_aware = bool(freeze_aware)
+        self._exclude_saturated = bool(exclude_saturated)
+        self._object_quality = None
+        if object_model is not None and self._alpha_q != 0.0:
+            self._object_quality = object_quality.ObjectQualityModel(
+                self._kinematics,
+                S_s,
+                self._employed,
+                object_model,
+                model,
+                gradient_deadband,
+            )
 
         if sigma0 is None:
             sigma0 = synergy_clik.default_sigma0(S_s, self._m_bar)
@@ -223,6 +240,10 @@ class S5fhSynergyClik(LeafSystem):
         self._sigma_q = self.DeclareDiscreteState(n_s)
         self._values = self.DeclareDiscreteState(self._n_evaluations)
         self._warm = self.DeclareDiscreteState(3 * n_c)
+        # The object model's refresh: the measured motors and the free mask
+        # it differentiates at.
+        self._m_q = self.DeclareDiscreteState(n_m)
+        self._free_q = self.DeclareDiscreteState(n_m)
         self.DeclarePeriodicDiscreteUpdateEvent(self._T, 0.0, self._update)
 
         self._motor_positions = self.DeclareVectorInputPort("motor_positions", n_m)
@@ -278,10 +299,29 @@ class S5fhSynergyClik(LeafSystem):
         kinematics.set_motors(m)
         x = kinematics.tips().reshape(-1).copy()
         tips = x.reshape(-1, 3)  # (the quality refresh reuses the calculator)
-        J_hms = kinematics.motor_jacobian() @ self._S_s
         sigma = state.get_vector(self._sigma).get_value()
+        frozen_before = state.get_vector(self._frozen).get_value() > 0.5
+        if self._freeze_aware:
+            # J_hms = J_h S_m diag(follows) S_s: a frozen motor no longer
+            # follows sigma, nor does one whose synergy reference S_s sigma +
+            # m̄ lies outside the motor range (it is clipped).
+            m_sigma = self._S_s @ sigma + self._m_bar
+            follows = ~frozen_before
+            if self._exclude_saturated:
+                follows &= (m_sigma > self._lower) & (m_sigma < self._upper)
+            J_hms = kinematics.motor_jacobian() @ (follows[:, None] * self._S_s)
+        else:
+            J_hms = kinematics.motor_jacobian() @ self._S_s
 
-        if self._alpha_q != 0.0:
+        if self._object_quality is not None:
+            gradient = self._refresh_object_quality(
+                state, discrete_state, m, ~frozen_before
+            )
+            dx_q = synergy_clik.quality_correction_unchecked(
+                J_hms, gradient, self._alpha_q
+            )
+            discrete_state.set_value(self._dx_q, dx_q)
+        elif self._alpha_q != 0.0:
             gradient = self._refresh_quality(state, discrete_state, sigma)
             dx_q = synergy_clik.quality_correction_unchecked(
                 J_hms, gradient, self._alpha_q
@@ -358,6 +398,51 @@ class S5fhSynergyClik(LeafSystem):
             evaluation += 1
             if evaluation == self._n_evaluations:
                 gradient = (values[1::2] - values[2::2]) / (2.0 * self._h)
+                discrete_state.set_value(self._gradient, gradient)
+                discrete_state.set_value(self._quality, values[:1])
+        discrete_state.set_value(self._ticks, [tick + 1, evaluation])
+        return gradient
+
+    def _refresh_object_quality(self, state, discrete_state, m, free):
+        """Advances the object model's ∇V refresh by one evaluation (at the
+        measured motors and free mask of the refresh's first tick); returns
+        the gradient to use this tick."""
+        tick, evaluation = state.get_vector(self._ticks).get_value()
+        tick, evaluation = int(tick), int(evaluation)
+        gradient = state.get_vector(self._gradient).get_value()
+        if tick % self._quality_ticks == 0:
+            evaluation = 0
+            discrete_state.set_value(self._m_q, m)
+            discrete_state.set_value(self._free_q, free.astype(float))
+            m_q, free_q = m, free
+        else:
+            m_q = state.get_vector(self._m_q).get_value()
+            free_q = state.get_vector(self._free_q).get_value() > 0.5
+        if evaluation < self._n_evaluations:
+            model = self._object_quality
+            warm = state.get_vector(self._warm).get_value()
+            if evaluation == 0:
+                # The centre, solved from the last centre's internal forces.
+                result = model.quality(m_q, free_q, warm if warm.any() else None)
+                discrete_state.set_value(self._warm, result.internal_forces)
+            else:
+                # The perturbed postures at the centre's internal forces
+                # (the envelope theorem, grasp_quality.quality_gradient).
+                coordinate, sign = divmod(evaluation - 1, 2)
+                step = self._h if sign == 0 else -self._h
+                point = m_q + step * np.where(free_q, self._S_s[:, coordinate], 0.0)
+                np.clip(point, self._lower, self._upper, out=point)
+                result = model.quality(
+                    point, free_q, warm, grasp_quality.PERTURBED_NEWTON_STEPS
+                )
+            values = discrete_state.get_mutable_vector(self._values).get_mutable_value()
+            values[evaluation] = result.v_star
+            evaluation += 1
+            if evaluation == self._n_evaluations:
+                raw = (values[1::2] - values[2::2]) / (2.0 * self._h)
+                if not free_q.any():
+                    raw = np.zeros_like(raw)
+                gradient = model.deadband.apply(raw, values[0])
                 discrete_state.set_value(self._gradient, gradient)
                 discrete_state.set_value(self._quality, values[:1])
         discrete_state.set_value(self._ticks, [tick + 1, evaluation])

@@ -18,6 +18,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
 )
+from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
@@ -29,10 +30,13 @@ from drake_synergy.experiments.ficuciello.measurement import (
     hand_object_contacts,
 )
 from drake_synergy.experiments.ficuciello.placement import (
+    FINGER_MOTORS,
     HandObjectGeometry,
     _object_rotation,
+    object_model,
     object_start_position,
     preshape_for,
+    preshape_motors,
     start_motors,
 )
 from drake_synergy.experiments.ficuciello.scenarios import (
@@ -108,14 +112,26 @@ class GraspPlant:
     stand: ObjectSupport
     X_WP: RigidTransform
     X_WO: RigidTransform
+    # The stand's weld constraint (support_kind "weld"), else None.
+    weld: object = None
 
 
 def add_grasp_plant(builder, scenario: S5fhGraspScenario, start: GraspStart):
     """Adds the plant (hand welded at X_WP, at rest at start.m_start; the
-    object at start.p_PO) and the stand (ObjectSupport on the object's
-    state) to ``builder``, wired to each other: everything of run_grasp's
-    diagram but the controllers and loggers. Returns the GraspPlant; the
-    hand's actuation input is left for the caller."""
+    object at start.p_PO) and the stand to ``builder``, wired to each other:
+    everything of run_grasp's diagram but the controllers and loggers.
+
+    The stand (§V: objects "held up by supports appropriate to the grasp ...
+    always disposed in the same position") is, for support_kind "weld", a
+    SAP weld constraint of the object to a fixed body (near-rigid: the
+    closing moves the object by a fraction of a millimetre), switched off
+    at the release by ``advance``; ObjectSupport cancels the object's
+    weight until then. (A weld to the world body itself crashes drake
+    1.51.1's SAP in AdvanceTo, measured; to a body welded to the world it
+    works.) For "spring", ObjectSupport's spring of support_stiffness.
+    With support_release "frozen", the stand's ``frozen`` input is left for
+    the caller (the CLIK's freeze mask). Returns the GraspPlant; the hand's
+    actuation input is left for the caller."""
     spec = models.hand_spec(HAND_NAME)
     plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
     X_WP = scenario.X_WP.GetDeterministicValue()
@@ -124,24 +140,142 @@ def add_grasp_plant(builder, scenario: S5fhGraspScenario, start: GraspStart):
         plant.GetJointByName(name, hand).set_default_angle(angle)
     obj = scenario.object
     X_WO = X_WP @ RigidTransform(_object_rotation(obj), start.p_PO)
-    instance = models.add_object(plant, obj.name, X_WO, scale=obj.scale)
-    plant.Finalize()
+    instance = models.add_object(
+        plant, obj.name, X_WO, scale=obj.scale, friction=obj.friction or None
+    )
     body = plant.GetBodyByName(obj.name, instance)
+    weld = None
+    if scenario.support_kind == "weld":
+        stand_body = plant.AddRigidBody(
+            "object_stand",
+            plant.AddModelInstance("object_stand"),
+            SpatialInertia.SolidSphereWithMass(0.01, 0.005),
+        )
+        plant.WeldFrames(plant.world_frame(), stand_body.body_frame(), X_WO)
+        weld = plant.AddWeldConstraint(
+            stand_body, RigidTransform(), body, RigidTransform()
+        )
+    plant.Finalize()
+    groups = None
+    if scenario.support_release == "frozen":
+        groups = [FINGER_MOTORS[spec.finger_index(f)] for f in start.entry.fingers]
     stand = builder.AddNamedSystem(
         "stand",
         ObjectSupport(
             plant=plant,
             body_index=body.index(),
             release_time=scenario.support_release_time,
-            hold_stiffness=scenario.support_stiffness,
+            hold_stiffness=0.0
+            if scenario.support_kind == "weld"
+            else scenario.support_stiffness,
             p_WO=X_WO.translation(),
+            release_groups=groups,
+            release_period=scenario.plant_config.time_step,
         ),
     )
-    builder.Connect(plant.get_state_output_port(instance), stand.get_input_port())
+    if stand.HasInputPort("object_state"):
+        builder.Connect(
+            plant.get_state_output_port(instance), stand.GetInputPort("object_state")
+        )
     builder.Connect(
-        stand.get_output_port(), plant.get_applied_spatial_force_input_port()
+        stand.GetOutputPort("spatial_forces"),
+        plant.get_applied_spatial_force_input_port(),
     )
-    return GraspPlant(plant, scene_graph, hand, instance, body, stand, X_WP, X_WO)
+    return GraspPlant(plant, scene_graph, hand, instance, body, stand, X_WP, X_WO, weld)
+
+
+def _latched_release(physics: GraspPlant, context) -> float:
+    """The stand's latched release time (inf before; the fixed release time
+    for support_release "fixed")."""
+    stand = physics.stand
+    if not stand.HasOutputPort("release_time"):
+        return np.inf
+    return float(
+        stand.GetOutputPort("release_time").Eval(stand.GetMyContextFromRoot(context))[0]
+    )
+
+
+def advance(simulator, physics: GraspPlant, scenario, weld_off_time=None) -> dict:
+    """Runs the grasp: the plant step by step until the stand's release (the
+    weld switched off at the first step boundary after it), then
+    hold_duration more ("frozen" release, never past ``duration``), or to
+    ``duration`` ("fixed"). ``weld_off_time`` replays a recorded run's
+    switch instead. Returns {release_time_s, release_rule, weld_off_time_s,
+    simulated_s}: release_rule "all_frozen" (every employed finger froze
+    first), "timeout" (released at support_release_time) or "fixed"."""
+    plant = physics.plant
+    dt = scenario.plant_config.time_step
+    context = simulator.get_mutable_context()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    fixed = scenario.support_release == "fixed"
+    end = scenario.duration
+    if weld_off_time is None and fixed:
+        weld_off_time = scenario.support_release_time
+    welded = physics.weld is not None
+    if weld_off_time is not None:
+        if welded:
+            simulator.AdvanceTo(weld_off_time)
+            plant.SetConstraintActiveStatus(plant_context, physics.weld, False)
+        simulator.AdvanceTo(end)
+        released = scenario.support_release_time if fixed else weld_off_time
+    else:
+        steps = int(round(end / dt))
+        released = np.inf
+        for k in range(1, steps + 1):
+            t = min(k * dt, end)
+            simulator.AdvanceTo(t)
+            if not np.isfinite(released):
+                released = _latched_release(physics, context)
+                if np.isfinite(released) and welded:
+                    plant.SetConstraintActiveStatus(plant_context, physics.weld, False)
+                    weld_off_time = t
+            if np.isfinite(released) and t >= released + scenario.hold_duration:
+                break
+    if fixed:
+        rule = "fixed"
+    elif not np.isfinite(released):
+        rule = "never"
+    else:
+        rule = (
+            "all_frozen"
+            if released < scenario.support_release_time - 0.5 * dt
+            else "timeout"
+        )
+    return {
+        "release_time_s": float(released) if np.isfinite(released) else None,
+        "release_rule": rule,
+        "weld_off_time_s": weld_off_time,
+        "simulated_s": float(context.get_time()),
+    }
+
+
+def replay_scenario(scenario: S5fhGraspScenario, metrics: dict) -> S5fhGraspScenario:
+    """A copy of a run's scenario whose stand releases exactly as the run's
+    did, with no CLIK to watch ("fixed" release; run_grasp's latched
+    release ends the support one plant step after the latch, a timeout at
+    the latch)."""
+    replayed = dataclasses.replace(scenario)
+    if scenario.support_release == "frozen" and metrics["release_time_s"] is not None:
+        latched = metrics["release_time_s"]
+        dt = scenario.plant_config.time_step
+        if metrics["release_rule"] == "all_frozen":
+            latched += 0.5 * dt
+        replayed.support_release = "fixed"
+        replayed.support_release_time = latched
+        replayed.duration = metrics["simulated_s"]
+    return replayed
+
+
+def ramp_rates(scenario, entry, S_s, m_bar, m_start):
+    """The set-point ramp's rate per motor (rad/s): reference_rate for all
+    ("uniform"), or scaled to each motor's travel from m_start to the
+    pre-shape ("travel": the largest travel at reference_rate, the others
+    proportionally, with a floor of 10 % so that no motor crawls), so that
+    every motor arrives at about the same time and the thumb is not last."""
+    if scenario.reference_rate_scaling != "travel":
+        return scenario.reference_rate
+    travel = np.abs(preshape_motors(entry, S_s, m_bar) - m_start)
+    return scenario.reference_rate * np.maximum(travel / travel.max(), 0.1)
 
 
 def run_grasp(
@@ -203,15 +337,25 @@ def run_grasp(
             current_thresholds=gains.threshold_fraction
             * motor_model.S5FH_CURRENT_LIMITS,
             object_weight=weight_P,
+            object_model=object_model(scenario, p_PO)
+            if scenario.quality_model == "object"
+            else None,
+            freeze_aware=scenario.freeze_aware,
         ),
     )
+    if scenario.support_release == "frozen":
+        builder.Connect(
+            clik.GetOutputPort("frozen"), physics.stand.GetInputPort("frozen")
+        )
     for port in ("motor_positions", "motor_currents"):
         builder.Connect(servo.GetOutputPort(port), clik.GetInputPort(port))
     references = clik.GetOutputPort("motor_references")
     if scenario.reference_rate > 0:
         ramp = builder.AddNamedSystem(
             "reference_ramp",
-            ReferenceRamp(m_start, scenario.reference_rate, gains.period),
+            ReferenceRamp(
+                m_start, ramp_rates(scenario, entry, S_s, m_bar, m_start), gains.period
+            ),
         )
         builder.Connect(references, ramp.GetInputPort("motor_references"))
         builder.Connect(clik.GetOutputPort("frozen"), ramp.GetInputPort("frozen"))
@@ -254,7 +398,7 @@ def run_grasp(
     if visualizer is not None:
         visualizer.StartRecording()
     t0 = time.perf_counter()
-    simulator.AdvanceTo(scenario.duration)
+    release = advance(simulator, physics, scenario)
     wall = time.perf_counter() - t0
     if visualizer is not None:
         visualizer.StopRecording()
@@ -273,9 +417,12 @@ def run_grasp(
         X_WP=X_WP,
         weight_P=weight_P,
     )
-    metrics = grasp_metrics(scenario, final, employed, S_s, m_bar, data)
+    metrics = grasp_metrics(
+        scenario, final, employed, S_s, m_bar, data, release["release_time_s"]
+    )
+    metrics.update(release)
     metrics["stand_position_in_palm_m"] = [float(v) for v in p_PO]
-    metrics["real_time_factor"] = scenario.duration / wall
+    metrics["real_time_factor"] = release["simulated_s"] / wall
     return GraspRun(scenario, metrics, data, wall, hand_object_contacts(final))
 
 

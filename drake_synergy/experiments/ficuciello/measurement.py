@@ -1,12 +1,14 @@
 """Table II's measurement of a final S5FH grasp: contacts, V* and shape measures.
 
-V* of the final grasp is evaluated at the actual contacts
-(``contact_quality``): the hand-object contact points and normals of the
-simulation, their Jacobians at the final posture, the soft-synergy internal
-forces through S_m S_s and the object's weight, with the controller's
-quality parameters. The controller's own model (the employed fingertips as
-contacts, normals towards their centroid, ``fingertip_model_quality``) is
-reported beside it.
+Table II's V* (``v_star``) is the paper's SynGrasp-style measure
+(``syngrasp_measure``): at the final measured motors and object pose, one
+contact per employed finger on the object model, w = 0 (and
+``v_star_weight`` with the object's weight). Beside it, V* at the actual
+contacts of the simulation (``v_star_contacts``, ``contact_quality``): the
+hand-object contact points and normals, their Jacobians at the final
+posture, the soft-synergy internal forces through S_m S_s and the object's
+weight; and the fingertip-centroid model (``v_star_model``,
+``fingertip_model_quality``). All with the controller's quality parameters.
 """
 
 import dataclasses
@@ -15,8 +17,9 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from drake_synergy.experiments.ficuciello.placement import preshape_for
+from drake_synergy.experiments.ficuciello.placement import object_model, preshape_for
 from drake_synergy.experiments.ficuciello.scenarios import HAND_NAME
+from drake_synergy.experiments.ficuciello.syngrasp_measure import syngrasp_measure
 from drake_synergy.grasp import grasp_matrix, quality_index, shape_measures
 from drake_synergy.hands import models
 from drake_synergy.s5fh import grasp_quality, synergy_clik
@@ -213,15 +216,26 @@ def _finite(value):
     return float(value) if value is not None and np.isfinite(value) else None
 
 
-def grasp_metrics(scenario, final: _FinalGrasp, employed, S_s, m_bar, data) -> dict:
-    """Table II's columns for one finished run (SI units, palm frame).
+def grasp_metrics(
+    scenario, final: _FinalGrasp, employed, S_s, m_bar, data, release_time=None
+) -> dict:
+    """Table II's columns for one finished run (SI units, palm frame, but
+    the *_mm, *_mm2 and *_n keys).
 
-    * held: after the release the object moves less than held_tolerance and
-      at least two fingers touch it at the end;
-    * v_star: V* at the actual contacts that press on the object with a
-      normal force over _TOUCH_FORCE (contact_quality), None with fewer than
-      two; v_star_model: the controller's fingertip model at
-      the final measured motors;
+    * held: after the release (``release_time``, default the scenario's
+      support_release_time) the object moves less than held_tolerance and
+      at least two fingers touch it at the end; closing_displacement_mm:
+      how far the object moved before the release;
+    * v_star, v_star_weight, margin_n, branch, area_mm2 (tripodal),
+      line_distance_mm (bipodal), polygon_area_mm2 and
+      polygon_min_angle_deg (five fingers): syngrasp_measure at the final
+      motors and object pose;
+    * v_star_contacts: V* at the actual contacts that press on the object
+      with a normal force over _TOUCH_FORCE (contact_quality), None with
+      fewer than two; v_star_model: the fingertip-centroid model at the
+      final measured motors;
+    * fingers_in_contact: the fingers pressing on the object at the end
+      (force over _TOUCH_FORCE), employed_in_contact those employed;
     * contact_polygon_area_m2 (tripodal): the triangle of the thumb, index
       and middle contacts (each finger's mean contact point; 0 if one of
       them does not touch);
@@ -231,10 +245,11 @@ def grasp_metrics(scenario, final: _FinalGrasp, employed, S_s, m_bar, data) -> d
     spec = models.hand_spec(HAND_NAME)
     times, state = data["object_state"]
     p_WO = state[:, 4:7]
-    release = min(
-        int(np.searchsorted(times, scenario.support_release_time)), len(times) - 1
-    )
+    if release_time is None:
+        release_time = scenario.support_release_time
+    release = min(int(np.searchsorted(times, release_time)), len(times) - 1)
     displacement = float(np.linalg.norm(p_WO[release:] - p_WO[release], axis=1).max())
+    closing = float(np.linalg.norm(p_WO[: release + 1] - p_WO[0], axis=1).max())
     _, forces = data["finger_forces"]
     touching = int((forces[-1] > _TOUCH_FORCE).sum())
     held = displacement < scenario.held_tolerance and touching >= 2
@@ -277,15 +292,34 @@ def grasp_metrics(scenario, final: _FinalGrasp, employed, S_s, m_bar, data) -> d
         float(t_frozen[np.argmax(column > 0.5)]) if column.any() else None
         for column in frozen.T
     ]
+    X_PO = final.X_WP.inverse() @ X_WO
+    measure = syngrasp_measure(
+        motors[-1],
+        object_model(scenario, center_P, X_PO.rotation().matrix()),
+        employed,
+        S_s,
+        scenario.grasp_type,
+        weight=final.weight_P,
+    )
+    employed_names = [f for f, e in zip(spec.fingers, employed, strict=True) if e]
+    touching_names = [
+        f
+        for f, force in zip(spec.fingers, forces[-1], strict=True)
+        if force > _TOUCH_FORCE
+    ]
     return {
         "grasp": scenario.grasp_type,
         "law": scenario.law,
-        "v_star": _finite(quality.v_star) if quality is not None else None,
-        "feasible": bool(quality.feasible) if quality is not None else False,
+        **measure,
+        "v_star_contacts": _finite(quality.v_star) if quality is not None else None,
+        "feasible_contacts": bool(quality.feasible) if quality is not None else False,
         "v_star_model": _finite(model_quality.v_star),
         "held": bool(held),
         "max_object_displacement_m": displacement,
-        "fingers_in_contact": sorted(spec.fingers[f] for f in finger_points),
+        "closing_displacement_mm": 1e3 * closing,
+        "employed": employed_names,
+        "fingers_in_contact": touching_names,
+        "employed_in_contact": [f for f in touching_names if f in employed_names],
         "num_contacts": len(contacts),
         "contact_polygon_area_m2": area,
         "center_to_thumb_index_line_m": line_distance,

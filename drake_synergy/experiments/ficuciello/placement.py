@@ -5,6 +5,8 @@ the pre-shape's employed fingertips sink a few millimetres into the object,
 its thumb tip touches it; the hand starts open (m = 0, §IV-A).
 """
 
+import functools
+
 import numpy as np
 import scipy.optimize
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
@@ -22,7 +24,8 @@ from drake_synergy.experiments.ficuciello.scenarios import (
 )
 from drake_synergy.hands import models
 from drake_synergy.hands.object_definitions import object_def
-from drake_synergy.s5fh import grasp_library, motor_model, synergy_clik
+from drake_synergy.s5fh import grasp_library, motor_model, preshape_fit, synergy_clik
+from drake_synergy.s5fh.object_geometry import ObjectModel
 
 # The library's shape of each object shape (s5fh_synergies shape names); a
 # cylinder is "cylinder_normal" when its axis is closer to the palm normal
@@ -59,9 +62,40 @@ def preshape_for(scenario: S5fhGraspScenario) -> grasp_library.PreshapeEntry:
         shape = "cylinder_normal" if along_normal else "cylinder_across"
     else:
         shape = _LIBRARY_SHAPES[spec.shape]
-    return grasp_library.select_preshape(
+    entry = grasp_library.select_preshape(
         scenario.grasp_type, shape, size * scenario.object.scale
     )
+    if scenario.preshape_fit == "fingertips":
+        entry = _fitted_preshape(entry)
+    return entry
+
+
+def _fitted_preshape(entry):
+    """The entry with sigma and x_d fitted to its fingertips in the subspace
+    (s5fh.preshape_fit; computed once per library entry)."""
+    return _fitted(entry.task)
+
+
+@functools.cache
+def _fitted(task: str) -> grasp_library.PreshapeEntry:
+    entry = next(e for e in grasp_library.load_library() if e.task == task)
+    S_s, m_bar, _ = grasp_library.load_s5fh_synergies()
+    return preshape_fit.fitted_entry(entry, S_s, m_bar)
+
+
+# The motors of each finger (spec.fingers order) whose freeze counts for
+# the stand's release: thumb opposition or flexion, index, middle, ring,
+# little (the spread is no finger's).
+FINGER_MOTORS = ((0, 1), (2, 3), (4, 5), (6,), (7,))
+
+
+def object_model(scenario: S5fhGraspScenario, p_PO, R_PO=None) -> ObjectModel:
+    """The scenario's known object (shape, scaled size, orientation) with its
+    centre at p_PO, palm frame: the model the CLIK and the measure use."""
+    spec = object_def(scenario.object.name)
+    size = np.asarray(spec.size) * scenario.object.scale
+    R = _object_rotation(scenario.object).matrix() if R_PO is None else R_PO
+    return ObjectModel(spec.shape, tuple(size), R, np.asarray(p_PO, dtype=float))
 
 
 def _symmetry_axis(obj: S5fhObject) -> np.ndarray:

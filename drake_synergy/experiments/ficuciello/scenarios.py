@@ -27,6 +27,13 @@ from drake_synergy.synergies.grasp_tasks import GRASP_TYPES
 HAND_NAME = "schunk_s5fh"
 LAWS = ("centroid", "centroid_quality")
 HAND_STARTS = ("open", "synergy_home")
+PRESHAPE_FITS = ("fingertips", "projection")
+QUALITY_MODELS = ("object", "fingertips")
+RATE_SCALINGS = ("travel", "uniform")
+SUPPORT_RELEASES = ("frozen", "fixed")
+SUPPORT_KINDS = ("weld", "spring")
+# Friction coefficients a trial may draw (0: the object model's own).
+FRICTION_RANGE = (0.0, 2.0)
 # Radius of the S5FH's fingertip spheres (m, urdf/schunk_s5fh), centred at
 # the <finger>_tip frames.
 TIP_RADIUS = TIP_RADII["schunk_s5fh"]
@@ -52,6 +59,8 @@ class S5fhObject:
     # object (m, see stand_position): the fingers' and the thumb's.
     preshape_depth: float = 0.005
     thumb_depth: float = 0.0
+    # Coulomb friction of the object (0: the object model's own).
+    friction: float = 0.0
 
 
 @dataclasses.dataclass
@@ -111,6 +120,30 @@ class S5fhGraspScenario:
     duration: float = 2.5
     # Held: the object moves less than this (m) after the release.
     held_tolerance: float = 0.01
+    # The pre-shape's sigma: fitted to the employed fingertips within the
+    # subspace ("fingertips", s5fh.preshape_fit), or the library's joint
+    # projection ("projection").
+    preshape_fit: str = "fingertips"
+    # The CLIK's quality model: on the known object ("object",
+    # s5fh.object_quality), or on the fingertips' own centroid
+    # ("fingertips", s5fh.grasp_quality.synergy_quality).
+    quality_model: str = "object"
+    # J_hms = J_h S_m diag(free) S_s (True) or J_h S_m S_s (False).
+    freeze_aware: bool = True
+    # The ramp rate of each motor: scaled to its travel from the start to
+    # the pre-shape, the largest travel at reference_rate ("travel"), or
+    # reference_rate for all ("uniform").
+    reference_rate_scaling: str = "travel"
+    # The stand is released once every employed finger has a frozen motor,
+    # or at support_release_time if some never do ("frozen"); or at
+    # support_release_time ("fixed").
+    support_release: str = "frozen"
+    # With the "frozen" release the run ends this long after the release (s).
+    hold_duration: float = 1.0
+    # The stand: a SAP weld constraint of the object to a fixed body,
+    # switched off at the release ("weld", near-rigid), or a spring of
+    # support_stiffness ("spring").
+    support_kind: str = "weld"
 
 
 def _scenario_file():
@@ -196,6 +229,19 @@ def validate(scenario: S5fhGraspScenario) -> None:
             f"in [0, duration = {scenario.duration}) s",
             scenario.support_release_time,
         )
+    for field, allowed in (
+        ("preshape_fit", PRESHAPE_FITS),
+        ("quality_model", QUALITY_MODELS),
+        ("reference_rate_scaling", RATE_SCALINGS),
+        ("support_release", SUPPORT_RELEASES),
+        ("support_kind", SUPPORT_KINDS),
+    ):
+        if getattr(scenario, field) not in allowed:
+            fail(field, f"one of {list(allowed)}", getattr(scenario, field))
+    if not scenario.hold_duration > 0:
+        fail("hold_duration", "> 0 (s)", scenario.hold_duration)
+    if not FRICTION_RANGE[0] <= obj.friction <= FRICTION_RANGE[1]:
+        fail("object.friction", f"in {list(FRICTION_RANGE)}", obj.friction)
     if not scenario.held_tolerance > 0:
         fail("held_tolerance", "> 0 (m)", scenario.held_tolerance)
     if not scenario.plant_config.time_step > 0:
