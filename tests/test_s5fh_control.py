@@ -724,8 +724,11 @@ def test_clik_grasps_and_holds_a_cylinder(calculator):
     p_WO = pose.FindLog(context).data()[4:7]
 
     frozen_motors = np.flatnonzero(mask[:, -1])
-    # Thumb (opposition and flexion) and index freeze on the cylinder.
-    assert {0, 1, 2}.issubset(frozen_motors)
+    # Thumb flexion and the index and middle distal flexions freeze on the
+    # cylinder. With the freeze-aware J_hms a frozen motor's error no longer
+    # drives sigma, so the proximal flexions and the thumb opposition close
+    # on what is left of the error and stay below their thresholds.
+    assert {1, 3, 5}.issubset(frozen_motors)
     thresholds = 0.5 * motor_model.S5FH_CURRENT_LIMITS
     for k in frozen_motors:
         first = np.argmax(mask[k] > 0)

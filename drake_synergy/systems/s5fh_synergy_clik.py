@@ -304,11 +304,14 @@ class S5fhSynergyClik(LeafSystem):
         if self._freeze_aware:
             # J_hms = J_h S_m diag(follows) S_s: a frozen motor no longer
             # follows sigma, nor does one whose synergy reference S_s sigma +
-            # m̄ lies outside the motor range (it is clipped).
+            # m̄ lies outside the motor range (it is clipped). A reference on
+            # a bound still follows (the closed range): the open hand m = 0
+            # lies on every lower bound, and an open range would freeze
+            # sigma at the start.
             m_sigma = self._S_s @ sigma + self._m_bar
             follows = ~frozen_before
             if self._exclude_saturated:
-                follows &= (m_sigma > self._lower) & (m_sigma < self._upper)
+                follows &= (m_sigma >= self._lower) & (m_sigma <= self._upper)
             J_hms = kinematics.motor_jacobian() @ (follows[:, None] * self._S_s)
         else:
             J_hms = kinematics.motor_jacobian() @ self._S_s

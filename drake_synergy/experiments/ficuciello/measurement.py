@@ -249,7 +249,9 @@ def grasp_metrics(
         release_time = scenario.support_release_time
     release = min(int(np.searchsorted(times, release_time)), len(times) - 1)
     displacement = float(np.linalg.norm(p_WO[release:] - p_WO[release], axis=1).max())
-    closing = float(np.linalg.norm(p_WO[: release + 1] - p_WO[0], axis=1).max())
+    # The closing: every sample up to the release (not the first one after).
+    before = times <= release_time + 1e-9
+    closing = float(np.linalg.norm(p_WO[before] - p_WO[0], axis=1).max())
     _, forces = data["finger_forces"]
     touching = int((forces[-1] > _TOUCH_FORCE).sum())
     held = displacement < scenario.held_tolerance and touching >= 2

@@ -1,0 +1,257 @@
+"""The object-aware quality model (closed-form closest points and normals),
+the freeze-aware synergies, the gradient deadband, gradient descent on a
+fixed object, the subspace pre-shape fit with its size rule, and the
+near-rigid stand."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from drake_synergy.experiments.ficuciello import (
+    grasp_run,
+    placement,
+    scenarios,
+)
+from drake_synergy.grasp import grasp_matrix
+from drake_synergy.hands import models
+from drake_synergy.hands.object_definitions import object_def
+from drake_synergy.s5fh import grasp_library, object_geometry, object_quality
+from drake_synergy.s5fh import preshape_fit as fit
+from drake_synergy.s5fh.grasp_quality import (
+    GraspQualityModel,
+    synergy_internal_force_basis,
+)
+from drake_synergy.s5fh.synergy_clik import S5fhKinematics
+
+R0 = Rotation.from_euler("xyz", [0.3, -0.2, 0.5]).as_matrix()
+P0 = np.array([0.01, 0.05, 0.04])
+
+
+def _local(obj, q):
+    """Palm-frame point of object-frame point q."""
+    return obj.R_PO @ np.asarray(q, dtype=float) + obj.p_PO
+
+
+def test_sphere_closest_point_and_normal():
+    obj = object_geometry.ObjectModel("sphere", (0.02,), R0, P0)
+    p = P0 + [0.03, 0.0, 0.04]  # 50 mm from the centre
+    c, n, d = object_geometry.object_closest_points(obj, [p])
+    np.testing.assert_allclose(c[0], P0 + 0.02 * np.array([0.6, 0, 0.8]), atol=1e-12)
+    np.testing.assert_allclose(n[0], [0.6, 0, 0.8], atol=1e-12)
+    assert d[0] == pytest.approx(0.03)
+
+
+@pytest.mark.parametrize(
+    "q, c_expected, n_expected, d_expected",
+    [
+        ((0.05, 0.0, 0.01), (0.02, 0.0, 0.01), (1, 0, 0), 0.03),  # side
+        ((0.0, 0.01, 0.07), (0.0, 0.01, 0.04), (0, 0, 1), 0.03),  # end face
+        ((0.05, 0.0, 0.08), (0.02, 0.0, 0.04), (0.6, 0, 0.8), 0.05),  # rim
+        ((0.015, 0.0, 0.0), (0.02, 0.0, 0.0), (1, 0, 0), -0.005),  # inside
+        ((0.0, 0.0, -0.038), (0.0, 0.0, -0.04), (0, 0, -1), -0.002),  # inside
+    ],
+)
+def test_cylinder_closest_point_and_normal(q, c_expected, n_expected, d_expected):
+    obj = object_geometry.ObjectModel("cylinder", (0.02, 0.08), R0, P0)
+    c, n, d = object_geometry.object_closest_points(obj, [_local(obj, q)])
+    np.testing.assert_allclose(c[0], _local(obj, c_expected), atol=1e-12)
+    np.testing.assert_allclose(n[0], obj.R_PO @ np.array(n_expected), atol=1e-12)
+    assert d[0] == pytest.approx(d_expected)
+
+
+@pytest.mark.parametrize(
+    "q, c_expected, n_expected, d_expected",
+    [
+        ((0.0, 0.0, 0.01), (0.0, 0.0, 0.0015), (0, 0, 1), 0.0085),  # plate face
+        ((0.03, 0.0, 0.0), (0.02, 0.0, 0.0), (1, 0, 0), 0.01),  # plate rim
+        ((0.0, 0.01, -0.001), (0.0, 0.01, -0.0015), (0, 0, -1), -0.0005),  # inside
+    ],
+)
+def test_box_closest_point_and_normal(q, c_expected, n_expected, d_expected):
+    obj = object_geometry.ObjectModel("box", (0.04, 0.05, 0.003), R0, P0)
+    c, n, d = object_geometry.object_closest_points(obj, [_local(obj, q)])
+    np.testing.assert_allclose(c[0], _local(obj, c_expected), atol=1e-12)
+    np.testing.assert_allclose(n[0], obj.R_PO @ np.array(n_expected), atol=1e-12)
+    assert d[0] == pytest.approx(d_expected)
+
+
+@pytest.mark.parametrize(
+    "obj",
+    [
+        object_geometry.ObjectModel("sphere", (0.02,), R0, P0),
+        object_geometry.ObjectModel("cylinder", (0.02, 0.06), R0, P0),
+        object_geometry.ObjectModel("box", (0.02, 0.04, 0.06), R0, P0),
+    ],
+)
+def test_segment_closest_parameter_matches_brute_force(obj):
+    """The closed forms (and their rim fallback) are never worse than a
+    4001-point search along the segment."""
+    rng = np.random.default_rng(0)
+    a = P0 + 0.05 * rng.normal(size=(50, 3))
+    b = P0 + 0.05 * rng.normal(size=(50, 3))
+    t = object_geometry.segment_closest_parameters(obj, a, b)
+    grid = np.linspace(0.0, 1.0, 4001)
+    for i in range(len(a)):
+        d_grid = object_geometry.object_closest_points(
+            obj, a[i] + grid[:, None] * (b[i] - a[i])
+        )[2]
+        d_t = object_geometry.object_closest_points(obj, [a[i] + t[i] * (b[i] - a[i])])[
+            2
+        ][0]
+        assert d_t <= d_grid.min() + 1e-9
+
+
+@pytest.fixture(scope="module")
+def kinematics():
+    return S5fhKinematics()
+
+
+def test_finger_contact_is_on_the_link_geometry(kinematics):
+    """A ball in front of the index tip: the contact is the tip sphere's
+    closest point, the normal the ball's inward normal."""
+    model = object_quality.ObjectContactModel(kinematics)
+    m = np.zeros(9)
+    kinematics.set_motors(m)
+    tip = kinematics.tips()[1].copy()
+    # The tip frame is at the centre of the fingertip's contact surface; the
+    # tip sphere (r = 9 mm) is centred on the dip link's end.
+    centre = tip + np.array([0.0, 0.0, -0.03])
+    obj = object_geometry.ObjectModel("sphere", (0.01,), np.eye(3), centre)
+    (contact,) = model.contacts(m, obj, [1])
+    assert contact.body.startswith("index_")
+    np.testing.assert_allclose(
+        contact.normal, (centre - contact.object_point) / 0.01, atol=1e-9
+    )
+    assert np.linalg.norm(contact.object_point - centre) == pytest.approx(0.01)
+    # The hand point lies on the finger surface, the gap between the two.
+    assert contact.distance == pytest.approx(
+        np.linalg.norm(contact.hand_point - contact.object_point), abs=1e-9
+    )
+    assert contact.jacobian.shape == (3, 20)
+
+
+def test_freeze_aware_synergies_drop_frozen_motor_columns():
+    spec = models.hand_spec("schunk_s5fh")
+    rng = np.random.default_rng(1)
+    S_s = rng.normal(size=(9, 3))
+    free = np.ones(9, dtype=bool)
+    free[[1, 3]] = False
+    S = object_quality.freeze_aware_synergies(spec.S_m, S_s, free)
+    np.testing.assert_allclose(S, spec.S_m[:, free] @ S_s[free])
+    # The joints moved only by the frozen motors do not move.
+    only_frozen = (np.abs(spec.S_m[:, free]).sum(axis=1) == 0) & (
+        np.abs(spec.S_m[:, ~free]).sum(axis=1) > 0
+    )
+    assert only_frozen.any()
+    np.testing.assert_array_equal(S[only_frozen], 0.0)
+
+
+def test_freeze_aware_internal_forces_ignore_frozen_motors(kinematics):
+    """E_s of S_m diag(free) S_s does not change with what the frozen
+    motors' rows of S_s hold."""
+    spec = kinematics.spec
+    rng = np.random.default_rng(2)
+    kinematics.set_motors(np.full(9, 0.5))
+    J = kinematics.joint_jacobian()[:9].copy()
+    points = kinematics.tips()[:3].copy()
+    G = grasp_matrix.grasp_matrix(points, points.mean(axis=0))
+    S_s = rng.normal(size=(9, 3))
+    free = np.array([1, 0, 1, 1, 1, 1, 1, 1, 1], dtype=bool)
+    other = S_s.copy()
+    other[~free] = rng.normal(size=(1, 3))
+    E1 = synergy_internal_force_basis(
+        G, J, object_quality.freeze_aware_synergies(spec.S_m, S_s, free), 3e3, 3.0
+    )
+    E2 = synergy_internal_force_basis(
+        G, J, object_quality.freeze_aware_synergies(spec.S_m, other, free), 3e3, 3.0
+    )
+    np.testing.assert_allclose(E1 @ E1.T, E2 @ E2.T, atol=1e-9)
+
+
+def test_deadband():
+    band = object_quality.GradientDeadband(relative=1e-5, absolute=1e-9)
+    np.testing.assert_array_equal(band.apply([4e-7, 0.0, 0.0], 0.1), 0.0)
+    np.testing.assert_array_equal(band.apply([1e-3, 0.0, 0.0], 0.1), [1e-3, 0, 0])
+    np.testing.assert_array_equal(band.apply([1.0, 0.0, 0.0], 1e6), 0.0)
+
+
+def test_gradient_steps_lower_the_model_quality(kinematics):
+    """Steps of sigma against ∇V (free motors only) on a fixed object lower
+    the object model's V (tripod grasp of a 15.8 mm ball)."""
+    scenario = scenarios.load_grasp_scenario("tripodal", "centroid_quality")
+    start = grasp_run.grasp_start(scenario)
+    obj = placement.object_model(scenario, start.p_PO)
+    model = object_quality.ObjectQualityModel(
+        kinematics, start.S_s, start.employed, obj, GraspQualityModel()
+    )
+    m = placement.preshape_motors(start.entry, start.S_s, start.m_bar)
+    free = np.ones(9, dtype=bool)
+    free[1] = False  # thumb flexion frozen
+    v = [model.quality(m, free).v_star]
+    for _ in range(5):
+        gradient, _, _ = model.gradient(m, free, 1e-3)
+        assert np.any(gradient)
+        step = -0.02 * gradient / np.linalg.norm(gradient)
+        m = np.clip(m + free * (start.S_s @ step), kinematics.lower, kinematics.upper)
+        v.append(model.quality(m, free).v_star)
+    assert all(b < a for a, b in zip(v[:-1], v[1:], strict=True)), v
+
+
+# The library grasp each scenario's pre-shape comes from (its object size
+# is that grasp's, mapped to the S5FH: diagrams/s5fh.scenarios.yaml).
+LIBRARY_TASKS = {
+    "bipodal": "pinch_r10mm",
+    "tripodal": "tripod_r15mm",
+    "sphere_five_finger": "sphere_r30mm",
+    "cylinder_five_finger": "cylinder_normal_r20mm",
+    "lateral": "lateral_h1mm",
+}
+
+
+@pytest.mark.parametrize("name", list(LIBRARY_TASKS))
+def test_scenario_object_size_is_its_library_grasp_size(name):
+    scenario = scenarios.load_grasp_scenario(name)
+    entry = placement.preshape_for(scenario)
+    assert entry.task == LIBRARY_TASKS[name]
+    spec = object_def(scenario.object.name)
+    size = min(spec.size) / 2 if spec.shape == "box" else spec.size[0]
+    library = {e.task: e for e in grasp_library.load_library()}
+    assert scenario.object.scale * size == pytest.approx(
+        library[entry.task].size, rel=1e-3
+    )
+
+
+@pytest.mark.parametrize("name", list(LIBRARY_TASKS))
+def test_preshape_fingertips_reach_the_object(name):
+    """Every employed fingertip of the fitted pre-shape x_d is within 10 mm
+    of the object's surface at the stand position (outside: it reaches the
+    object). Inside, x_d may lie deeper (the closing stops on the surface):
+    the cylinder's middle tip is 11 mm in, the subspace cannot put all five
+    tips on the library radius."""
+    scenario = scenarios.load_grasp_scenario(name)
+    start = grasp_run.grasp_start(scenario)
+    obj = placement.object_model(scenario, start.p_PO)
+    gaps = fit.employed_tip_gaps(start.entry, obj)
+    assert set(gaps) == set(start.entry.fingers)
+    assert max(gaps.values()) <= 0.010, gaps
+    assert min(gaps.values()) >= -0.012, gaps
+
+
+def test_tripod_preshape_fit_brings_the_middle_finger_to_the_ball():
+    """The joint projection left the tripod's middle tip ~19 mm off the
+    ball; the subspace fit brings it within 3 mm of the surface."""
+    scenario = scenarios.load_grasp_scenario("tripodal")
+    start = grasp_run.grasp_start(scenario)
+    obj = placement.object_model(scenario, start.p_PO)
+    gaps = fit.employed_tip_gaps(start.entry, obj)
+    assert abs(gaps["middle"]) < 0.003, gaps
+
+
+def test_closing_moves_the_supported_object_less_than_1mm():
+    scenario = scenarios.load_grasp_scenario("tripodal", "centroid")
+    scenario.support_release = "fixed"
+    scenario.support_release_time = 1.2
+    scenario.duration = 1.25
+    run = grasp_run.run_grasp(scenario)
+    assert run.metrics["closing_displacement_mm"] < 1.0
+    assert run.metrics["release_rule"] == "fixed"
