@@ -27,22 +27,25 @@ from drake_synergy.experiments.ficuciello import grasp_run, scenarios
 
 def _closed_loop(scenario):
     """(wall time of AdvanceTo, actuation times, actuation (9, k), final
-    object state (13,))."""
+    object state (13,), the run's metrics)."""
     run = grasp_run.run_grasp(scenario, record_actuation=True)
     times, u = run.logs["actuation"]
     t_object, object_state = run.logs["object_state"]
-    if not np.isclose(t_object[-1], scenario.duration):
+    if not np.isclose(t_object[-1], run.metrics["simulated_s"]):
         raise RuntimeError("the object log ends before the run")
-    return run.wall_time_s, times, u.T.copy(), object_state[-1].copy()
+    return run.wall_time_s, times, u.T.copy(), object_state[-1].copy(), run.metrics
 
 
-def replay(scenario, times, u):
+def replay(scenario, times, u, metrics):
     """The same plant, object and stand (grasp_run.add_grasp_plant), the actuation
-    u (9, k) at ``times`` from a C++ zero-order-hold source.
+    u (9, k) at ``times`` from a C++ zero-order-hold source; the stand is
+    released and its weld switched off as in the recorded run (``metrics``:
+    grasp_run.replay_scenario).
 
     Returns:
         (wall time of AdvanceTo (s), final object state (13,)).
     """
+    scenario = grasp_run.replay_scenario(scenario, metrics)
     builder = DiagramBuilder()
     physics = grasp_run.add_grasp_plant(
         builder, scenario, grasp_run.grasp_start(scenario)
@@ -56,7 +59,7 @@ def replay(scenario, times, u):
     )
     simulator = Simulator(builder.Build())
     start = time.perf_counter()
-    simulator.AdvanceTo(scenario.duration)
+    grasp_run.advance(simulator, physics, scenario, metrics["weld_off_time_s"])
     wall = time.perf_counter() - start
     plant_context = plant.GetMyContextFromRoot(simulator.get_context())
     state = plant.GetPositionsAndVelocities(plant_context, physics.instance)
@@ -92,9 +95,9 @@ def overhead(
             scenario.support_release_time = 0.5 * duration
     closed, replayed, errors = [], [], []
     for _ in range(repeats):
-        wall, times, u, x_closed = _closed_loop(scenario)
+        wall, times, u, x_closed, metrics = _closed_loop(scenario)
         closed.append(wall)
-        wall_replay, x_replay = replay(scenario, times, u)
+        wall_replay, x_replay = replay(scenario, times, u, metrics)
         replayed.append(wall_replay)
         errors.append(float(np.abs(x_closed - x_replay).max()))
     ratio = float(np.median(np.array(closed) / np.array(replayed)))

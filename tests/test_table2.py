@@ -88,23 +88,30 @@ def test_object_signed_distance_closed_forms():
 
 
 def test_bipodal_stand_position_by_hand():
-    """Two fingertips on a sphere: the thumb tip touching it, the index 5 mm
-    deep; of that circle of centres the rule takes the one nearest the
-    fingertips' centroid, on the thumb-index line."""
+    """Two fingertips on a sphere: the thumb tip thumb_depth deep, the index
+    preshape_depth deep. When the tips are farther apart than those two
+    distances allow, the weighted least squares puts the centre on the
+    thumb-index line, s from the thumb with w² (s - a_t) = (d - s - a_i),
+    w = THUMB_PLACEMENT_WEIGHT (closed form, up to the weak pull towards the
+    centroid)."""
     scenario = scenarios.load_grasp_scenario("bipodal")
     entry = placement.preshape_for(scenario)
     tips = np.asarray(entry.x_d).reshape(5, 3)
     thumb, index = tips[0], tips[1]
     R = object_def("small_sphere").size[0] * scenario.object.scale
     p = placement.stand_position(scenario, entry)
-    assert np.linalg.norm(p - thumb) == pytest.approx(
-        R + scenarios.TIP_RADIUS, abs=1e-5
-    )
-    assert np.linalg.norm(p - index) == pytest.approx(
-        R + scenarios.TIP_RADIUS - scenario.object.preshape_depth, abs=1e-5
-    )
-    u = (index - thumb) / np.linalg.norm(index - thumb)
-    np.testing.assert_allclose(p, thumb + (R + scenarios.TIP_RADIUS) * u, atol=2e-4)
+    a_t = R + scenarios.TIP_RADIUS - scenario.object.thumb_depth
+    a_i = R + scenarios.TIP_RADIUS - scenario.object.preshape_depth
+    d = np.linalg.norm(index - thumb)
+    w2 = placement.THUMB_PLACEMENT_WEIGHT**2
+    if d <= a_t + a_i:
+        s_expected = a_t
+        assert np.linalg.norm(p - index) == pytest.approx(a_i, abs=1e-5)
+    else:
+        s_expected = (w2 * a_t + d - a_i) / (w2 + 1.0)
+    assert np.linalg.norm(p - thumb) == pytest.approx(s_expected, abs=2e-5)
+    u = (index - thumb) / d
+    np.testing.assert_allclose(p, thumb + s_expected * u, atol=2e-4)
     # The open hand (the start posture) is far from it.
     geometry = placement.HandObjectGeometry(scenario.object)
     assert min(geometry.distances(np.zeros(9), p).values()) > placement.START_CLEARANCE
@@ -191,12 +198,16 @@ def test_object_support_stand_holds_until_the_release():
 @pytest.mark.parametrize("name", scenarios.scenario_names())
 def test_each_grasp_type_is_held(name):
     """Closed with the quality gradient, each grasp holds its object for
-    0.5 s after the stand is removed."""
+    0.5 s (the short run's end) after the stand is removed (once every
+    employed finger froze, or at support_release_time)."""
     result = _run(name)
     scenario = result.scenario
     t, state = result.logs["object_state"]
-    release = np.searchsorted(t, scenario.support_release_time)
-    assert t[-1] >= scenario.support_release_time + 0.5 - 1e-9
+    released = result.metrics["release_time_s"]
+    assert result.metrics["release_rule"] in ("all_frozen", "timeout")
+    assert released <= scenario.support_release_time + 1e-9
+    release = np.searchsorted(t, released)
+    assert t[-1] >= released + 0.5 - 1e-9
     motion = np.linalg.norm(state[release:, 4:7] - state[release, 4:7], axis=1)
     assert motion.max() < 0.01
     _, forces = result.logs["finger_forces"]
@@ -370,5 +381,5 @@ def test_recorded_actuation_replays_the_closed_loop():
     assert plain.metrics["v_star"] == run.metrics["v_star"]
     times, u = run.logs["actuation"]
     np.testing.assert_allclose(times, 1e-3 * np.arange(201), atol=1e-12)
-    _, x_replay = bench.replay(scenario, times, u.T)
+    _, x_replay = bench.replay(scenario, times, u.T, run.metrics)
     np.testing.assert_array_equal(x_replay, run.logs["object_state"][1][-1])
