@@ -1,50 +1,63 @@
 """Reproduces Table II of "Synergy-based Control of Underactuated
 Anthropomorphic Hands" (Ficuciello et al.) on the simulated SCHUNK S5FH:
 every grasp scenario of diagrams/s5fh.scenarios.yaml closed with the
-centroid correction alone and with the quality gradient added; prints V* of
-the final grasp, whether it held, and the grasp-shape measures (contact
-triangle area of the tripodal grasp, centre-to-thumb-index-line distance of
-the bipodal one).
+centroid correction alone and with the quality gradient added; prints the
+SynGrasp-style V* of the final grasp (w = 0), its constraint margin and
+branch, whether it held, which employed fingers touch, and the grasp-shape
+measures (tripod contact-triangle area, bipodal centre-to-thumb-index-line
+distance).
 
---json writes {"rows": [...]}, one row per run with the fields of ROW_FIELDS
-and the run's other metrics; --plots the sigma(t) plots of Fig. 7
-(sigma_<scenario>.png); --html one replay per grasp and law."""
+--trials N --seed S adds N - 1 perturbed trials per grasp (object position
+U(±2 mm) per axis, size U(0.95, 1.05), friction U(0.7, 1.0); the same for
+both laws) and prints medians, interquartile ranges, the paired ratio
+V*(centroid) / V*(centroid + gradient) and held counts; the runs go to
+--workers processes (or a Dask --scheduler) with a progress bar on stderr.
+--json writes {"rows": [...]}, one row per grasp x law x trial with the
+fields of ROW_FIELDS and the run's other metrics; --plots writes Figs. 7,
+9-11 and 12 (experiments.ficuciello.plots); --html one replay per grasp and
+law of trial 0."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from pathlib import Path
 
 import numpy as np
 
 from drake_synergy import replay
-from drake_synergy.experiments.ficuciello import grasp_run, scenarios
+from drake_synergy.experiments import parallel
+from drake_synergy.experiments.ficuciello import scenarios, trials
 
 # The documented fields of every JSON row (with their types); each row
 # also carries the run's other metrics (measurement.grasp_metrics).
 ROW_FIELDS = {
     "scenario": "str: the scenario name",
-    "trial": "int: 0 nominal, > 0 perturbed stand position",
     "grasp": "str: the grasp type",
     "law": "str: centroid | centroid_quality",
-    "v_star": "float | null: V* at the final contacts (null: < 2 contacts)",
+    "trial": "int: 0 nominal, > 0 perturbed (position, size, friction)",
+    "v_star": "float: SynGrasp-style V* of the final grasp, w = 0",
+    "v_star_weight": "float: the same with the object's weight",
+    "v_star_contacts": "float | null: V* at Drake's contacts (null: < 2)",
+    "margin_n": "float: the worst force-closure constraint margin (N)",
+    "branch": "str: feasible | violated",
     "held": "bool: moved < held_tolerance after the release, >= 2 fingers on",
-    "contact_polygon_area_m2": "float | null: tripodal contact triangle (m^2)",
-    "center_to_thumb_index_line_m": "float | null: bipodal line distance (m)",
+    "fingers_in_contact": "list[str]: fingers pressing on the object at the end",
+    "employed": "list[str]: the grasp's employed fingers",
+    "area_mm2": "float | null: tripod contact triangle (mm^2)",
+    "line_distance_mm": "float | null: bipodal centre-to-thumb-index line (mm)",
 }
-# Where the replay's camera looks from, in the palm frame: the thumb side,
-# towards the fingertips, from the flexion side (below a palm facing down).
-_CAMERA_DIRECTION_P = (1.0, 0.45, 0.7)
-# Palm-frame corners of the box the camera frames (the hand, m).
-_HAND_BOX_P = ((-0.05, 0.03, 0.0), (0.08, 0.2, 0.08))
+TRIALS_RANGE = (1, 1000)
+SEED_RANGE = (0, 2**32 - 1)
+WORKERS_RANGE = (1, 64)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", help="write the rows as JSON to this file")
     parser.add_argument(
-        "--plots", help="write sigma(t) plots (Fig. 7) into this folder"
+        "--plots", help="write Figs. 7, 9-11 and 12 (PNG) into this folder"
     )
     parser.add_argument("--html", help="write one replay per run into this folder")
     parser.add_argument(
@@ -55,24 +68,40 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--trials",
-        type=int,
-        default=1,
-        help="runs per grasp and law: the nominal stand position, then "
-        "positions perturbed by up to --jitter along each palm axis (the same "
-        "perturbations for both laws); prints medians when > 1",
+        default="1",
+        help="runs per grasp and law: the nominal grasp, then perturbed ones "
+        f"(integer in {list(TRIALS_RANGE)}; default 1)",
     )
     parser.add_argument(
-        "--jitter",
-        type=float,
-        default=0.001,
-        help="largest perturbation of the stand position per axis (m)",
+        "--seed",
+        default="1",
+        help=f"seed of the perturbations (integer in {list(SEED_RANGE)}; default 1)",
     )
+    parser.add_argument(
+        "--workers",
+        default=str(min(os.cpu_count() or 1, 4)),
+        help=f"local worker processes (integer in {list(WORKERS_RANGE)})",
+    )
+    parser.add_argument("--scheduler", help="Dask scheduler address (instead)")
     parser.add_argument(
         "--laws",
         nargs="+",
         metavar="LAW",
         help=f"control laws to run (default: both, {' '.join(scenarios.LAWS)})",
     )
+
+
+def _integer(value, field, bounds) -> int:
+    low, high = bounds
+    try:
+        number = int(value)
+    except (TypeError, ValueError):
+        number = None
+    if number is None or str(number) != str(value).strip() or not low <= number <= high:
+        raise ValueError(
+            f"{field} must be an integer in [{low}, {high}], got {value!r}"
+        )
+    return number
 
 
 def _format(value, fmt):
@@ -83,21 +112,63 @@ def _format(value, fmt):
 
 
 def print_table(rows: list[dict]) -> None:
-    """Table II: one line per grasp and law (V*, held, area mm², line mm)."""
+    """Table II: one line per grasp and law."""
     header = (
-        f"{'grasp':22s} {'law':17s} {'V*':>10s} {'held':>5s} "
-        f"{'area mm2':>9s} {'line mm':>8s}"
+        f"{'grasp':22s} {'law':17s} {'V*':>10s} {'margin N':>8s} {'branch':>9s} "
+        f"{'held':>5s} {'contact':>7s} {'area mm2':>9s} {'line mm':>8s} "
+        f"{'V* Drake':>10s} {'release':>10s}"
     )
     print(header)
     print("-" * len(header))
     for row in rows:
-        area = row["contact_polygon_area_m2"]
-        line = row["center_to_thumb_index_line_m"]
+        touching = f"{len(row['employed_in_contact'])}/{len(row['employed'])}"
         print(
             f"{row['scenario']:22s} {row['law']:17s} "
-            f"{_format(row['v_star'], '10.3g')} {str(row['held']):>5s} "
-            f"{_format(None if area is None else area * 1e6, '9.1f')} "
-            f"{_format(None if line is None else line * 1e3, '8.2f')}"
+            f"{_format(row['v_star'], '10.3g')} {row['margin_n']:8.2f} "
+            f"{row['branch']:>9s} {str(row['held']):>5s} {touching:>7s} "
+            f"{_format(row['area_mm2'], '9.1f')} "
+            f"{_format(row['line_distance_mm'], '8.2f')} "
+            f"{_format(row['v_star_contacts'], '10.3g')} {row['release_rule']:>10s}"
+        )
+
+
+def _quartiles(q, fmt="9.3g"):
+    if q is None:
+        return "-"
+    return (
+        f"{format(q['median'], fmt)} [{format(q['q25'], '.3g')}, "
+        f"{format(q['q75'], '.3g')}]"
+    )
+
+
+def print_summary(summary: list[dict]) -> None:
+    """Per grasp and law: median V* [IQR], held, all employed fingers in
+    contact, feasible, release rules; per grasp the paired ratio [IQR] and
+    the shape win rates."""
+    print(
+        f"{'grasp':22s} {'law':17s} {'median V* [IQR]':>32s} {'held':>6s} "
+        f"{'allC':>6s} {'feas':>6s}  release rules"
+    )
+    for entry in summary:
+        for law, s in entry["laws"].items():
+            n = s["n"]
+            print(
+                f"{entry['scenario']:22s} {law:17s} {_quartiles(s['v_star']):>32s} "
+                f"{s['held']:>2d}/{n:<3d} {s['all_employed_in_contact']:>2d}/{n:<3d} "
+                f"{s['feasible']:>2d}/{n:<3d}  {s['release_rules']}"
+            )
+        wins = ""
+        if "area_mm2_gradient_wins" in entry:
+            wins = (
+                f"; tripod area larger with gradient {entry['area_mm2_gradient_wins']}"
+            )
+            wins += f"/{entry['pairs']}"
+        if "line_distance_mm_gradient_wins" in entry:
+            wins = "; bipod line smaller with gradient "
+            wins += f"{entry['line_distance_mm_gradient_wins']}/{entry['pairs']}"
+        print(
+            f"{'':22s} ratio V*(centroid)/V*(gradient) "
+            f"{_quartiles(entry['ratio'])}{wins}"
         )
 
 
@@ -106,49 +177,66 @@ def _check_folder(folder, field):
         replay.check_writable(folder, field)
 
 
-def _set_camera(meshcat, scenario, result):
-    X_WP = scenario.X_WP.GetDeterministicValue()
-    p_PO = np.asarray(result.metrics["stand_position_in_palm_m"])
-    points = [X_WP @ np.asarray(p) for p in (*_HAND_BOX_P, p_PO)]
-    direction = X_WP.rotation() @ np.asarray(_CAMERA_DIRECTION_P)
-    replay.set_camera_to_fit(meshcat, np.array(points), direction=direction)
+def write_plots(folder: Path, outputs, laws, args) -> list[Path]:
+    from drake_synergy.experiments.ficuciello import plots
+    from drake_synergy.replay_render import chromium_path
 
-
-def trial_offsets(trials: int, jitter: float) -> list[np.ndarray]:
-    """Stand-position offsets (m, palm frame): zero for trial 0, then
-    uniform in [-jitter, jitter]^3, seeded by the trial number."""
-    return [
-        np.zeros(3)
-        if trial == 0
-        else np.random.default_rng(trial).uniform(-jitter, jitter, 3)
-        for trial in range(trials)
-    ]
-
-
-def print_summary(rows: list[dict]) -> None:
-    """Per grasp and law over the trials: median V*, runs held, and per
-    grasp the median of the trials' V* ratios centroid / centroid_quality."""
-    print(f"{'grasp':22s} {'law':17s} {'median V*':>10s} {'held':>7s} {'ratio':>9s}")
-    by_key = {}
-    for row in rows:
-        by_key.setdefault((row["scenario"], row["law"]), []).append(row)
-    for (name, law), group in by_key.items():
-        values = [r["v_star"] for r in group if r["v_star"] is not None]
-        median = float(np.median(values)) if values else None
-        held = sum(r["held"] for r in group)
-        ratio = None
-        if law == "centroid_quality" and (name, "centroid") in by_key:
-            pairs = zip(by_key[(name, "centroid")], group, strict=True)
-            ratios = [
-                a["v_star"] / b["v_star"]
-                for a, b in pairs
-                if a["v_star"] and b["v_star"]
-            ]
-            ratio = float(np.median(ratios)) if ratios else None
-        print(
-            f"{name:22s} {law:17s} {_format(median, '10.3g')} "
-            f"{held:>3d}/{len(group):<3d} {_format(ratio, '9.3g')}"
+    written = []
+    recorded = {}
+    for out in outputs:
+        if "html" in out:
+            recorded[(out["row"]["scenario"], out["row"]["law"])] = out
+    cylinder = {
+        law: recorded[("cylinder_five_finger", law)]
+        for law in laws
+        if ("cylinder_five_finger", law) in recorded
+    }
+    if cylinder:
+        written.append(
+            plots.write_sigma_plot(folder / "fig7_sigma_cylinder.png", cylinder)
         )
+    if set(laws) == set(scenarios.LAWS):
+        if chromium_path() is None:
+            print("--plots: no Chromium (apt-get install chromium): Figs. 9-11 skipped")
+        else:
+            for name in dict.fromkeys(n for n, _ in recorded):
+                pages = {law: recorded[(name, law)]["html"] for law in laws}
+                path = folder / f"fig9_11_{name}.png"
+                written.append(plots.write_grasp_pictures(path, pages, name))
+        jobs = [
+            (label, name, scale, law)
+            for label, name, scale in trials.ONE_PRESHAPE_OBJECTS
+            for law in scenarios.LAWS
+        ]
+        rows = parallel.map_jobs(
+            trials.run_one_preshape_job,
+            *zip(*jobs, strict=True),
+            workers=args.workers_n,
+            scheduler=args.scheduler,
+            progress="fig12",
+        )
+        written.append(
+            plots.write_one_preshape_plot(folder / "fig12_one_preshape.png", rows)
+        )
+        for row in rows:
+            print(
+                f"fig12 {row['object']:12s} {row['law']:17s} V* {row['v_star']:.3g} "
+                f"held {row['held']} contact "
+                f"{len(row['employed_in_contact'])}/{len(row['employed'])}"
+            )
+    return written
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
 
 
 def run(args: argparse.Namespace) -> int:
@@ -162,42 +250,43 @@ def run(args: argparse.Namespace) -> int:
             )
     for name in names:
         scenarios.load_grasp_scenario(name)
-    if args.trials < 1:
-        raise ValueError(f"--trials must be >= 1, got {args.trials}")
-    if not 0 <= args.jitter <= 0.01:
-        raise ValueError(f"--jitter must be in [0, 0.01] m, got {args.jitter}")
+    n_trials = _integer(args.trials, "--trials", TRIALS_RANGE)
+    seed = _integer(args.seed, "--seed", SEED_RANGE)
+    args.workers_n = _integer(args.workers, "--workers", WORKERS_RANGE)
     if args.json:
         replay.check_writable(args.json, "--json")
     _check_folder(args.plots, "--plots")
     _check_folder(args.html, "--html")
 
-    rows, runs = [], {}
     start = time.perf_counter()
-    for name in names:
-        for trial, offset in enumerate(trial_offsets(args.trials, args.jitter)):
-            for law in laws:
-                scenario = scenarios.load_grasp_scenario(name, law)
-                scenario.object.position_offset = offset.tolist()
-                record = trial == 0 and args.html
-                meshcat = replay.make_meshcat() if record else None
-                result = grasp_run.run_grasp(scenario, meshcat)
-                rows.append(dict(result.metrics, scenario=name, trial=trial))
-                if trial == 0:
-                    runs[(name, law)] = result
-                if meshcat is not None:
-                    Path(args.html).mkdir(parents=True, exist_ok=True)
-                    _set_camera(meshcat, scenario, result)
-                    replay.export_html(meshcat, Path(args.html) / f"{name}_{law}.html")
+    outputs = trials.run_table2(
+        names,
+        laws,
+        n_trials,
+        seed,
+        workers=args.workers_n,
+        scheduler=args.scheduler,
+        record=bool(args.plots or args.html),
+    )
+    rows = [_jsonable(out["row"]) for out in outputs]
     print_table([row for row in rows if row["trial"] == 0])
-    if args.trials > 1:
+    if n_trials > 1:
         print()
-        print_summary(rows)
+        print_summary(trials.summarize(rows))
     print(f"{len(rows)} runs in {time.perf_counter() - start:.1f} s wall time")
+    if args.html:
+        Path(args.html).mkdir(parents=True, exist_ok=True)
+        for out in outputs:
+            if "html" in out:
+                row = out["row"]
+                path = Path(args.html) / f"{row['scenario']}_{row['law']}.html"
+                replay.write_atomically(path, out["html"])
     if args.plots:
-        from drake_synergy.experiments.ficuciello.plots import write_sigma_plots
-
         Path(args.plots).mkdir(parents=True, exist_ok=True)
-        write_sigma_plots(Path(args.plots), runs)
+        write_plots(Path(args.plots), outputs, laws, args)
     if args.json:
-        replay.write_atomically(args.json, json.dumps({"rows": rows}, indent=2) + "\n")
+        document = {"rows": rows}
+        if n_trials > 1:
+            document["summary"] = _jsonable(trials.summarize(rows))
+        replay.write_atomically(args.json, json.dumps(document, indent=2) + "\n")
     return 0

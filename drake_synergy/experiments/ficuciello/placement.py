@@ -55,6 +55,17 @@ def preshape_for(scenario: S5fhGraspScenario) -> grasp_library.PreshapeEntry:
     grasp type, same shape, nearest centre-to-surface distance (a sphere's or
     cylinder's radius, a box's half smallest edge: a plate's half
     thickness)."""
+    if scenario.preshape_task:
+        entries = {e.task: e for e in grasp_library.load_library()}
+        entry = entries.get(scenario.preshape_task)
+        if entry is None or entry.grasp_type != scenario.grasp_type:
+            raise ValueError(
+                f"scenario field preshape_task must name a library grasp of type "
+                f"{scenario.grasp_type!r}, got {scenario.preshape_task!r}"
+            )
+        if scenario.preshape_fit == "fingertips":
+            entry = _fitted_preshape(entry)
+        return entry
     spec = object_def(scenario.object.name)
     size = min(spec.size) / 2 if spec.shape == "box" else spec.size[0]
     if spec.shape == "cylinder":

@@ -91,6 +91,9 @@ class S5fhGraspScenario:
     law: str = "centroid"
     # The object (shape and size pick the library's pre-shape).
     object: S5fhObject = dataclasses.field(default_factory=S5fhObject)
+    # A library task to take the pre-shape from whatever the object (Fig.
+    # 12: one pre-shape, several objects); empty: chosen by shape and size.
+    preshape_task: str = ""
     # Palm pose in world; the default faces the palm down, so an object that
     # is not held falls away from the hand.
     X_WP: Transform = dataclasses.field(

@@ -13,6 +13,7 @@ import dataclasses
 import numpy as np
 from scipy.optimize import least_squares
 
+from drake_synergy.experiments import parallel
 from drake_synergy.experiments.salvietti import runs, scenarios
 from drake_synergy.experiments.salvietti.passivity import check_passivity
 from drake_synergy.experiments.salvietti.scenarios import Sipc
@@ -172,16 +173,5 @@ def run_trials(
     scenarios.validate(scenario)
     indices = list(range(n))
     args = ([name] * n, [seed] * n, indices, [tuple(overrides)] * n)
-    if scheduler is not None:
-        from dask.distributed import Client
-
-        with Client(scheduler) as client:
-            trials = client.gather(client.map(run_trial, *args, pure=True))
-    elif workers > 1:
-        from concurrent.futures import ProcessPoolExecutor
-
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            trials = list(pool.map(run_trial, *args))
-    else:
-        trials = [run_trial(*a) for a in zip(*args, strict=True)]
+    trials = parallel.map_jobs(run_trial, *args, workers=workers, scheduler=scheduler)
     return summarize(name, n, seed, trials)
