@@ -303,16 +303,14 @@ class S5fhSynergyClik(LeafSystem):
         frozen_before = state.get_vector(self._frozen).get_value() > 0.5
         if self._freeze_aware:
             # J_hms = J_h S_m diag(follows) S_s: a frozen motor no longer
-            # follows sigma, nor does one whose synergy reference S_s sigma +
-            # m̄ lies outside the motor range (it is clipped). A reference on
-            # a bound still follows (the closed range): the open hand m = 0
-            # lies on every lower bound, and an open range would freeze
-            # sigma at the start.
+            # follows sigma, nor does one clipped at a bound of its range
+            # (see _following below).
+            J_hm = kinematics.motor_jacobian()
             m_sigma = self._S_s @ sigma + self._m_bar
             follows = ~frozen_before
             if self._exclude_saturated:
                 follows &= (m_sigma >= self._lower) & (m_sigma <= self._upper)
-            J_hms = kinematics.motor_jacobian() @ (follows[:, None] * self._S_s)
+            J_hms = J_hm @ (follows[:, None] * self._S_s)
         else:
             J_hms = kinematics.motor_jacobian() @ self._S_s
 
@@ -339,9 +337,24 @@ class S5fhSynergyClik(LeafSystem):
         x_r = self._x_r_buffer
         np.add(self._x_d, dx_c, out=x_r)
         x_r += dx_q
-        sigma_new = sigma + self._T * synergy_clik.clik_sigma_rate(
-            J_hms, self._k, x_r, x
-        )
+        sigma_rate = synergy_clik.clik_sigma_rate(J_hms, self._k, x_r, x)
+        if self._freeze_aware and self._exclude_saturated:
+            # A reference on a bound follows sigma only while sigma moves it
+            # inwards (the open hand m = 0 lies on every lower bound): drop
+            # the motors that this rate would push outwards and recompute.
+            # Without it a motor held on its bound (the thumb opposition at
+            # 0 in the cylinder grasp) chatters in and out of J_hms, and its
+            # error stalls the fingers still closing.
+            motion = self._S_s @ sigma_rate
+            outwards = follows & (
+                ((m_sigma <= self._lower) & (motion < 0.0))
+                | ((m_sigma >= self._upper) & (motion > 0.0))
+            )
+            if outwards.any():
+                follows &= ~outwards
+                J_hms = J_hm @ (follows[:, None] * self._S_s)
+                sigma_rate = synergy_clik.clik_sigma_rate(J_hms, self._k, x_r, x)
+        sigma_new = sigma + self._T * sigma_rate
 
         m_d_previous = state.get_vector(self._m_d).get_value()
         frozen = state.get_vector(self._frozen).get_value() > 0.5
