@@ -39,11 +39,13 @@ _clik: &clik
   # The gains of the closed-loop CLIK example of tests/test_s5fh_control.py:
   # k delta^2 ~ 17 1/s (delta ~ 0.075 m/rad), far below the stability
   # bound 1/(T delta^2) ~ 1.8e5 and slow enough for the servos; a 1 cm
-  # closing step; a 5 mm quality step, refreshed every 20 ms; thresholds at
-  # half of each motor's current limit (~5 N at a fingertip).
+  # closing step; a 20 mm quality step (the paper's alpha_q "chosen
+  # experimentally": benchmarks/ficuciello_alpha_q_sweep.py's rule on the
+  # tripodal grasp, one value for every grasp), refreshed every 20 ms;
+  # thresholds at half of each motor's current limit (~5 N at a fingertip).
   k: 3000.0
   alpha_c: 0.01
-  alpha_q: -0.005
+  alpha_q: -0.02
   period: 0.001
   quality_period: 0.02
   threshold_fraction: 0.5
