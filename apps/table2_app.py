@@ -178,6 +178,10 @@ def _check_folder(folder, field):
 
 
 def write_plots(folder: Path, outputs, laws, args) -> list[Path]:
+    """The figures of the recorded (trial 0) runs: Fig. 7 with the cylinder
+    grasp; Figs. 9-11 per grasp with both laws (skipped, with a note,
+    without Chromium); Fig. 12 with the cylinder grasp and both laws (its
+    own eight runs). Returns the files written."""
     from drake_synergy.experiments.ficuciello import plots
     from drake_synergy.replay_render import chromium_path
 
@@ -203,6 +207,8 @@ def write_plots(folder: Path, outputs, laws, args) -> list[Path]:
                 pages = {law: recorded[(name, law)]["html"] for law in laws}
                 path = folder / f"fig9_11_{name}.png"
                 written.append(plots.write_grasp_pictures(path, pages, name))
+    if set(laws) == set(scenarios.LAWS) and cylinder:
+        # Fig. 12 takes the cylinder grasp's pre-shape.
         jobs = [
             (label, name, scale, law)
             for label, name, scale in trials.ONE_PRESHAPE_OBJECTS

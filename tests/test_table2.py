@@ -326,9 +326,11 @@ def test_table2_json_rows_have_the_documented_fields(tmp_path, capsys):
     assert row["grasp"] == "bipodal" and row["law"] == "centroid_quality"
     assert isinstance(row["held"], bool) and row["held"]
     assert isinstance(row["v_star"], float) and row["v_star"] > 0
-    assert row["contact_polygon_area_m2"] is None
+    assert row["area_mm2"] is None and row["contact_polygon_area_m2"] is None
     # The centre lies within the sphere's radius of the thumb-index line.
-    radius = object_def("small_sphere").size[0] * 0.906
+    scenario = scenarios.load_grasp_scenario("bipodal")
+    radius = object_def("small_sphere").size[0] * scenario.object.scale
+    assert 0 <= row["line_distance_mm"] < 1e3 * radius
     assert 0 <= row["center_to_thumb_index_line_m"] < radius
 
 
@@ -345,8 +347,20 @@ def test_bad_inputs_fail_before_any_simulation(monkeypatch, capsys):
     assert "--laws must name laws of" in capsys.readouterr().err
     with pytest.raises(ValueError, match="law must be one of"):
         scenarios.load_grasp_scenario("bipodal", "fast")
-    assert cli.main(["table2", "--grasps", "bipodal", "--trials", "0"]) == 2
-    assert "--trials must be >= 1" in capsys.readouterr().err
+    for field, value, bounds in (
+        ("--trials", "0", "[1, 1000]"),
+        ("--trials", "2.5", "[1, 1000]"),
+        ("--seed", "-1", "[0, 4294967295]"),
+        ("--seed", "x", "[0, 4294967295]"),
+        ("--workers", "0", "[1, 64]"),
+    ):
+        argv = ["table2", "--grasps", "bipodal", field, value]
+        assert cli.main(argv) == 2
+        error = capsys.readouterr().err.strip().splitlines()
+        assert error == [
+            f"drake-synergy table2: error: {field} must be an integer in "
+            f"{bounds}, got {value!r}"
+        ]
 
 
 def test_invalid_scenario_fields_are_named():

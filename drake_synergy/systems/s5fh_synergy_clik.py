@@ -14,12 +14,13 @@ from drake_synergy.hands import models
 from drake_synergy.s5fh import grasp_quality, motor_model, object_quality, synergy_clik
 from drake_synergy.s5fh.object_geometry import ObjectModel
 from drake_synergy.systems.finite_guard import check_finite
+from drake_synergy.systems.s5fh_quality_refresh import QualityRefreshes
 
 # Default current thresholds c_d, as a fraction of the current limits.
 DEFAULT_THRESHOLD_FRACTION = 0.5
 
 
-class S5fhSynergyClik(LeafSystem):
+class S5fhSynergyClik(QualityRefreshes, LeafSystem):
     """Closed-loop inverse kinematics in the synergy subspace, discrete time.
 
     .. pydrake_system::
@@ -39,7 +40,11 @@ class S5fhSynergyClik(LeafSystem):
     Every ``period`` T the update (§IV):
 
     * x = the fingertips (15, palm frame) at the measured motors, q = S_m m
-      (a private calculator plant), J_hms = J_h S_m S_s;
+      (a private calculator plant), J_hms = J_h S_m diag(f) S_s with f the
+      motors that follow sigma (``freeze_aware``; all of them otherwise):
+      not frozen, and (``exclude_saturated``) with a synergy reference
+      S_s sigma + m̄ inside the motor range, or on a bound while sigma
+      moves it inwards;
     * x_r = x_d + dx_c + dx_q: dx_c the centroid correction of eq. (3) on
       the employed fingers, dx_q = -|alpha_q| J_hms ∇V / |J_hms ∇V| of
       eqs. (7)-(8) (a descent direction of V; alpha_q = 0 disables it);
@@ -48,24 +53,43 @@ class S5fhSynergyClik(LeafSystem):
     * current freeze: once |c_k| > c_d,k, the reference of motor k latches
       at its previous value, for good (until the context is reset).
 
-    Conditional integration against wind-up: when every motor is frozen or
-    its new reference lies outside the motor range, sigma is held (the
-    update would move no reference); sigma then settles at a steady value
-    set by the thresholds, as in the paper's Fig. 7.
+    How sigma converges (the paper's Fig. 7): a frozen motor no longer
+    follows sigma, so with the freeze-aware J_hms its finger's constant
+    error stops driving sigma (no wind-up) and the fingers still free keep
+    closing onto the object instead of drifting off it; sigma moves only
+    along what the free motors change and settles once the last employed
+    motor freezes (or the free motors' error is spent), at a value set by
+    the thresholds. The rate of that last approach is k times the squared
+    gain of the free motors' columns of J_hms: it slows as motors freeze.
+    Conditional integration besides: when every motor is frozen or its new
+    reference lies outside the motor range, sigma is held.
 
-    The force-closure gradient ∇_sigma V* (s5fh_control.synergy_quality:
-    the employed fingertips of the posture S_m (S_s sigma + m̄) as contacts,
-    their centroid as object centre) is refreshed every ``quality_period``
-    by central differences. The 2 n_s + 1 evaluations of one refresh are
-    spread over as many consecutive ticks (one a tick, all about the sigma
-    of the refresh's first tick, so the difference quotient is exact), which
-    bounds the cost of any tick: the centre is solved (fully at the first
-    refresh, then by grasp_quality.CENTRE_NEWTON_STEPS Newton steps from the
-    previous refresh's optimum), the 2 n_s perturbed postures are evaluated
-    at its optimal internal forces (the envelope theorem, see
-    s5fh_control.quality_gradient). dx_q uses the latest gradient with the
-    current J_hms. ``quality`` is V* at that sigma (NaN before the first
-    refresh or with alpha_q = 0, when V is never evaluated).
+    With ``object_model`` (the known object, placed at a known pose as in
+    the paper) the gradient is that of s5fh.object_quality's V: per
+    employed finger its closest point to the object, the object's normal
+    there, G about the object's centre, at the *measured* motors, a
+    synergy displacement moving only the free motors (E_s and ∂V/∂σ
+    through S_m diag(free) S_s). Its 2 n_s + 1 evaluations (the centre,
+    then ±h per coordinate, about the motors and free set of the refresh's
+    first tick) are spread over as many ticks every ``quality_period``;
+    the perturbed ones at the centre's internal forces (the envelope
+    theorem). Deviation from eq. (8), which normalises any non-zero
+    gradient into a full step: below the noise floor of
+    object_quality.GradientDeadband (|∇V| <= 1e-5 |V| + 1e-9 per rad,
+    ``gradient_deadband``) ∇V = 0 and dx_q = 0, so round-off on a flat V
+    makes no 20 mm offset.
+
+    Without it, the force-closure gradient ∇_sigma V* (grasp_quality.
+    synergy_quality: the employed fingertips of the posture
+    S_m (S_s sigma + m̄) as contacts, their centroid as object centre) is
+    refreshed every ``quality_period`` by central differences, one
+    evaluation a tick about the sigma of the refresh's first tick: the
+    centre is solved (fully at the first refresh, then by
+    grasp_quality.CENTRE_NEWTON_STEPS Newton steps from the previous
+    refresh's optimum), the 2 n_s perturbed postures at its optimal
+    internal forces. dx_q uses the latest gradient with the current J_hms.
+    ``quality`` is V* at the refresh's centre (NaN before the first refresh
+    or with alpha_q = 0).
 
     ``force_synergies`` η = S_s^T tau_m with tau_m = k_t c from the measured
     currents. ``frozen`` is the freeze mask (0/1), ``fingertip_reference``
@@ -104,6 +128,13 @@ class S5fhSynergyClik(LeafSystem):
         gradient_step: Central-difference step h of ∇V, > 0 (rad).
         hand: The S5FH HandSpec.
         jacobian_safety_factor: Multiplier of the sampled max |J_hms|, >= 1.
+        object_model: The known object (s5fh.object_geometry.ObjectModel,
+            palm frame): the quality model on the object; None: on the
+            fingertips' centroid.
+        freeze_aware: J_hms through the following motors only (default).
+        exclude_saturated: A motor clipped at its range does not follow.
+        gradient_deadband: The object model's noise floor (default
+            object_quality.GradientDeadband()).
     """
 
     def __init__(
@@ -374,95 +405,6 @@ class S5fhSynergyClik(LeafSystem):
         discrete_state.set_value(self._m_d, m_d)
         discrete_state.set_value(self._frozen, frozen.astype(float))
         discrete_state.set_value(self._x_r, x_r)
-
-    def _refresh_quality(self, state, discrete_state, sigma):
-        """Advances the ∇V refresh by one evaluation; returns the gradient
-        to use this tick."""
-        tick, evaluation = state.get_vector(self._ticks).get_value()
-        tick, evaluation = int(tick), int(evaluation)
-        gradient = state.get_vector(self._gradient).get_value()
-        if tick % self._quality_ticks == 0:
-            evaluation = 0
-            discrete_state.set_value(self._sigma_q, sigma)
-            sigma_q = sigma
-        else:
-            sigma_q = state.get_vector(self._sigma_q).get_value()
-        if evaluation < self._n_evaluations:
-            warm = state.get_vector(self._warm).get_value()
-            point = sigma_q.copy()
-            if evaluation > 0:
-                coordinate, sign = divmod(evaluation - 1, 2)
-                point[coordinate] += self._h if sign == 0 else -self._h
-            # All-zero forces: no centre solved yet, use the solver's start
-            # and solve fully. Later centres start from the previous
-            # refresh's optimum, which moves little in one quality period:
-            # grasp_quality.CENTRE_NEWTON_STEPS steps track it (and bound the
-            # tick's cost). The perturbed points are evaluated at the
-            # centre's internal forces, with grasp_quality.PERTURBED_NEWTON_STEPS
-            # solver steps (the envelope theorem, see
-            # grasp_quality.quality_gradient).
-            solved = warm.any()
-            if evaluation == 0:
-                steps = grasp_quality.CENTRE_NEWTON_STEPS if solved else 50
-            else:
-                steps = grasp_quality.PERTURBED_NEWTON_STEPS
-            result = self._evaluate_quality(point, warm if solved else None, steps)
-            values = discrete_state.get_mutable_vector(self._values).get_mutable_value()
-            values[evaluation] = result.v_star
-            if evaluation == 0:
-                discrete_state.set_value(self._warm, result.internal_forces)
-            evaluation += 1
-            if evaluation == self._n_evaluations:
-                gradient = (values[1::2] - values[2::2]) / (2.0 * self._h)
-                discrete_state.set_value(self._gradient, gradient)
-                discrete_state.set_value(self._quality, values[:1])
-        discrete_state.set_value(self._ticks, [tick + 1, evaluation])
-        return gradient
-
-    def _refresh_object_quality(self, state, discrete_state, m, free):
-        """Advances the object model's ∇V refresh by one evaluation (at the
-        measured motors and free mask of the refresh's first tick); returns
-        the gradient to use this tick."""
-        tick, evaluation = state.get_vector(self._ticks).get_value()
-        tick, evaluation = int(tick), int(evaluation)
-        gradient = state.get_vector(self._gradient).get_value()
-        if tick % self._quality_ticks == 0:
-            evaluation = 0
-            discrete_state.set_value(self._m_q, m)
-            discrete_state.set_value(self._free_q, free.astype(float))
-            m_q, free_q = m, free
-        else:
-            m_q = state.get_vector(self._m_q).get_value()
-            free_q = state.get_vector(self._free_q).get_value() > 0.5
-        if evaluation < self._n_evaluations:
-            model = self._object_quality
-            warm = state.get_vector(self._warm).get_value()
-            if evaluation == 0:
-                # The centre, solved from the last centre's internal forces.
-                result = model.quality(m_q, free_q, warm if warm.any() else None)
-                discrete_state.set_value(self._warm, result.internal_forces)
-            else:
-                # The perturbed postures at the centre's internal forces
-                # (the envelope theorem, grasp_quality.quality_gradient).
-                coordinate, sign = divmod(evaluation - 1, 2)
-                step = self._h if sign == 0 else -self._h
-                point = m_q + step * np.where(free_q, self._S_s[:, coordinate], 0.0)
-                np.clip(point, self._lower, self._upper, out=point)
-                result = model.quality(
-                    point, free_q, warm, grasp_quality.PERTURBED_NEWTON_STEPS
-                )
-            values = discrete_state.get_mutable_vector(self._values).get_mutable_value()
-            values[evaluation] = result.v_star
-            evaluation += 1
-            if evaluation == self._n_evaluations:
-                raw = (values[1::2] - values[2::2]) / (2.0 * self._h)
-                if not free_q.any():
-                    raw = np.zeros_like(raw)
-                gradient = model.deadband.apply(raw, values[0])
-                discrete_state.set_value(self._gradient, gradient)
-                discrete_state.set_value(self._quality, values[:1])
-        discrete_state.set_value(self._ticks, [tick + 1, evaluation])
-        return gradient
 
     def _calc_force_synergies(self, context, output):
         output.SetFromVector(self._eta_map @ self._motor_currents.Eval(context))

@@ -1,0 +1,151 @@
+"""`drake-synergy table2 --trials/--seed/--json/--plots`: the perturbations,
+their statistics, the JSON contract of the rows and the figure files."""
+
+import json
+
+import numpy as np
+import pytest
+
+from drake_synergy.apps import main as cli
+from drake_synergy.experiments.ficuciello import plots, trials
+from drake_synergy.replay_render import chromium_path
+
+# The JSON contract of issue 12: every row has these keys.
+CONTRACT = {
+    "grasp": str,
+    "law": str,
+    "trial": int,
+    "v_star": float,
+    "v_star_weight": float,
+    "v_star_contacts": (float, type(None)),
+    "margin_n": float,
+    "branch": str,
+    "held": bool,
+    "fingers_in_contact": list,
+    "employed": list,
+    "area_mm2": (float, type(None)),
+    "line_distance_mm": (float, type(None)),
+}
+
+
+def test_perturbations_are_seeded_and_in_range():
+    assert trials.draw_perturbation(1, 0) == trials.Perturbation(0)
+    drawn = [trials.draw_perturbation(1, t) for t in range(1, 200)]
+    assert drawn == [trials.draw_perturbation(1, t) for t in range(1, 200)]
+    assert drawn != [trials.draw_perturbation(2, t) for t in range(1, 200)]
+    offsets = np.array([p.offset for p in drawn])
+    assert np.abs(offsets).max() <= 0.002 and np.abs(offsets).max() > 0.0019
+    scales = [p.scale for p in drawn]
+    assert 0.95 <= min(scales) and max(scales) <= 1.05
+    friction = [p.friction for p in drawn]
+    assert 0.7 <= min(friction) and max(friction) <= 1.0
+    # Both laws run the same perturbed scenario.
+    a = trials.perturbed_scenario("bipodal", "centroid", drawn[0])
+    b = trials.perturbed_scenario("bipodal", "centroid_quality", drawn[0])
+    assert a.object == b.object and a.law != b.law
+
+
+def _row(grasp, law, trial, v, held=True, **extra):
+    row = {
+        "scenario": grasp,
+        "grasp": grasp,
+        "law": law,
+        "trial": trial,
+        "v_star": v,
+        "held": held,
+        "branch": "feasible",
+        "employed": ["thumb", "index"],
+        "employed_in_contact": ["thumb", "index"] if held else ["thumb"],
+        "release_rule": "all_frozen",
+        "closing_displacement_mm": 0.5,
+        "area_mm2": None,
+        "line_distance_mm": None,
+    }
+    row.update(extra)
+    return row
+
+
+def test_summary_medians_quartiles_ratios_and_win_rates():
+    rows = []
+    for trial, (a, b) in enumerate([(4.0, 1.0), (6.0, 2.0), (8.0, 8.0)]):
+        rows.append(_row("bipodal", "centroid", trial, a, line_distance_mm=2.0))
+        rows.append(
+            _row(
+                "bipodal",
+                "centroid_quality",
+                trial,
+                b,
+                held=trial != 2,
+                line_distance_mm=1.0 if trial else 3.0,
+            )
+        )
+    (entry,) = trials.summarize(rows)
+    gradient = entry["laws"]["centroid_quality"]
+    assert gradient["v_star"] == {"median": 2.0, "q25": 1.5, "q75": 5.0}
+    assert gradient["held"] == 2 and gradient["all_employed_in_contact"] == 2
+    # Ratios 4, 3, 1: median 3, quartiles 2 and 3.5.
+    assert entry["ratio"] == {"median": 3.0, "q25": 2.0, "q75": 3.5}
+    assert entry["line_distance_mm_gradient_wins"] == 2 and entry["pairs"] == 3
+    assert entry["laws"]["centroid"]["release_rules"] == {"all_frozen": 3}
+
+
+def test_trials_json_rows_follow_the_contract(tmp_path, capsys):
+    path = tmp_path / "rows.json"
+    argv = ["table2", "--grasps", "bipodal", "--trials", "2", "--seed", "3"]
+    assert cli.main([*argv, "--workers", "1", "--json", str(path)]) == 0
+    out = capsys.readouterr()
+    assert "ratio V*(centroid)/V*(gradient)" in out.out
+    assert "table2" in out.err  # the progress bar
+    document = json.loads(path.read_text())
+    rows = document["rows"]
+    assert len(rows) == 4
+    assert {(r["law"], r["trial"]) for r in rows} == {
+        (law, t) for law in ("centroid", "centroid_quality") for t in (0, 1)
+    }
+    for row in rows:
+        for key, kind in CONTRACT.items():
+            assert isinstance(row[key], kind), (key, row[key])
+        assert row["branch"] in ("feasible", "violated")
+        assert row["employed"] == ["thumb", "index"]
+        assert row["area_mm2"] is None and row["line_distance_mm"] >= 0.0
+        assert set(row["employed_in_contact"]) <= set(row["fingers_in_contact"])
+    perturbed = [r["perturbation"] for r in rows if r["trial"] == 1]
+    assert perturbed[0] == perturbed[1] != trials.draw_perturbation(3, 0).__dict__
+    (summary,) = document["summary"]
+    assert summary["pairs"] == 2
+
+
+def test_figure_writers(tmp_path):
+    t = np.linspace(0.0, 1.0, 101)
+    sigma = np.column_stack([np.sin(t), np.cos(t), t])
+    frozen = np.zeros((101, 9))
+    frozen[40:, 1] = 1.0
+    runs = {
+        law: {"sigma": (t, sigma), "frozen": (t, frozen)} for law in plots.LAW_LABELS
+    }
+    figure = plots.write_sigma_plot(tmp_path / "fig7.png", runs)
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    rows = [
+        {"object": name, "law": law, "v_star": 1.0 + k, "held": k % 2 == 0}
+        for k, name in enumerate(("a", "b", "c", "d"))
+        for law in plots.LAW_LABELS
+    ]
+    figure = plots.write_one_preshape_plot(tmp_path / "fig12.png", rows)
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.skipif(chromium_path() is None, reason="no headless Chromium")
+def test_plots_write_the_grasp_pictures(tmp_path, capsys):
+    from PIL import Image
+
+    folder = tmp_path / "figures"
+    argv = ["table2", "--grasps", "lateral", "--workers", "1", "--plots"]
+    assert cli.main([*argv, str(folder)]) == 0
+    capsys.readouterr()
+    (picture,) = folder.glob("*.png")
+    assert picture.name == "fig9_11_lateral.png"
+    image = np.asarray(Image.open(picture).convert("RGB"))
+    # Two renders side by side under a caption strip, neither blank.
+    assert image.shape[1] == 2 * 640 and image.shape[0] == 480 + 24
+    for half in (image[24:, :640], image[24:, 640:]):
+        assert half.std() > 10.0
