@@ -14,8 +14,8 @@
 #   pre-shape (reference_rate_scaling: travel), so that the thumb does not
 #   arrive last;
 # * the object waits on a near-rigid stand (§V: "held up by supports
-#   appropriate to the grasp ... always disposed in the same position"; a
-#   SAP weld, support_kind: weld) that is released once every employed
+#   appropriate to the grasp ... always disposed in the same position"; the
+#   object's joint locked, support_kind: lock) that is released once every employed
 #   finger has a frozen motor, or at 1.5 s if some never do
 #   (support_release: frozen); the run ends 1 s after the release;
 # * pre-shape: the library grasp's sigma refitted to its employed

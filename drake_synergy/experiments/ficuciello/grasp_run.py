@@ -114,6 +114,25 @@ class GraspPlant:
     X_WO: RigidTransform
     # The stand's weld constraint (support_kind "weld"), else None.
     weld: object = None
+    # The object's floating joint, locked until the release (support_kind
+    # "lock"), else None.
+    locked_joint: object = None
+
+    def hold(self, plant_context) -> None:
+        """Engages the stand (at the start of a run)."""
+        if self.locked_joint is not None:
+            self.locked_joint.Lock(plant_context)
+
+    def release(self, plant_context) -> None:
+        """Removes the stand."""
+        if self.weld is not None:
+            self.plant.SetConstraintActiveStatus(plant_context, self.weld, False)
+        if self.locked_joint is not None:
+            self.locked_joint.Unlock(plant_context)
+
+    @property
+    def rigid_stand(self) -> bool:
+        return self.weld is not None or self.locked_joint is not None
 
 
 def add_grasp_plant(builder, scenario: S5fhGraspScenario, start: GraspStart):
@@ -122,13 +141,17 @@ def add_grasp_plant(builder, scenario: S5fhGraspScenario, start: GraspStart):
     everything of run_grasp's diagram but the controllers and loggers.
 
     The stand (§V: objects "held up by supports appropriate to the grasp ...
-    always disposed in the same position") is, for support_kind "weld", a
-    SAP weld constraint of the object to a fixed body (near-rigid: the
-    closing moves the object by a fraction of a millimetre), switched off
-    at the release by ``advance``; ObjectSupport cancels the object's
-    weight until then. (A weld to the world body itself crashes drake
-    1.51.1's SAP in AdvanceTo, measured; to a body welded to the world it
-    works.) For "spring", ObjectSupport's spring of support_stiffness.
+    always disposed in the same position") is, for support_kind "lock", the
+    object's floating joint locked (Joint.Lock, SAP: rigid, the closing
+    does not move the object), unlocked at the release by ``advance``; for
+    "weld", a SAP weld constraint of the object to a fixed body, switched
+    off at the release (near-rigid, but its stiffness is set by the object's
+    mass and the time step: ~5.6e3 N/m for the 15 g bipodal ball at 1 ms,
+    so the closing forces move it ~1 mm, measured). ObjectSupport cancels
+    the object's weight until the release. (A weld to the world body itself
+    crashes drake 1.51.1's SAP in AdvanceTo, measured; to a body welded to
+    the world it works.) For "spring", ObjectSupport's spring of
+    support_stiffness.
     With support_release "frozen", the stand's ``frozen`` input is left for
     the caller (the CLIK's freeze mask). Returns the GraspPlant; the hand's
     actuation input is left for the caller."""
@@ -156,6 +179,13 @@ def add_grasp_plant(builder, scenario: S5fhGraspScenario, start: GraspStart):
             stand_body, RigidTransform(), body, RigidTransform()
         )
     plant.Finalize()
+    locked_joint = None
+    if scenario.support_kind == "lock":
+        (locked_joint,) = (
+            plant.get_joint(j)
+            for j in plant.GetJointIndices(instance)
+            if plant.get_joint(j).num_velocities() == 6
+        )
     groups = None
     if scenario.support_release == "frozen":
         groups = [FINGER_MOTORS[spec.finger_index(f)] for f in start.entry.fingers]
@@ -165,9 +195,9 @@ def add_grasp_plant(builder, scenario: S5fhGraspScenario, start: GraspStart):
             plant=plant,
             body_index=body.index(),
             release_time=scenario.support_release_time,
-            hold_stiffness=0.0
-            if scenario.support_kind == "weld"
-            else scenario.support_stiffness,
+            hold_stiffness=scenario.support_stiffness
+            if scenario.support_kind == "spring"
+            else 0.0,
             p_WO=X_WO.translation(),
             release_groups=groups,
             release_period=scenario.plant_config.time_step,
@@ -181,7 +211,9 @@ def add_grasp_plant(builder, scenario: S5fhGraspScenario, start: GraspStart):
         stand.GetOutputPort("spatial_forces"),
         plant.get_applied_spatial_force_input_port(),
     )
-    return GraspPlant(plant, scene_graph, hand, instance, body, stand, X_WP, X_WO, weld)
+    return GraspPlant(
+        plant, scene_graph, hand, instance, body, stand, X_WP, X_WO, weld, locked_joint
+    )
 
 
 def _latched_release(physics: GraspPlant, context) -> float:
@@ -211,11 +243,13 @@ def advance(simulator, physics: GraspPlant, scenario, weld_off_time=None) -> dic
     end = scenario.duration
     if weld_off_time is None and fixed:
         weld_off_time = scenario.support_release_time
-    welded = physics.weld is not None
+    welded = physics.rigid_stand
+    if welded:
+        physics.hold(plant_context)
     if weld_off_time is not None:
         if welded:
             simulator.AdvanceTo(weld_off_time)
-            plant.SetConstraintActiveStatus(plant_context, physics.weld, False)
+            physics.release(plant_context)
         simulator.AdvanceTo(end)
         released = scenario.support_release_time if fixed else weld_off_time
     else:
@@ -227,7 +261,7 @@ def advance(simulator, physics: GraspPlant, scenario, weld_off_time=None) -> dic
             if not np.isfinite(released):
                 released = _latched_release(physics, context)
                 if np.isfinite(released) and welded:
-                    plant.SetConstraintActiveStatus(plant_context, physics.weld, False)
+                    physics.release(plant_context)
                     weld_off_time = t
             if np.isfinite(released) and t >= released + scenario.hold_duration:
                 break

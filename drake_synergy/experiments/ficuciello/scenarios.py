@@ -31,7 +31,7 @@ PRESHAPE_FITS = ("fingertips", "projection")
 QUALITY_MODELS = ("object", "fingertips")
 RATE_SCALINGS = ("travel", "uniform")
 SUPPORT_RELEASES = ("frozen", "fixed")
-SUPPORT_KINDS = ("weld", "spring")
+SUPPORT_KINDS = ("lock", "weld", "spring")
 # Friction coefficients a trial may draw (0: the object model's own).
 FRICTION_RANGE = (0.0, 2.0)
 # Radius of the S5FH's fingertip spheres (m, urdf/schunk_s5fh), centred at
@@ -143,10 +143,12 @@ class S5fhGraspScenario:
     support_release: str = "frozen"
     # With the "frozen" release the run ends this long after the release (s).
     hold_duration: float = 1.0
-    # The stand: a SAP weld constraint of the object to a fixed body,
-    # switched off at the release ("weld", near-rigid), or a spring of
+    # The stand: the object's floating joint locked until the release
+    # ("lock", rigid), a SAP weld constraint of the object to a fixed body
+    # switched off at the release ("weld", near-rigid: ~1 mm under the
+    # closing forces for the lightest objects), or a spring of
     # support_stiffness ("spring").
-    support_kind: str = "weld"
+    support_kind: str = "lock"
 
 
 def _scenario_file():
