@@ -9,9 +9,11 @@ contact at the end of every trial, the one with the lowest median
 SynGrasp-style V* (w = 0) is the one every grasp uses
 (diagrams/s5fh.scenarios.yaml, clik.alpha_q).
 
-Measured (N = 3, seed 1): α_q = -2.5 / -5 / -10 / -20 / -40 mm gave median
-V* 0.268 / 0.266 / 0.258 / 0.248 / 0.230, every finger in contact in
-2 / 3 / 3 / 3 / 0 of 3 trials: -20 mm.
+Measured (N = 3, seed 1, the locked stand): α_q = -2.5 / -5 / -10 / -20 /
+-40 mm gave median V* 0.421 / 0.374 / 0.271 / 0.255 / 0.227, every finger
+in contact in 0 / 0 / 1 / 3 / 0 of 3 trials: -20 mm. (With the SAP weld
+stand: 0.268 / 0.266 / 0.258 / 0.248 / 0.230, in contact 2 / 3 / 3 / 3 / 0:
+-20 mm too.)
 
     python benchmarks/ficuciello_alpha_q_sweep.py [N] [workers]
 """
