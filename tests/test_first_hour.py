@@ -143,7 +143,7 @@ def test_table2_runs_a_grasp_file_of_ones_own(tmp_path, capsys):
     # Its sigma(t) plot is titled with the paper's figure and the grasp.
     from PIL import Image
 
-    with Image.open(tmp_path / "plots" / "sigma_my_tripod.png") as image:
+    with Image.open(tmp_path / "plots" / "fig7_sigma_my_tripod.png") as image:
         assert (
             image.info["Title"] == "Fig. 7: synergy coordinates σ(t), my_tripod grasp"
         )
@@ -262,7 +262,9 @@ def test_ctrl_c_during_table2_writes_no_file(tmp_path, capsys, monkeypatch):
         return real(*args, **kwargs)
 
     monkeypatch.setattr(grasp_run, "run_grasp", interrupted)
-    argv = ["table2", "--grasps", "bipodal", "--json", str(tmp_path / "t.json")]
+    # In this process (one worker), where the interruption is patched in.
+    argv = ["table2", "--grasps", "bipodal", "--workers", "1"]
+    argv += ["--json", str(tmp_path / "t.json")]
     assert cli.main([*argv, "--html", str(tmp_path / "html")]) == 130
     assert capsys.readouterr().err.count("\n") == 1
     assert list(tmp_path.iterdir()) == []

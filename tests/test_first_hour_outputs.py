@@ -37,15 +37,19 @@ def test_synergies_writes_to_the_current_folder_by_default(tmp_path):
 
 
 def _row(**fields):
+    """A Table II row of the JSON contract (apps.table2_app.ROW_FIELDS)."""
     row = {
         "scenario": "tripodal",
         "law": "centroid",
         "v_star": 0.191,
-        "feasible": True,
+        "branch": "feasible",
+        "margin_n": 2.4,
         "held": True,
         "fingers_in_contact": ["index", "thumb"],
-        "contact_polygon_area_m2": 0.0,
-        "center_to_thumb_index_line_m": None,
+        "area_mm2": 42.0,
+        "line_distance_mm": None,
+        "v_star_contacts": 0.2,
+        "release_rule": "all_frozen",
     }
     row.update(fields)
     return row
@@ -57,29 +61,39 @@ def test_table2_table_explains_itself(capsys):
             _row(),
             _row(
                 fingers_in_contact=["index", "middle", "thumb"],
-                contact_polygon_area_m2=1.5e-4,
-                feasible=False,
-                v_star=3.2e5,
+                area_mm2=150.0,
+                branch="violated",
+                margin_n=-0.8,
+                v_star=3.2e7,
             ),
-            _row(scenario="bipodal", v_star=None, contact_polygon_area_m2=None),
+            _row(
+                scenario="bipodal",
+                v_star=None,
+                branch=None,
+                margin_n=None,
+                area_mm2=None,
+                line_distance_mm=2.5,
+            ),
         ]
     )
     lines = capsys.readouterr().out.splitlines()
     header = lines[0]
-    for column in ("V* (1/N^2)", "regime", "fingers in contact", "area mm2"):
+    for column in ("V* (1/N^2)", "regime", "margin N", "fingers in contact"):
         assert column in header
+    assert "area mm2" in header and "release" in header
     tripod_without_middle, tripod, bipodal = lines[2:5]
-    # No middle finger: no triangle, "–" instead of 0.0; fingers thumb first.
-    assert "feasible" in tripod_without_middle and "thumb,index " in header + (
-        tripod_without_middle
-    )
-    assert tripod_without_middle.split()[-2] == "–"
-    assert "infeasible" in tripod and "thumb,index,middle" in tripod
-    assert tripod.split()[-2] == "150.0"
+    # No middle finger: no triangle, "–" instead of an area; fingers thumb
+    # first.
+    assert "feasible" in tripod_without_middle
+    assert "thumb,index " in tripod_without_middle
+    assert tripod_without_middle.split()[-4] == "–"
+    assert "violated" in tripod and "thumb,index,middle" in tripod
+    assert tripod.split()[-4] == "150.0"
     assert bipodal.split()[2] == "-"  # no V* with < 2 contacts
+    assert bipodal.split()[-3] == "2.50"
     legend = " ".join(lines[5:])
     assert legend.startswith("V*: force-closure cost") and "1/N^2" in legend
-    assert "–" in legend and "feasible" in legend
+    assert "–" in legend and "feasible" in legend and "violated" in legend
 
 
 class _RecordingMeshcat:

@@ -13,12 +13,12 @@ import dataclasses
 import numpy as np
 from scipy.optimize import least_squares
 
+from drake_synergy.experiments import parallel
 from drake_synergy.experiments.salvietti import runs, scenarios
 from drake_synergy.experiments.salvietti.passivity import check_deployed_passivity
 from drake_synergy.experiments.salvietti.scenarios import Sipc
 from drake_synergy.hands import kinematics, models
 from drake_synergy.hands.dh_chains import TIP_RADII
-from drake_synergy.progress import counter
 
 # The ranges of the variants.
 SCALE_RANGE = (0.8, 1.2)  # object size factor
@@ -194,28 +194,13 @@ def run_trials(
     scenarios.validate(scenario)
     indices = list(range(n))
     args = ([name] * n, [seed] * n, indices, [tuple(overrides)] * n)
-    bar = counter(n, desc=f"trials {name}", unit="trial", enabled=progress)
-    trials = []
-    with bar:
-        if scheduler is not None:
-            from dask.distributed import Client, as_completed
-
-            with Client(scheduler) as client:
-                futures = client.map(run_trial, *args, pure=True)
-                for future in as_completed(futures):
-                    trials.append(future.result())
-                    bar.update()
-        elif workers > 1:
-            from concurrent.futures import ProcessPoolExecutor
-
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                for trial in pool.map(run_trial, *args):
-                    trials.append(trial)
-                    bar.update()
-        else:
-            for job in zip(*args, strict=True):
-                trials.append(run_trial(*job))
-                bar.update()
+    trials = parallel.map_jobs(
+        run_trial,
+        *args,
+        workers=workers,
+        scheduler=scheduler,
+        progress=f"trials {name}" if progress else None,
+    )
     return summarize(name, n, seed, trials)
 
 
