@@ -3,7 +3,10 @@
 numpy.linalg and scipy.linalg spend more on argument handling (type
 promotion, error-state contexts, finiteness checks) than LAPACK spends on a
 10 x 10 factorisation; the controllers call these functions hundreds of
-times per simulated second. Same algorithms (LAPACK's) and the same failure
+times per simulated second. What is left here serves the S5FH quality
+model (grasp/quality_index.py, s5fh/grasp_quality.py); the per-tick maths
+of the mapper and the s-IPC are compiled kernels (linalg_kernels.py). Same
+algorithms (LAPACK's) and the same failure
 contract as numpy: numpy.linalg.LinAlgError. Inputs must be finite float64
 arrays; callers check them where they enter.
 """
@@ -20,14 +23,6 @@ LinAlgError = np.linalg.LinAlgError
 
 def _fail(routine, info):
     raise LinAlgError(f"LAPACK {routine} failed (info = {info})")
-
-
-def cholesky(A):
-    """Lower Cholesky factor L of a symmetric positive definite A (L L^T)."""
-    L, info = lapack.dpotrf(A, lower=True, clean=True)
-    if info != 0:
-        _fail("dpotrf", info)
-    return L
 
 
 def cholesky_solve(L, b):
@@ -53,15 +48,6 @@ def solve(A, b):
     if info != 0:
         _fail("dgesv", info)
     return x
-
-
-def eigh(A):
-    """Eigenvalues (ascending) and orthonormal eigenvectors of a symmetric A
-    (its lower triangle is read)."""
-    w, V, info = lapack.dsyev(A, compute_v=1, lower=1)
-    if info != 0:
-        _fail("dsyev", info)
-    return w, V
 
 
 def svd(A):

@@ -16,15 +16,11 @@ def _spd(n):
 @pytest.mark.parametrize("n", [1, 3, 10])
 def test_matches_numpy(n):
     A, b, B = _spd(n), RNG.normal(size=n), RNG.normal(size=(n, 2))
-    L = small_linalg.cholesky(A)
-    np.testing.assert_allclose(L, np.linalg.cholesky(A), rtol=1e-12, atol=1e-12)
+    L = np.linalg.cholesky(A)
     np.testing.assert_allclose(small_linalg.cholesky_solve(L, b), np.linalg.solve(A, b))
     np.testing.assert_allclose(small_linalg.spd_solve(A, B), np.linalg.solve(A, B))
     M = RNG.normal(size=(n, n)) + n * np.eye(n)
     np.testing.assert_allclose(small_linalg.solve(M, b), np.linalg.solve(M, b))
-    w, V = small_linalg.eigh(A)
-    np.testing.assert_allclose(w, np.linalg.eigvalsh(A), rtol=1e-12)
-    np.testing.assert_allclose(V @ np.diag(w) @ V.T, A, rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("shape", [(6, 15), (15, 6), (7, 7)])
@@ -49,6 +45,6 @@ def test_rank_deficient_lstsq_is_minimum_norm():
 
 def test_failures_raise_linalg_error():
     with pytest.raises(np.linalg.LinAlgError, match="dpotrf"):
-        small_linalg.cholesky(np.diag([1.0, -1.0]))
+        small_linalg.spd_solve(np.diag([1.0, -1.0]), np.ones(2))
     with pytest.raises(np.linalg.LinAlgError, match="dgesv"):
         small_linalg.solve(np.zeros((2, 2)), np.ones(2))

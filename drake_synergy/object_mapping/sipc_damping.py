@@ -5,17 +5,121 @@ K_x = blkdiag(K_t, K_r, K_hc); K_x v = lambda Lambda_x v gives
 D_x = 2 Q^T diag(xi_i sqrt(lambda_i)) Q and D = J_tot^T D_x J_tot.
 """
 
-import numpy as np
-import scipy.linalg
+import math
 
-from drake_synergy import small_linalg
-from drake_synergy.object_mapping.sipc_frame import _IDENTITY3, _as_tips
+import numpy as np
+
+from drake_synergy.jit import kernel
+from drake_synergy.linalg_kernels import (
+    cholesky,
+    difference,
+    lower_inverse,
+    matmul,
+    matmul_transposed,
+    symmetrize,
+)
+from drake_synergy.object_mapping.sipc_frame import _as_tips
 from drake_synergy.object_mapping.sipc_potentials import _as_matrix3
 
 # Relative Tikhonov term added to J_tot M^-1 J_tot^T before inverting it, in
 # units of its mean diagonal entry: keeps the task inertia SPD (and finite)
 # when J_tot loses rank, and is negligible otherwise.
 TASK_INERTIA_REGULARIZATION = 1e-9
+# The smallest normal float64: guards an all-zero J_tot, where the relative
+# regularisation would vanish too.
+_TINY = float(np.finfo(float).tiny)
+
+
+@kernel
+def _task_jacobian_kernel(tips, x, W_omega, B):
+    """B of `task_jacobian_from_tips` into B (6 + n, 3n)."""
+    n = tips.shape[0]
+    for r in range(6 + n):
+        for j in range(3 * n):
+            B[r, j] = 0.0
+    for i in range(n):
+        for c in range(3):
+            B[c, 3 * i + c] = 1.0 / n
+    for r in range(3):
+        for j in range(3 * n):
+            B[3 + r, j] = W_omega[r, j]
+    for i in range(n):
+        offset = difference(tips[i], x)
+        distance = math.sqrt(offset[0] ** 2 + offset[1] ** 2 + offset[2] ** 2)
+        if distance > 0.0:
+            for j in range(n):
+                weight = ((1.0 if i == j else 0.0) - 1.0 / n) / distance
+                for c in range(3):
+                    B[6 + i, 3 * j + c] = offset[c] * weight
+
+
+@kernel
+def _task_inertia_kernel(J_tot, matrix, is_inverse, regularization):
+    """Lambda_x of `task_inertia` (matrix is M, or M^-1 when is_inverse)."""
+    J_tot_T = np.ascontiguousarray(J_tot.T)
+    if is_inverse:
+        mobility = matmul(J_tot, matmul(matrix, J_tot_T))
+    else:
+        # M = L L^T (raises LinAlgError unless SPD): J M^-1 J^T = Y^T Y with
+        # Y = L^-1 J^T.
+        Y = matmul(lower_inverse(cholesky(matrix)), J_tot_T)
+        mobility = matmul_transposed(Y, Y)
+    symmetrize(mobility)
+    m = mobility.shape[0]
+    mu = regularization * np.trace(mobility) / m
+    mu = max(mu, _TINY)
+    for k in range(m):
+        mobility[k, k] += mu
+    # SPD: the inverse through its Cholesky factor (raises LinAlgError
+    # otherwise, as numpy).
+    L_inv = lower_inverse(cholesky(mobility))
+    return matmul_transposed(L_inv, L_inv)
+
+
+@kernel
+def _double_diagonalization_kernel(K_x, Lambda_x, xi):
+    """D_x of `double_diagonalization_damping` (xi: (m,) per mode)."""
+    # The generalised problem through the Cholesky factor Lambda_x = L L^T:
+    # L^-1 K_x L^-T u = lambda u, V = L^-T U (Lambda_x-orthonormal) and
+    # Q = V^T Lambda_x = U^T L^T.
+    L = cholesky(Lambda_x)
+    L_inv = lower_inverse(L)
+    C = symmetrize(matmul(matmul(L_inv, K_x), np.ascontiguousarray(L_inv.T)))
+    eigenvalues, U = np.linalg.eigh(C)
+    Q = matmul_transposed(np.ascontiguousarray(U), np.ascontiguousarray(L.T))
+    m = K_x.shape[0]
+    gainQ = np.empty((m, m))
+    for k in range(m):
+        # Rounding can leave tiny negative eigenvalues for a PSD K_x.
+        gain = 2.0 * xi[k] * math.sqrt(max(eigenvalues[k], 0.0))
+        for j in range(m):
+            gainQ[k, j] = gain * Q[k, j]
+    return symmetrize(matmul_transposed(Q, gainQ))
+
+
+@kernel
+def _joint_damping_kernel(J_tot, M, K_x, xi, joint_damping):
+    """D of `joint_damping_matrix`: D = J_tot^T D_x J_tot + joint_damping I."""
+    Lambda_x = _task_inertia_kernel(J_tot, M, False, TASK_INERTIA_REGULARIZATION)
+    symmetrize(Lambda_x)
+    D_x = _double_diagonalization_kernel(K_x, Lambda_x, xi)
+    D = symmetrize(matmul_transposed(J_tot, matmul(D_x, J_tot)))
+    for k in range(D.shape[0]):
+        D[k, k] += joint_damping
+    return D
+
+
+@kernel
+def sipc_damping_kernel(tips, x, W_omega, J_ind, M_ind, K_x, xi, joint_damping):
+    """The s-IPC's damping design in one call (eqs. (8)-(10)).
+
+    J_tot = B(tips) J_ind with B of `task_jacobian_from_tips`, then D of
+    `joint_damping_matrix` on the independent joints (M_ind = C^T M C).
+    """
+    n = tips.shape[0]
+    B = np.empty((6 + n, 3 * n))
+    _task_jacobian_kernel(tips, x, W_omega, B)
+    return _joint_damping_kernel(matmul(B, J_ind), M_ind, K_x, xi, joint_damping)
 
 
 def task_jacobian_from_tips(frame, tips):
@@ -43,17 +147,8 @@ def task_jacobian_from_tips(frame, tips):
             f"frame must belong to {n} tips, its W_omega has shape "
             f"{frame.W_omega.shape}"
         )
-    offsets = tips - frame.x
-    distances = np.linalg.norm(offsets, axis=1)
-    units = offsets / np.where(distances > 0.0, distances, 1.0)[:, None]
-    units[distances == 0.0] = 0.0
     B = np.empty((6 + n, 3 * n))
-    B[0:3] = np.tile(_IDENTITY3 / n, (1, n))
-    B[3:6] = frame.W_omega
-    radial = np.zeros((n, n, 3))
-    radial[np.arange(n), np.arange(n)] = units
-    radial -= units[:, None, :] / n
-    B[6:] = radial.reshape(n, 3 * n)
+    _task_jacobian_kernel(tips, frame.x, frame.W_omega, B)
     return B
 
 
@@ -84,7 +179,12 @@ def stiffness_block(K_t, K_r, K_hc, R_des=None):
         R_des = _as_matrix3(R_des, "R_des")
         K_t = R_des @ K_t @ R_des.T
         K_r = R_des @ K_r @ R_des.T
-    return scipy.linalg.block_diag(K_t, K_r, np.diag(K_hc))
+    n = K_hc.shape[0]
+    K_x = np.zeros((6 + n, 6 + n))
+    K_x[0:3, 0:3] = K_t
+    K_x[3:6, 3:6] = K_r
+    K_x[np.arange(6, 6 + n), np.arange(6, 6 + n)] = K_hc
+    return K_x
 
 
 def task_inertia(J_tot, M=None, *, M_inv=None, regularization=None):
@@ -115,24 +215,16 @@ def task_inertia(J_tot, M=None, *, M_inv=None, regularization=None):
         raise ValueError(
             f"{name} must have shape ({n_theta}, {n_theta}), got {matrix.shape}"
         )
-    # LAPACK directly (small_linalg): the wrappers of numpy and scipy cost
-    # more than the 10 x 12 algebra (the controller refreshes D at every
-    # damping period).
-    if M is not None:
-        M_inv_Jt = small_linalg.spd_solve(matrix, J_tot.T)
-    else:
-        M_inv_Jt = matrix @ J_tot.T
-    mobility = J_tot @ M_inv_Jt
-    mobility = 0.5 * (mobility + mobility.T)
     if regularization is None:
         regularization = TASK_INERTIA_REGULARIZATION
     if regularization < 0.0:
         raise ValueError(f"regularization must be >= 0, got {regularization}")
-    m = mobility.shape[0]
-    mu = regularization * np.trace(mobility) / m
-    # Guards an all-zero J_tot, where the relative term would vanish too.
-    mobility[np.diag_indices(m)] += max(mu, np.finfo(float).tiny)
-    Lambda_x = small_linalg.spd_solve(mobility, np.eye(m))
+    Lambda_x = _task_inertia_kernel(
+        np.ascontiguousarray(J_tot),
+        np.ascontiguousarray(matrix),
+        M is None,
+        float(regularization),
+    )
     return 0.5 * (Lambda_x + Lambda_x.T)
 
 
@@ -164,18 +256,11 @@ def double_diagonalization_damping(K_x, Lambda_x, xi=0.7):
     xi = np.broadcast_to(np.asarray(xi, dtype=float), (K_x.shape[0],))
     if not np.all(xi > 0.0):
         raise ValueError(f"xi must be > 0 (scalar or ({K_x.shape[0]},)), got {xi}")
-    # The generalised problem through the Cholesky factor Lambda_x = L L^T:
-    # L^-1 K_x L^-T u = lambda u, V = L^-T U (Lambda_x-orthonormal) and
-    # Q = V^T Lambda_x = U^T L^T.
-    L = small_linalg.cholesky(Lambda_x)
-    L_inv = small_linalg.solve(L, np.eye(L.shape[0]))
-    C = L_inv @ K_x @ L_inv.T
-    eigenvalues, U = small_linalg.eigh(0.5 * (C + C.T))
-    Q = U.T @ L.T
-    # Rounding can leave tiny negative eigenvalues for a PSD K_x.
-    gains = 2.0 * xi * np.sqrt(np.clip(eigenvalues, 0.0, None))
-    D_x = Q.T @ (gains[:, None] * Q)
-    return 0.5 * (D_x + D_x.T)
+    return _double_diagonalization_kernel(
+        np.ascontiguousarray(K_x),
+        np.ascontiguousarray(Lambda_x),
+        np.ascontiguousarray(xi),
+    )
 
 
 def joint_damping_matrix(J_tot, M, K_x, xi=0.7, joint_damping=0.0):
@@ -193,10 +278,16 @@ def joint_damping_matrix(J_tot, M, K_x, xi=0.7, joint_damping=0.0):
     """
     if not joint_damping >= 0.0:
         raise ValueError(f"joint_damping must be >= 0, got {joint_damping}")
-    J_tot = np.asarray(J_tot, dtype=float)
-    Lambda_x = task_inertia(J_tot, M)
-    D_x = double_diagonalization_damping(K_x, Lambda_x, xi)
-    D = J_tot.T @ D_x @ J_tot
-    D = 0.5 * (D + D.T)
-    D[np.diag_indices(D.shape[0])] += joint_damping
-    return D
+    J_tot = np.ascontiguousarray(J_tot, dtype=float)
+    M = np.ascontiguousarray(M, dtype=float)
+    K_x = np.ascontiguousarray(K_x, dtype=float)
+    n_task, n_theta = J_tot.shape
+    if M.shape != (n_theta, n_theta) or K_x.shape != (n_task, n_task):
+        raise ValueError(
+            f"M must have shape ({n_theta}, {n_theta}) and K_x ({n_task}, "
+            f"{n_task}), got {M.shape} and {K_x.shape}"
+        )
+    xi = np.ascontiguousarray(np.broadcast_to(np.asarray(xi, dtype=float), (n_task,)))
+    if not np.all(xi > 0.0):
+        raise ValueError(f"xi must be > 0 (scalar or ({n_task},)), got {xi}")
+    return _joint_damping_kernel(J_tot, M, K_x, xi, float(joint_damping))

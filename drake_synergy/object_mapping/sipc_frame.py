@@ -14,15 +14,13 @@ from typing import NamedTuple
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
+from drake_synergy.jit import kernel
+from drake_synergy.linalg_kernels import cross, difference, scaled
+
 # A frame is singular when a pair vector, the sum of the pair unit vectors or
 # the (squared-length-normalised) plane normal falls below this fraction of
 # its regular size; the frame and its derivatives are then a finite fallback.
 SINGULAR_TOLERANCE = 1e-6
-
-
-_IDENTITY3 = np.eye(3)
-_IDENTITY3.setflags(write=False)
-_IDENTITY9 = _IDENTITY3.reshape(9)
 
 
 def _skew_stack(v):
@@ -37,41 +35,11 @@ def _skew_stack(v):
     return s
 
 
-def _cross(a, b):
-    """a x b for two 3-vectors (np.cross has a large fixed cost)."""
-    return np.array(
-        [
-            a[1] * b[2] - a[2] * b[1],
-            a[2] * b[0] - a[0] * b[2],
-            a[0] * b[1] - a[1] * b[0],
-        ]
-    )
-
-
-def _vee_of_skew_part(B):
-    """vee(B - B^T): the vector a with S(a) = B - B^T for a skew B."""
-    return np.array([B[2, 1] - B[1, 2], B[0, 2] - B[2, 0], B[1, 0] - B[0, 1]])
-
-
 def _as_tips(tips):
-    tips = np.asarray(tips, dtype=float)
+    tips = np.ascontiguousarray(tips, dtype=float)
     if tips.ndim != 2 or tips.shape[1] != 3 or tips.shape[0] < 3:
         raise ValueError(f"tips must have shape (n, 3) with n >= 3, got {tips.shape}")
     return tips
-
-
-class _Topology(NamedTuple):
-    """Constant matrices of the frame rule for a given number of fingers."""
-
-    # (k, n): row k is +1 at the first and -1 at the second finger of pair k,
-    # so incidence @ tips stacks the pair vectors x_a - x_b.
-    incidence: np.ndarray
-    # (n, k): incidence^T (contiguous), sums the pair projectors per finger.
-    incidence_T: np.ndarray
-    # (n, n): (next_finger @ P)_i = P_{i+1 mod n}.
-    next_finger: np.ndarray
-    # (n, n): (across @ tips)_i = x_{i+1} - x_{i-1}, cyclic.
-    across: np.ndarray
 
 
 def frame_pairs(n):
@@ -100,23 +68,14 @@ def frame_pairs(n):
 
 
 @functools.lru_cache(maxsize=16)
-def _topology(n):
-    pairs = np.array(frame_pairs(n)) - 1
-    rows = np.arange(len(pairs))
-    incidence = np.zeros((len(pairs), n))
-    incidence[rows, pairs[:, 0]] = 1.0
-    incidence[rows, pairs[:, 1]] = -1.0
-    next_finger = np.roll(np.eye(n), 1, axis=1)
-    previous_finger = np.roll(np.eye(n), -1, axis=1)
-    topology = _Topology(
-        incidence=incidence,
-        incidence_T=np.ascontiguousarray(incidence.T),
-        next_finger=next_finger,
-        across=next_finger - previous_finger,
-    )
-    for array in topology:
-        array.setflags(write=False)
-    return topology
+def frame_pair_indices(n):
+    """`frame_pairs` as two read-only 0-based index arrays (first, second)."""
+    pairs = np.array(frame_pairs(n), dtype=np.int64) - 1
+    first = np.ascontiguousarray(pairs[:, 0])
+    second = np.ascontiguousarray(pairs[:, 1])
+    first.setflags(write=False)
+    second.setflags(write=False)
+    return first, second
 
 
 class ObjectFrame(NamedTuple):
@@ -152,35 +111,149 @@ class ObjectFrame(NamedTuple):
         return dR.reshape(3, 3, self.n_fingers, 3)
 
 
-def _perpendicular(r1):
-    """A vector perpendicular to the unit vector r1 (fallback for r_2)."""
-    axis = np.zeros(3)
-    axis[np.argmin(np.abs(r1))] = 1.0
-    return _cross(axis, r1)
-
-
-def _fallback_frame(tips, x, offsets, pair_vectors, pair_lengths, s, m, scale2):
-    """A finite orthonormal frame for degenerate tips (zero derivatives)."""
-    s_norm = math.sqrt(s @ s)
+@kernel
+def _fallback_frame_kernel(tips, x, pair_vectors, pair_lengths, s, m, scale2, R):
+    """A finite orthonormal frame R for degenerate tips (see object_frame)."""
+    n = tips.shape[0]
+    s_norm = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
+    r1 = np.zeros(3)
+    longest = 0
+    for k in range(pair_lengths.shape[0]):
+        if pair_lengths[k] > pair_lengths[longest]:
+            longest = k
     if s_norm > SINGULAR_TOLERANCE:
-        r1 = s / s_norm
-    elif pair_lengths.max() > 0.0:
-        k = int(np.argmax(pair_lengths))
-        r1 = pair_vectors[k] / pair_lengths[k]
+        for c in range(3):
+            r1[c] = s[c] / s_norm
+    elif pair_lengths[longest] > 0.0:
+        for c in range(3):
+            r1[c] = pair_vectors[longest, c] / pair_lengths[longest]
     elif scale2 > 0.0:
-        i = int(np.argmax(np.einsum("ij,ij->i", offsets, offsets)))
-        r1 = offsets[i] / math.sqrt(offsets[i] @ offsets[i])
+        farthest, farthest2 = 0, -1.0
+        for i in range(n):
+            d2 = 0.0
+            for c in range(3):
+                d2 += (tips[i, c] - x[c]) ** 2
+            if d2 > farthest2:
+                farthest, farthest2 = i, d2
+        for c in range(3):
+            r1[c] = (tips[farthest, c] - x[c]) / math.sqrt(farthest2)
     else:
-        r1 = np.array([1.0, 0.0, 0.0])
-    w = _cross(m, r1)
-    w_norm = math.sqrt(w @ w)
+        r1[0] = 1.0
+    w = cross(m, r1)
+    w_norm = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
     if not w_norm > SINGULAR_TOLERANCE * scale2:
-        w = _perpendicular(r1)
-        w_norm = math.sqrt(w @ w)
-    r2 = w / w_norm
-    r3 = _cross(r1, r2)
-    R = np.column_stack((r1, r2, r3))
-    return ObjectFrame(R=R, x=x, singular=True, W_omega=np.zeros((3, 3 * len(tips))))
+        # Any vector perpendicular to r1: its least-aligned axis times r1.
+        axis = np.zeros(3)
+        smallest = 0
+        for c in range(1, 3):
+            if abs(r1[c]) < abs(r1[smallest]):
+                smallest = c
+        axis[smallest] = 1.0
+        w = cross(axis, r1)
+        w_norm = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    r2 = scaled(w, 1.0 / w_norm)
+    r3 = cross(r1, r2)
+    for c in range(3):
+        R[c, 0], R[c, 1], R[c, 2] = r1[c], r2[c], r3[c]
+
+
+@kernel
+def _object_frame_kernel(tips, first, second, R, x, W_omega):
+    """Eqs. (6)-(7) for n tips: writes R (3, 3), x (3,) and W_omega (3, 3n);
+    returns True at a singular frame (R a fallback, W_omega = 0). The rule
+    and its derivative are documented in `object_frame`."""
+    n = tips.shape[0]
+    n_pairs = first.shape[0]
+    for c in range(3):
+        total = 0.0
+        for i in range(n):
+            total += tips[i, c]
+        x[c] = total * (1.0 / n)
+    offsets = np.empty((n, 3))
+    scale2 = 0.0
+    for i in range(n):
+        for c in range(3):
+            offsets[i, c] = tips[i, c] - x[c]
+            scale2 += offsets[i, c] * offsets[i, c]
+    pair_vectors = np.empty((n_pairs, 3))
+    pair_lengths = np.empty(n_pairs)
+    shortest = np.inf
+    for k in range(n_pairs):
+        length2 = 0.0
+        for c in range(3):
+            pair_vectors[k, c] = tips[first[k], c] - tips[second[k], c]
+            length2 += pair_vectors[k, c] * pair_vectors[k, c]
+        pair_lengths[k] = math.sqrt(length2)
+        shortest = min(shortest, pair_lengths[k])
+    # Newell's normal from the centred tips (the same sum, without the
+    # cancellation of large absolute positions): m = sum_i P_i x P_{i+1}.
+    m = np.zeros(3)
+    for i in range(n):
+        area = cross(offsets[i], offsets[(i + 1) % n])
+        for c in range(3):
+            m[c] += area[c]
+    for r in range(3):
+        for j in range(3 * n):
+            W_omega[r, j] = 0.0
+    s = np.zeros(3)
+    if not shortest > SINGULAR_TOLERANCE * math.sqrt(scale2):
+        _fallback_frame_kernel(tips, x, pair_vectors, pair_lengths, s, m, scale2, R)
+        return True
+    units = np.empty((n_pairs, 3))
+    for k in range(n_pairs):
+        for c in range(3):
+            units[k, c] = pair_vectors[k, c] / pair_lengths[k]
+            s[c] += units[k, c]
+    s_norm = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
+    if not s_norm > SINGULAR_TOLERANCE:
+        _fallback_frame_kernel(tips, x, pair_vectors, pair_lengths, s, m, scale2, R)
+        return True
+    r1 = scaled(s, 1.0 / s_norm)
+    w = cross(m, r1)
+    w_norm = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    if not w_norm > SINGULAR_TOLERANCE * scale2:
+        _fallback_frame_kernel(tips, x, pair_vectors, pair_lengths, s, m, scale2, R)
+        return True
+    r2 = scaled(w, 1.0 / w_norm)
+    r3 = cross(r1, r2)
+
+    # ds/dtips (3, 3n): block i = sum_k incidence[k, i] (I - u_k u_k^T) / L_k.
+    ds = np.zeros((3, 3 * n))
+    for k in range(n_pairs):
+        a, b = 3 * first[k], 3 * second[k]
+        for r in range(3):
+            for c in range(3):
+                P = ((1.0 if r == c else 0.0) - units[k, r] * units[k, c]) / (
+                    pair_lengths[k]
+                )
+                ds[r, a + c] += P
+                ds[r, b + c] -= P
+    # omega = r_1 x r1_dot + (r_3 . r2_dot) r_1 for R = [r_1, r_2, r_3], with
+    # r1_dot = (I - r_1 r_1^T) s_dot / |s| and, as r_3 is normal to r_2,
+    # r_3 . r2_dot = r_3 . w_dot / |w|, w_dot = m_dot x r_1 + m x r1_dot,
+    # m_dot = sum_i (x_{i+1} - x_{i-1}) x x_i_dot:
+    #   r_3 . (m x r1_dot) = ((r_3 x m) normal to r_1) . s_dot / |s|,
+    #   r_3 . (m_dot x r_1) = sum_i (r_2 x (x_{i+1} - x_{i-1})) . x_i_dot.
+    e = cross(r3, m)
+    along = e[0] * r1[0] + e[1] * r1[1] + e[2] * r1[2]
+    c_vec = scaled(difference(e, scaled(r1, along)), 1.0 / (s_norm * w_norm))
+    rate = np.zeros(3 * n)
+    for j in range(3 * n):
+        rate[j] = c_vec[0] * ds[0, j] + c_vec[1] * ds[1, j] + c_vec[2] * ds[2, j]
+    for i in range(n):
+        across = difference(tips[(i + 1) % n], tips[(i - 1) % n])
+        turn = cross(r2, across)
+        for c in range(3):
+            rate[3 * i + c] += turn[c] / w_norm
+    # W_omega = S(r_1) ds / |s| + r_1 rate.
+    for j in range(3 * n):
+        d0, d1, d2 = ds[0, j] / s_norm, ds[1, j] / s_norm, ds[2, j] / s_norm
+        W_omega[0, j] = r1[1] * d2 - r1[2] * d1 + r1[0] * rate[j]
+        W_omega[1, j] = r1[2] * d0 - r1[0] * d2 + r1[1] * rate[j]
+        W_omega[2, j] = r1[0] * d1 - r1[1] * d0 + r1[2] * rate[j]
+    for c in range(3):
+        R[c, 0], R[c, 1], R[c, 2] = r1[c], r2[c], r3[c]
+    return False
 
 
 def object_frame(tips):
@@ -220,90 +293,12 @@ def object_frame(tips):
         ObjectFrame with R, x, singular and W_omega (3, 3n).
     """
     tips = _as_tips(tips)
-    n = tips.shape[0]
-    topology = _topology(n)
-    x = tips.sum(axis=0) * (1.0 / n)
-    if not math.isfinite(x[0] + x[1] + x[2]):
+    if not np.all(np.isfinite(tips)):
         raise ValueError(f"tips must be finite, got {tips.tolist()}")
-    offsets = tips - x
-    scale2 = float(np.vdot(offsets, offsets))
-
-    pair_vectors = topology.incidence @ tips
-    pair_lengths = np.sqrt((pair_vectors * pair_vectors).sum(axis=1))
-    # Newell's normal from the centred tips (the same sum, without the
-    # cancellation of large absolute positions): m = sum_i P_i x P_{i+1}.
-    C = offsets.T @ (topology.next_finger @ offsets)
-    m = np.array([C[1, 2] - C[2, 1], C[2, 0] - C[0, 2], C[0, 1] - C[1, 0]])
-
-    if not pair_lengths.min() > SINGULAR_TOLERANCE * math.sqrt(scale2):
-        return _fallback_frame(
-            tips, x, offsets, pair_vectors, pair_lengths, np.zeros(3), m, scale2
-        )
-    units = pair_vectors / pair_lengths[:, None]
-    s = units.sum(axis=0)
-    # The 3-vector algebra below runs on Python floats: for single vectors it
-    # is several times cheaper than small numpy arrays.
-    sx, sy, sz = s.tolist()
-    s_norm = math.sqrt(sx * sx + sy * sy + sz * sz)
-    if not s_norm > SINGULAR_TOLERANCE:
-        return _fallback_frame(
-            tips, x, offsets, pair_vectors, pair_lengths, s, m, scale2
-        )
-    inv_s_norm = 1.0 / s_norm
-    ax, ay, az = sx * inv_s_norm, sy * inv_s_norm, sz * inv_s_norm  # r_1
-    mx, my, mz = m.tolist()
-    wx, wy, wz = my * az - mz * ay, mz * ax - mx * az, mx * ay - my * ax
-    w_norm = math.sqrt(wx * wx + wy * wy + wz * wz)
-    if not w_norm > SINGULAR_TOLERANCE * scale2:
-        return _fallback_frame(
-            tips, x, offsets, pair_vectors, pair_lengths, s, m, scale2
-        )
-    inv_w_norm = 1.0 / w_norm
-    bx, by, bz = wx * inv_w_norm, wy * inv_w_norm, wz * inv_w_norm  # r_2
-    cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx  # r_3
-
-    # ds/dtips (3, 3n): block i = sum_k incidence[k, i] (I - u_k u_k^T) / L_k.
-    k = units.shape[0]
-    outer_units = (units[:, :, None] * units[:, None, :]).reshape(k, 9)
-    projectors = (_IDENTITY9 - outer_units) / pair_lengths[:, None]
-    ds = (topology.incidence_T @ projectors).reshape(n, 3, 3)
-    ds = ds.transpose(1, 0, 2).reshape(3, 3 * n)
-    # omega = r_1 x r1_dot + (r_3 . r2_dot) r_1 for R = [r_1, r_2, r_3], with
-    # r1_dot = (I - r_1 r_1^T) s_dot / |s| and, as r_3 is normal to r_2,
-    # r_3 . r2_dot = r_3 . w_dot / |w|, w_dot = m_dot x r_1 + m x r1_dot,
-    # m_dot = sum_i (x_{i+1} - x_{i-1}) x x_i_dot:
-    #   r_3 . (m x r1_dot) = ((r_3 x m) normal to r_1) . s_dot / |s|,
-    #   r_3 . (m_dot x r_1) = sum_i (r_2 x (x_{i+1} - x_{i-1})) . x_i_dot.
-    ex, ey, ez = cy * mz - cz * my, cz * mx - cx * mz, cx * my - cy * mx
-    along = ex * ax + ey * ay + ez * az
-    scale_c = inv_s_norm * inv_w_norm
-    c = np.array(
-        [
-            (ex - along * ax) * scale_c,
-            (ey - along * ay) * scale_c,
-            (ez - along * az) * scale_c,
-        ]
-    )
-    skew_r2_T = np.array(
-        [
-            [0.0, bz * inv_w_norm, -by * inv_w_norm],
-            [-bz * inv_w_norm, 0.0, bx * inv_w_norm],
-            [by * inv_w_norm, -bx * inv_w_norm, 0.0],
-        ]
-    )
-    r3_dot_r2_rate = c @ ds
-    r3_dot_r2_rate += ((topology.across @ tips) @ skew_r2_T).reshape(3 * n)
-    skew_r1 = np.array(
-        [
-            [0.0, -az * inv_s_norm, ay * inv_s_norm],
-            [az * inv_s_norm, 0.0, -ax * inv_s_norm],
-            [-ay * inv_s_norm, ax * inv_s_norm, 0.0],
-        ]
-    )
-    W_omega = skew_r1 @ ds
-    W_omega += np.array([[ax], [ay], [az]]) * r3_dot_r2_rate
-    R = np.array([[ax, bx, cx], [ay, by, cy], [az, bz, cz]])
-    return ObjectFrame(R=R, x=x, singular=False, W_omega=W_omega)
+    n = tips.shape[0]
+    R, x, W_omega = np.empty((3, 3)), np.empty(3), np.empty((3, 3 * n))
+    singular = _object_frame_kernel(tips, *frame_pair_indices(n), R, x, W_omega)
+    return ObjectFrame(R=R, x=x, singular=bool(singular), W_omega=W_omega)
 
 
 def virtual_object_frame(tips):

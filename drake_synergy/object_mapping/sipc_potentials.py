@@ -7,31 +7,36 @@ taken with respect to the fingertips, for tau = -D theta_dot - sum_i J_i^T
 dV/dx_i + g (eq. (8)).
 """
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
+from drake_synergy.jit import kernel
+from drake_synergy.linalg_kernels import difference, matmul, matvec
 from drake_synergy.object_mapping.sipc_frame import (
-    _IDENTITY3,
     ObjectFrame,
     _as_tips,
-    _vee_of_skew_part,
+    _object_frame_kernel,
     object_frame,
 )
 
 
 def _as_pose(X_des):
     if isinstance(X_des, RigidTransform):
-        return X_des.rotation().matrix(), X_des.translation()
+        return (
+            np.ascontiguousarray(X_des.rotation().matrix()),
+            np.ascontiguousarray(X_des.translation()),
+        )
     try:
         R_des, x_des = X_des
     except (TypeError, ValueError):
         raise ValueError(
             "X_des must be a RigidTransform or a pair (R_des (3, 3), x_des (3,))"
         ) from None
-    R_des = np.asarray(R_des, dtype=float)
-    x_des = np.asarray(x_des, dtype=float)
+    R_des = np.ascontiguousarray(R_des, dtype=float)
+    x_des = np.ascontiguousarray(x_des, dtype=float)
     if R_des.shape != (3, 3) or x_des.shape != (3,):
         raise ValueError(
             "X_des must be a pair (R_des (3, 3), x_des (3,)), got shapes "
@@ -41,10 +46,21 @@ def _as_pose(X_des):
 
 
 def _as_matrix3(K, name):
-    K = np.asarray(K, dtype=float)
+    K = np.ascontiguousarray(K, dtype=float)
     if K.shape != (3, 3):
         raise ValueError(f"{name} must have shape (3, 3), got {K.shape}")
     return K
+
+
+def _as_vector(v, name, n):
+    v = np.ascontiguousarray(v, dtype=float)
+    if v.shape != (n,):
+        raise ValueError(f"{name} must have shape ({n},), got {v.shape}")
+    return v
+
+
+def _as_vector3(v, name):
+    return _as_vector(v, name, 3)
 
 
 def orientation_error_quaternion(R, R_des):
@@ -67,8 +83,9 @@ def orientation_error_quaternion(R, R_des):
     return eta, eps
 
 
-def _rotational_spring(R, R_des, K_r):
-    """V_r = 2 eps^T K_r eps and the world torque -dV_r/dphi on the frame.
+@kernel
+def _rotational_spring_kernel(R, R_des, K_r, torque):
+    """V_r = 2 eps^T K_r eps; writes the world torque -dV_r/dphi on the frame.
 
     Uses 2 eps eps^T = sym(R_rel) - (tr(R_rel) - 1)/2 I, R_rel = R_des^T R,
     so V_r = tr(A R_rel) + tr(K_r)/2 with A = K_r - tr(K_r)/2 I is linear in
@@ -80,10 +97,149 @@ def _rotational_spring(R, R_des, K_r):
     K_r must be symmetric (tr(K_r sym(R_rel)) = tr(K_r R_rel)).
     """
     half_trace = 0.5 * (K_r[0, 0] + K_r[1, 1] + K_r[2, 2])
+    A = np.empty((3, 3))
+    for r in range(3):
+        for c in range(3):
+            A[r, c] = K_r[r, c] - (half_trace if r == c else 0.0)
     # tr(A R_rel) = tr(R A R_des^T) = tr(B).
-    B = R @ (K_r - half_trace * _IDENTITY3) @ R_des.T
-    V_r = float(B[0, 0] + B[1, 1] + B[2, 2]) + half_trace
-    return V_r, _vee_of_skew_part(B)
+    B = matmul(matmul(R, A), np.ascontiguousarray(R_des.T))
+    torque[0] = B[2, 1] - B[1, 2]
+    torque[1] = B[0, 2] - B[2, 0]
+    torque[2] = B[1, 0] - B[0, 1]
+    return B[0, 0] + B[1, 1] + B[2, 2] + half_trace
+
+
+@kernel
+def _spatial_spring_kernel(R, x, R_des, x_des, K_t, K_r, wrench):
+    """V_s of `spatial_spring_potential`; writes its wrench [torque; force]
+    on the virtual object (world, about x_O): force = -R_des K_t dp_D."""
+    dp_D = matvec(np.ascontiguousarray(R_des.T), difference(x, x_des))
+    K_dp = matvec(K_t, dp_D)
+    force = matvec(R_des, K_dp)
+    torque = np.empty(3)
+    V_r = _rotational_spring_kernel(R, R_des, K_r, torque)
+    for c in range(3):
+        wrench[c] = torque[c]
+        wrench[3 + c] = -force[c]
+    return 0.5 * (dp_D[0] * K_dp[0] + dp_D[1] * K_dp[1] + dp_D[2] * K_dp[2]) + V_r
+
+
+@kernel
+def _connection_kernel(tips, x, rest_lengths, K_hc, forces, pulls):
+    """V_hc = 1/2 sum_i K_hc,i (||x_i - x_O|| - l_i)^2; writes f_i = K_hc,i
+    (||x_i - x_O|| - l_i) and the pulls f_i unit(x_i - x_O) (zero for a tip
+    at x_O, where the direction is undefined)."""
+    V_hc = 0.0
+    for i in range(tips.shape[0]):
+        offset = difference(tips[i], x)
+        distance = math.sqrt(offset[0] ** 2 + offset[1] ** 2 + offset[2] ** 2)
+        stretch = distance - rest_lengths[i]
+        forces[i] = K_hc[i] * stretch
+        V_hc += 0.5 * forces[i] * stretch
+        scale = forces[i] / distance if distance > 0.0 else 0.0
+        for c in range(3):
+            pulls[i, c] = offset[c] * scale
+    return V_hc
+
+
+@kernel
+def _sipc_gradient_kernel(
+    tips,
+    R,
+    x,
+    W_omega,
+    R_des,
+    x_des,
+    rest_lengths,
+    K_t,
+    K_r,
+    K_hc,
+    dV_dtips,
+    wrench,
+    forces,
+):
+    """V_s, V_hc and dV_d/dtips (n, 3) of `sipc_potential_and_gradient`."""
+    n = tips.shape[0]
+    V_s = _spatial_spring_kernel(R, x, R_des, x_des, K_t, K_r, wrench)
+    pulls = np.empty((n, 3))
+    V_hc = _connection_kernel(tips, x, rest_lengths, K_hc, forces, pulls)
+    # dV/dx_i = pull_i - (sum_j pull_j)/n  (connecting springs, via x_O)
+    #           - force/n                 (translational spring, via x_O)
+    #           - (W_omega^T torque)_i    (rotational spring, via R_O).
+    # with force = wrench[3:] (the spring's force on the object).
+    mean = np.zeros(3)
+    for c in range(3):
+        total = wrench[3 + c]
+        for i in range(n):
+            total += pulls[i, c]
+        mean[c] = total * (1.0 / n)
+    for i in range(n):
+        for c in range(3):
+            j = 3 * i + c
+            dV_dtips[i, c] = (
+                pulls[i, c]
+                - mean[c]
+                - (
+                    W_omega[0, j] * wrench[0]
+                    + W_omega[1, j] * wrench[1]
+                    + W_omega[2, j] * wrench[2]
+                )
+            )
+    return V_s, V_hc
+
+
+@kernel
+def sipc_spring_kernel(
+    tips,
+    first,
+    second,
+    J,
+    R_des,
+    x_des,
+    rest_lengths,
+    K_t,
+    K_r,
+    K_hc,
+    R,
+    x,
+    W_omega,
+    wrench,
+    forces,
+    spring,
+):
+    """The s-IPC's spring term of eq. (8) in one call.
+
+    The virtual object frame of the tips (eqs. (6)-(7), `object_frame`; pairs
+    `frame_pair_indices`) into R, x, W_omega; V_d = V_s + V_hc and its tip
+    gradient (`sipc_potential_and_gradient`) into wrench and forces; and
+    spring = -(dV_d/dtheta)^T = -J^T vec(dV_d/dtips) for the stacked
+    fingertip Jacobian J (3n, n_theta). Returns (singular, V_d).
+    """
+    n = tips.shape[0]
+    singular = _object_frame_kernel(tips, first, second, R, x, W_omega)
+    dV_dtips = np.empty((n, 3))
+    V_s, V_hc = _sipc_gradient_kernel(
+        tips,
+        R,
+        x,
+        W_omega,
+        R_des,
+        x_des,
+        rest_lengths,
+        K_t,
+        K_r,
+        K_hc,
+        dV_dtips,
+        wrench,
+        forces,
+    )
+    for j in range(J.shape[1]):
+        total = 0.0
+        for i in range(n):
+            for c in range(3):
+                total += dV_dtips[i, c] * J[3 * i + c, j]
+        spring[j] = -total
+    return singular, V_s + V_hc
 
 
 def spatial_spring_potential(R, x, R_des, x_des, K_t, K_r):
@@ -112,9 +268,9 @@ def spatial_spring_potential(R, x, R_des, x_des, K_t, K_r):
     R_des = _as_matrix3(R_des, "R_des")
     K_t = _as_matrix3(K_t, "K_t")
     K_r = _as_matrix3(K_r, "K_r")
-    dp_D = R_des.T @ (np.asarray(x, dtype=float) - np.asarray(x_des, dtype=float))
-    V_r, _ = _rotational_spring(R, R_des, K_r)
-    return 0.5 * float(dp_D @ K_t @ dp_D) + V_r
+    x = _as_vector3(x, "x")
+    x_des = _as_vector3(x_des, "x_des")
+    return float(_spatial_spring_kernel(R, x, R_des, x_des, K_t, K_r, np.empty(6)))
 
 
 def connection_potential(tips, x, rest_lengths, K_hc):
@@ -130,9 +286,12 @@ def connection_potential(tips, x, rest_lengths, K_hc):
         V_hc in J.
     """
     tips = _as_tips(tips)
-    distances = np.linalg.norm(tips - np.asarray(x, dtype=float), axis=1)
-    stretch = distances - np.asarray(rest_lengths, dtype=float)
-    return 0.5 * float(np.asarray(K_hc, dtype=float) @ (stretch * stretch))
+    n = tips.shape[0]
+    x = _as_vector3(x, "x")
+    rest_lengths = _as_vector(rest_lengths, "rest_lengths", n)
+    K_hc = _as_vector(K_hc, "K_hc", n)
+    forces, pulls = np.empty(n), np.empty((n, 3))
+    return float(_connection_kernel(tips, x, rest_lengths, K_hc, forces, pulls))
 
 
 class SipcTerms(NamedTuple):
@@ -177,52 +336,33 @@ def sipc_potential_and_gradient(tips, X_des, rest_lengths, K_t, K_r, K_hc):
         i is dV_d/dx_i), and SipcTerms.
     """
     frame = object_frame(tips)
-    tips = np.asarray(tips, dtype=float)
+    tips = _as_tips(tips)
     n = tips.shape[0]
     R_des, x_des = _as_pose(X_des)
     K_t = _as_matrix3(K_t, "K_t")
     K_r = _as_matrix3(K_r, "K_r")
-    rest_lengths = np.asarray(rest_lengths, dtype=float)
-    K_hc = np.asarray(K_hc, dtype=float)
-    if rest_lengths.shape != (n,):
-        raise ValueError(
-            f"rest_lengths must have shape ({n},), got {rest_lengths.shape}"
-        )
-    if K_hc.shape != (n,):
-        raise ValueError(f"K_hc must have shape ({n},), got {K_hc.shape}")
-
-    # Spatial spring.
-    dp_D = R_des.T @ (frame.x - x_des)
-    K_dp = K_t @ dp_D
-    force = R_des @ K_dp
-    force *= -1.0
-    V_r, torque = _rotational_spring(frame.R, R_des, K_r)
-    V_s = 0.5 * float(dp_D @ K_dp) + V_r
-
-    # Connecting springs.
-    offsets = tips - frame.x
-    distances = np.sqrt((offsets * offsets).sum(axis=1))
-    stretch = distances - rest_lengths
-    connection_forces = K_hc * stretch
-    V_hc = 0.5 * float(connection_forces @ stretch)
-    if distances.min() > 0.0:
-        pulls = offsets * (connection_forces / distances)[:, None]
-    else:
-        safe = np.where(distances > 0.0, distances, 1.0)
-        pulls = offsets * (connection_forces / safe)[:, None]
-        pulls[distances == 0.0] = 0.0
-
-    # dV/dx_i = pull_i - (sum_j pull_j)/n  (connecting springs, via x_O)
-    #           - force/n                 (translational spring, via x_O)
-    #           - (W_omega^T torque)_i    (rotational spring, via R_O).
-    dV_dtips = (frame.W_omega.T @ torque).reshape(n, 3)
-    dV_dtips *= -1.0
-    dV_dtips += pulls
-    dV_dtips -= (pulls.sum(axis=0) + force) * (1.0 / n)
+    rest_lengths = _as_vector(rest_lengths, "rest_lengths", n)
+    K_hc = _as_vector(K_hc, "K_hc", n)
+    dV_dtips, wrench, forces = np.empty((n, 3)), np.empty(6), np.empty(n)
+    V_s, V_hc = _sipc_gradient_kernel(
+        tips,
+        frame.R,
+        frame.x,
+        frame.W_omega,
+        R_des,
+        x_des,
+        rest_lengths,
+        K_t,
+        K_r,
+        K_hc,
+        dV_dtips,
+        wrench,
+        forces,
+    )
     terms = SipcTerms(
         frame=frame,
-        object_wrench=np.concatenate((torque, force)),
-        connection_forces=connection_forces,
+        object_wrench=wrench,
+        connection_forces=forces,
         spatial_potential=V_s,
         connection_potential=V_hc,
     )

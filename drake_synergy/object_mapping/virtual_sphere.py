@@ -24,20 +24,18 @@ import math
 
 import numpy as np
 
-from drake_synergy import checks, small_linalg
+from drake_synergy import checks
+from drake_synergy.jit import kernel
+from drake_synergy.linalg_kernels import cholesky_into, cholesky_solve, matvec
+from drake_synergy.object_mapping.minimum_sphere import (  # noqa: F401 (re-exported)
+    minimum_enclosing_sphere,
+    minimum_enclosing_sphere_and_support,
+)
 
-# A point counts as enclosed when its squared distance to the centre
-# exceeds the squared radius by at most this fraction of the point set's
-# squared extent: absorbs rounding, so that duplicates and cospherical
-# points do not enter the support set.
-_ENCLOSE_TOLERANCE = 1e-14
-# det(Gram) / prod(diag(Gram)) below this marks an affinely dependent
-# support set (collinear triple, coplanar quadruple).
-_DEGENERATE_SUPPORT = 1e-20
-# -S(d) = [[0, dz, -dy], [-dz, 0, dx], [dy, -dx, 0]] as d[index] * sign.
-_MINUS_SKEW_INDEX = np.array([[0, 2, 1], [2, 0, 0], [1, 0, 0]])
-_MINUS_SKEW_SIGN = np.array([[0.0, 1.0, -1.0], [-1.0, 0.0, 1.0], [1.0, -1.0, 0.0]])
-_IDENTITY = np.eye(3)
+# Cholesky pivots of the Gram matrix above this fraction of the largest mean
+# a condition number far below 1 / damping^2: the normal equations are then
+# as accurate as the SVD, at a fraction of its cost.
+_FAST_PIVOT_RATIO = 1e-4
 
 
 def skew(v):
@@ -56,199 +54,25 @@ def skew(v):
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
-def _ball_through(support):
-    """Smallest sphere with every point of `support` (1-4 points) on it.
-
-    The centre lies in the affine hull of the support. Returns (centre,
-    squared radius), or None when the support is affinely dependent.
-    """
-    p0 = support[0]
-    k = len(support)
-    if k == 1:
-        return p0, 0.0
-    a = support[1]
-    ax, ay, az = a[0] - p0[0], a[1] - p0[1], a[2] - p0[2]
-    if k == 2:
-        return (
-            (p0[0] + 0.5 * ax, p0[1] + 0.5 * ay, p0[2] + 0.5 * az),
-            0.25 * (ax * ax + ay * ay + az * az),
-        )
-    b = support[2]
-    bx, by, bz = b[0] - p0[0], b[1] - p0[1], b[2] - p0[2]
-    aa = ax * ax + ay * ay + az * az
-    bb = bx * bx + by * by + bz * bz
-    ab = ax * bx + ay * by + az * bz
-    if k == 3:
-        # Centre p0 + s a + t b with the Gram system G [s, t] = diag(G) / 2.
-        det = aa * bb - ab * ab
-        if det <= _DEGENERATE_SUPPORT * aa * bb:
-            return None
-        s = 0.5 * bb * (aa - ab) / det
-        t = 0.5 * aa * (bb - ab) / det
-        dx, dy, dz = s * ax + t * bx, s * ay + t * by, s * az + t * bz
-        return (p0[0] + dx, p0[1] + dy, p0[2] + dz), dx * dx + dy * dy + dz * dz
-    c = support[3]
-    cx, cy, cz = c[0] - p0[0], c[1] - p0[1], c[2] - p0[2]
-    cc = cx * cx + cy * cy + cz * cz
-    # Centre offset d solves [a; b; c] d = [aa, bb, cc] / 2 (Cramer's rule).
-    bxc = (by * cz - bz * cy, bz * cx - bx * cz, bx * cy - by * cx)
-    cxa = (cy * az - cz * ay, cz * ax - cx * az, cx * ay - cy * ax)
-    axb = (ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx)
-    det = ax * bxc[0] + ay * bxc[1] + az * bxc[2]
-    if det * det <= _DEGENERATE_SUPPORT * aa * bb * cc:
-        return None
-    f = 0.5 / det
-    dx = f * (aa * bxc[0] + bb * cxa[0] + cc * axb[0])
-    dy = f * (aa * bxc[1] + bb * cxa[1] + cc * axb[1])
-    dz = f * (aa * bxc[2] + bb * cxa[2] + cc * axb[2])
-    return (p0[0] + dx, p0[1] + dy, p0[2] + dz), dx * dx + dy * dy + dz * dz
-
-
-# A point within this fraction of the points' squared extent of the sphere
-# counts as on it (the support reported for the next call's hint), and the
-# rounding allowed on the barycentric weights of a certified support.
-_SUPPORT_TOLERANCE = 1e-9
-_WEIGHT_TOLERANCE = 1e-12
-
-
-def _squared_distance(p, c):
-    dx, dy, dz = p[0] - c[0], p[1] - c[1], p[2] - c[2]
-    return dx * dx + dy * dy + dz * dz
-
-
-def _ball_through_dependent(support, tolerance):
-    """Fallback for an affinely dependent support (only reached by rounding):
-    the smallest ball through a sub-support that encloses the whole support.
-    """
-    best, best_excess = None, math.inf
-    for drop in range(len(support)):
-        sub = support[:drop] + support[drop + 1 :]
-        ball = _ball_through(sub) or _ball_through_dependent(sub, tolerance)
-        excess = max(_squared_distance(p, ball[0]) for p in support) - ball[1]
-        # Prefer enclosing balls, then the smaller one.
-        key = (max(excess - tolerance, 0.0), ball[1])
-        if best is None or key < best_excess:
-            best, best_excess = ball, key
-    return best
-
-
-def _move_to_front_welzl(points, end, support, tolerance):
-    """Welzl's minimum enclosing ball with the move-to-front heuristic.
-
-    Returns the smallest ball enclosing points[:end] with `support` on its
-    boundary; reorders points[:end] (most important points first).
-    """
-    if support:
-        ball = _ball_through(support) or _ball_through_dependent(support, tolerance)
-        if len(support) == 4:
-            return ball
-    else:
-        ball = None
-    for i in range(end):
-        p = points[i]
-        if ball is None or _squared_distance(p, ball[0]) > ball[1] + tolerance:
-            ball = _move_to_front_welzl(points, i, support + [p], tolerance)
-            del points[i]
-            points.insert(0, p)
-    return ball
-
-
-def minimum_enclosing_sphere(points):
-    """Returns the exact minimum enclosing sphere of a set of points.
-
-    The virtual sphere of the paper (the minimum-volume sphere containing the
-    reference points). Deterministic (Welzl's algorithm with move-to-front,
-    no randomisation); handles duplicate, collinear and coplanar points.
-    Meant for the handful of reference points of a hand (fast for n <= 8;
-    correct but slower for large n).
-
-    Args:
-        points: Array of shape (n, 3), n >= 1.
-
-    Returns:
-        (center, radius): centre of shape (3,) and radius (float). The radius
-        is the largest distance from the centre to a point, so every point
-        lies in the closed ball.
-    """
-    center, radius, _ = minimum_enclosing_sphere_and_support(points)
-    return center, radius
-
-
-def minimum_enclosing_sphere_and_support(points, support_hint=None):
-    """minimum_enclosing_sphere, also returning its support, from a hint.
-
-    The support is the indices of the points on the sphere (2-4 of them, or
-    None when more or fewer touch it). Given the support of a nearby earlier
-    call as ``support_hint``, the sphere through those points is tried
-    first: when its centre lies in their convex hull and it encloses every
-    point it is the minimum enclosing sphere (the optimality condition of
-    the problem), and Welzl's algorithm is skipped. The result does not
-    depend on the hint, only the cost does.
-
-    Returns:
-        (center (3,), radius, support: tuple of indices or None).
-    """
-    absolute = checks.points(points).tolist()
-    # Work relative to the first point (less cancellation far from the origin).
-    ox, oy, oz = absolute[0]
-    work = [(x - ox, y - oy, z - oz) for x, y, z in absolute]
-    extent2 = sum((max(coord) - min(coord)) ** 2 for coord in zip(*work, strict=True))
-    tolerance = _ENCLOSE_TOLERANCE * extent2
-    ball = None
-    if support_hint is not None and all(0 <= i < len(work) for i in support_hint):
-        ball = _certified_ball([work[i] for i in support_hint], work, tolerance)
-    if ball is None:
-        ball = _move_to_front_welzl(
-            list(work), len(work), [], _ENCLOSE_TOLERANCE * extent2
-        )
-    center = (ball[0][0] + ox, ball[0][1] + oy, ball[0][2] + oz)
-    radius2 = max(_squared_distance(p, center) for p in absolute)
-    touching = tuple(
-        i
-        for i, p in enumerate(absolute)
-        if _squared_distance(p, center) >= radius2 - _SUPPORT_TOLERANCE * extent2
-    )
-    support = touching if 2 <= len(touching) <= 4 else None
-    return np.array(center), math.sqrt(radius2), support
-
-
-def _certified_ball(support, points, tolerance):
-    """The ball through ``support`` if it is the minimum enclosing ball of
-    ``points``: its centre in the support's convex hull (barycentric weights
-    >= 0) and every point inside. Else None."""
-    ball = _ball_through(support)
-    if ball is None:
-        return None
-    (cx, cy, cz), r2 = ball
-    p0 = support[0]
-    d = (cx - p0[0], cy - p0[1], cz - p0[2])
-    edges = [(p[0] - p0[0], p[1] - p0[1], p[2] - p0[2]) for p in support[1:]]
-    if len(edges) == 1:
-        weights = (0.5,)
-    elif len(edges) == 2:
-        (ax, ay, az), (bx, by, bz) = edges
-        aa = ax * ax + ay * ay + az * az
-        bb = bx * bx + by * by + bz * bz
-        ab = ax * bx + ay * by + az * bz
-        da = d[0] * ax + d[1] * ay + d[2] * az
-        db = d[0] * bx + d[1] * by + d[2] * bz
-        det = aa * bb - ab * ab
-        weights = ((bb * da - ab * db) / det, (aa * db - ab * da) / det)
-    else:
-        (ax, ay, az), (bx, by, bz), (qx, qy, qz) = edges
-        bxc = (by * qz - bz * qy, bz * qx - bx * qz, bx * qy - by * qx)
-        cxa = (qy * az - qz * ay, qz * ax - qx * az, qx * ay - qy * ax)
-        axb = (ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx)
-        det = ax * bxc[0] + ay * bxc[1] + az * bxc[2]
-        weights = tuple(
-            (d[0] * v[0] + d[1] * v[1] + d[2] * v[2]) / det for v in (bxc, cxa, axb)
-        )
-    if min(weights) < -_WEIGHT_TOLERANCE or sum(weights) > 1.0 + _WEIGHT_TOLERANCE:
-        return None
-    for p in points:
-        if _squared_distance(p, ball[0]) > r2 + tolerance:
-            return None
-    return ball
+@kernel
+def _sphere_motion_matrix_kernel(points, center, out):
+    """A of eqs. (1)-(2) into ``out`` (3n, 7): block rows [I3, -S(d_i), d_i],
+    d_i = p_i - o."""
+    for i in range(points.shape[0]):
+        d0 = points[i, 0] - center[0]
+        d1 = points[i, 1] - center[1]
+        d2 = points[i, 2] - center[2]
+        r = 3 * i
+        for a in range(3):
+            for b in range(7):
+                out[r + a, b] = 0.0
+            out[r + a, a] = 1.0
+        # -S(d) = [[0, d2, -d1], [-d2, 0, d0], [d1, -d0, 0]].
+        out[r, 4], out[r, 5] = d2, -d1
+        out[r + 1, 3], out[r + 1, 5] = -d2, d0
+        out[r + 2, 3], out[r + 2, 4] = d1, -d0
+        out[r, 6], out[r + 1, 6], out[r + 2, 6] = d0, d1, d2
+    return out
 
 
 def sphere_motion_matrix(points, center, out=None):
@@ -266,8 +90,8 @@ def sphere_motion_matrix(points, center, out=None):
     Returns:
         A of shape (3n, 7).
     """
-    points = checks.points(points)
-    center = np.asarray(center, dtype=float)
+    points = np.ascontiguousarray(checks.points(points))
+    center = np.ascontiguousarray(center, dtype=float)
     if center.shape != (3,):
         raise ValueError(f"center must have shape (3,), got {center.shape}")
     n = points.shape[0]
@@ -275,19 +99,73 @@ def sphere_motion_matrix(points, center, out=None):
         out = np.empty((3 * n, 7))
     elif out.shape != (3 * n, 7):
         raise ValueError(f"out must have shape ({3 * n}, 7), got {out.shape}")
-    return _fill_sphere_motion_matrix(points, center, out)
+    return _sphere_motion_matrix_kernel(points, center, out)
 
 
-def _fill_sphere_motion_matrix(points, center, out):
-    """sphere_motion_matrix without its checks (float arrays of the checked
-    shapes; for a system's per-step use)."""
-    n = points.shape[0]
-    d = points - center
-    blocks = out.reshape(n, 3, 7)
-    blocks[:, :, :3] = _IDENTITY
-    blocks[:, :, 3:6] = d[:, _MINUS_SKEW_INDEX] * _MINUS_SKEW_SIGN
-    blocks[:, :, 6] = d
+@kernel
+def _damped_pinv_kernel(A, damping):
+    """A^# of `damped_pinv` for a non-empty finite A."""
+    m, n = A.shape
+    U, sigma, Vt = np.linalg.svd(A, full_matrices=False)
+    eps = damping * sigma[0]
+    zero = max(m, n) * 2.220446049250313e-16 * sigma[0]
+    k = sigma.shape[0]
+    out = np.zeros((n, m))
+    for p in range(k):
+        if sigma[p] > zero:
+            gain = 1.0 / sigma[p] if sigma[p] >= eps else sigma[p] / (eps * eps)
+            for i in range(n):
+                vg = Vt[p, i] * gain
+                for j in range(m):
+                    out[i, j] += vg * U[j, p]
     return out
+
+
+@kernel
+def _pinv_solve_kernel(A, b, damping):
+    """A^# b of `pinv_solve`."""
+    m, n = A.shape
+    tall = m >= n
+    size = n if tall else m
+    gram = np.zeros((size, size))
+    for i in range(size):
+        for j in range(size):
+            total = 0.0
+            if tall:
+                for r in range(m):
+                    total += A[r, i] * A[r, j]
+            else:
+                for c in range(n):
+                    total += A[i, c] * A[j, c]
+            gram[i, j] = total
+    L = np.empty((size, size))
+    if cholesky_into(gram, L):
+        low, high = np.inf, 0.0
+        for i in range(size):
+            low, high = min(low, L[i, i]), max(high, L[i, i])
+        if low > _FAST_PIVOT_RATIO * high and math.isfinite(high):
+            if tall:
+                rhs = np.zeros(n)
+                for i in range(n):
+                    for r in range(m):
+                        rhs[i] += A[r, i] * b[r]
+                return cholesky_solve(L, rhs)
+            y = cholesky_solve(L, b)
+            x = np.zeros(n)
+            for c in range(n):
+                for r in range(m):
+                    x[c] += A[r, c] * y[r]
+            return x
+    return matvec(_damped_pinv_kernel(A, damping), b)
+
+
+@kernel
+def sphere_twist_kernel(points, center, J_h, S_h, zdot, damping, A_h):
+    """Eq. (3) in one call: A_h of the points about the centre into A_h
+    (eqs. (1)-(2)), then [o_dot_h; omega_h; rdot_rel_h] = A_h^# J_h S_h zdot.
+    """
+    _sphere_motion_matrix_kernel(points, center, A_h)
+    return _pinv_solve_kernel(A_h, matvec(J_h, matvec(S_h, zdot)), damping)
 
 
 def damped_pinv(A, damping=1e-6):
@@ -323,21 +201,7 @@ def damped_pinv(A, damping=1e-6):
         raise ValueError(f"damping must be finite and >= 0, got {damping}")
     if A.size == 0:
         return np.zeros((A.shape[1], A.shape[0]))
-    U, sigma, Vt = np.linalg.svd(A, full_matrices=False)
-    eps = damping * sigma[0]
-    zero = max(A.shape) * np.finfo(float).eps * sigma[0]
-    gain = np.zeros_like(sigma)
-    exact = (sigma >= eps) & (sigma > zero)
-    gain[exact] = 1.0 / sigma[exact]
-    damped = ~exact & (sigma > zero)
-    gain[damped] = sigma[damped] / (eps * eps)
-    return (Vt.T * gain) @ U.T
-
-
-# Cholesky pivots of the Gram matrix above this fraction of the largest mean
-# a condition number far below 1 / damping^2: the normal equations are then
-# as accurate as the SVD, at a fraction of its cost.
-_FAST_PIVOT_RATIO = 1e-4
+    return _damped_pinv_kernel(np.ascontiguousarray(A), float(damping))
 
 
 def pinv_solve(A, b, damping=1e-6):
@@ -348,22 +212,13 @@ def pinv_solve(A, b, damping=1e-6):
     x = Aᵀ (AAᵀ)⁻¹ b (minimum norm) for a wide one. Otherwise it falls back
     to `damped_pinv`, so the result is always the damped pseudo-inverse's.
     """
-    A = np.asarray(A, dtype=float)
-    b = np.asarray(b, dtype=float)
-    tall = A.shape[0] >= A.shape[1]
-    gram = A.T @ A if tall else A @ A.T
-    try:
-        factor = small_linalg.cholesky(gram)
-    except small_linalg.LinAlgError:
-        factor = None
-    if factor is not None:
-        pivots = factor.diagonal().tolist()
-        if min(pivots) > _FAST_PIVOT_RATIO * max(pivots) and all(
-            map(math.isfinite, pivots)
-        ):
-            x = small_linalg.cholesky_solve(factor, A.T @ b if tall else b)
-            return x if tall else A.T @ x
-    return damped_pinv(A, damping) @ b
+    A = np.ascontiguousarray(A, dtype=float)
+    b = np.ascontiguousarray(b, dtype=float)
+    if A.ndim != 2 or b.shape != (A.shape[0],):
+        raise ValueError(
+            f"A must be a 2-D matrix and b of shape (m,), got {A.shape} and {b.shape}"
+        )
+    return _pinv_solve_kernel(A, b, float(damping))
 
 
 def sphere_twist(A_h, J_h, S_h, zdot, damping=1e-6):
@@ -386,13 +241,11 @@ def sphere_twist(A_h, J_h, S_h, zdot, damping=1e-6):
     J_h = checks.matrix(J_h, "J_h", rows=A_h.shape[0])
     S_h = checks.matrix(S_h, "S_h", rows=J_h.shape[1])
     zdot = checks.vector(zdot, "zdot", S_h.shape[1])
-    return _sphere_twist(A_h, J_h, S_h, zdot, damping)
-
-
-def _sphere_twist(A_h, J_h, S_h, zdot, damping):
-    """sphere_twist without its checks (float arrays of the checked shapes;
-    for a system's per-step use)."""
-    return pinv_solve(A_h, J_h @ (S_h @ zdot), damping)
+    return _pinv_solve_kernel(
+        np.ascontiguousarray(A_h),
+        matvec(np.ascontiguousarray(J_h), matvec(np.ascontiguousarray(S_h), zdot)),
+        float(damping),
+    )
 
 
 def scale_factor(r_robot, r_human):

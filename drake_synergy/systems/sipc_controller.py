@@ -5,9 +5,10 @@ Prattichizzo, "A Static Intrinsically Passive Controller to Enhance Grasp
 Stability of Object-based Mapping between Human and Robotic Hands", on a
 fixed-base hand whose coupled joints are URDF ``<mimic>`` elements. The math
 (virtual object frame, potential, gradient, damping design) lives in
-`drake_synergy.object_mapping` (sipc_*); this module only evaluates the hand's kinematics and
-dynamics, reduces them to the independent joints and maps the result to the
-hand's actuators.
+`drake_synergy.object_mapping` (sipc_*, compiled kernels); this module only
+evaluates the hand's kinematics and dynamics, reduces them to the
+independent joints, calls the kernels and maps the result to the hand's
+actuators.
 """
 
 from __future__ import annotations
@@ -19,13 +20,16 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_synergy.hands.models import HandSpec
 from drake_synergy.object_mapping.sipc_damping import (
-    joint_damping_matrix,
+    sipc_damping_kernel,
     stiffness_block,
-    task_jacobian_from_tips,
 )
-from drake_synergy.object_mapping.sipc_frame import object_frame
+from drake_synergy.object_mapping.sipc_frame import (
+    ObjectFrame,
+    frame_pair_indices,
+    object_frame,
+)
 from drake_synergy.object_mapping.sipc_params import SipcParams
-from drake_synergy.object_mapping.sipc_potentials import sipc_potential_and_gradient
+from drake_synergy.object_mapping.sipc_potentials import sipc_spring_kernel
 from drake_synergy.systems.finite_guard import check_finite
 from drake_synergy.systems.hand_control_plant import (
     HandControlPlant,
@@ -45,7 +49,8 @@ class _Evaluation:
             independent joints, J_tips C.
         gravity_ind: Gravity compensation C^T (-tau_g) (n_ind,), N·m.
         spring_ind: -(dV_d/dtheta)^T on the independent joints (n_ind,), N·m.
-        frame: The sipc.ObjectFrame of the tips.
+        frame: The sipc.ObjectFrame of the tips (on R, x, W_omega below).
+        R, x, W_omega: The virtual object frame and its tip derivative.
         R_des: Desired object rotation in world (3, 3).
         object_wrench: [torque; force] of the spatial spring (6,).
         connection_forces: (n,), N.
@@ -61,6 +66,9 @@ class _Evaluation:
         "gravity_ind",
         "spring_ind",
         "frame",
+        "R",
+        "x",
+        "W_omega",
         "R_des",
         "object_wrench",
         "connection_forces",
@@ -76,6 +84,9 @@ class _Evaluation:
         self.gravity_ind = np.zeros(n_ind)
         self.spring_ind = np.zeros(n_ind)
         self.frame = None
+        self.R = np.eye(3)
+        self.x = np.zeros(3)
+        self.W_omega = np.zeros((3, 3 * n_fingers))
         self.R_des = np.eye(3)
         self.object_wrench = np.zeros(6)
         self.connection_forces = np.zeros(n_fingers)
@@ -201,6 +212,10 @@ class SipcController(LeafSystem):
         self._fixed_K_x = (
             stiffness_block(self._K_t, self._K_r, self._K_hc) if isotropic else None
         )
+        self._xi = np.ascontiguousarray(
+            np.broadcast_to(np.asarray(params.xi, dtype=float), (6 + self._n,))
+        )
+        self._pairs = frame_pair_indices(self._n)
 
         # A private plant of the hand, used only as a calculator.
         control = HandControlPlant(hand, X_WP, gravity_vector)
@@ -302,12 +317,18 @@ class SipcController(LeafSystem):
             J_ind = self._fingertip_jacobian() @ self._C_v
         M = plant.CalcMassMatrix(context)
         M_ind = self._C_v.T @ M @ self._C_v
-        J_tot = task_jacobian_from_tips(frame, tips) @ J_ind
         K_x = self._fixed_K_x
         if K_x is None:
             K_x = stiffness_block(self._K_t, self._K_r, self._K_hc, R_des)
-        return joint_damping_matrix(
-            J_tot, M_ind, K_x, self._params.xi, self._params.joint_damping
+        return sipc_damping_kernel(
+            tips,
+            frame.x,
+            frame.W_omega,
+            J_ind,
+            M_ind,
+            K_x,
+            self._xi,
+            float(self._params.joint_damping),
         )
 
     def _fingertip_jacobian(self, out=None):
@@ -334,20 +355,25 @@ class SipcController(LeafSystem):
         ev.gravity_ind *= -1.0
 
         R_des = X_des.rotation().matrix()
-        V_d, dV_dtips, terms = sipc_potential_and_gradient(
+        singular, V_d = sipc_spring_kernel(
             ev.tips,
-            (R_des, X_des.translation()),
+            *self._pairs,
+            ev.J_ind,
+            R_des,
+            X_des.translation(),
             rest_lengths,
             self._K_t,
             self._K_r,
             self._K_hc,
+            ev.R,
+            ev.x,
+            ev.W_omega,
+            ev.object_wrench,
+            ev.connection_forces,
+            ev.spring_ind,
         )
-        np.matmul(dV_dtips.reshape(-1), ev.J_ind, out=ev.spring_ind)
-        ev.spring_ind *= -1.0
-        ev.frame = terms.frame
+        ev.frame = ObjectFrame(R=ev.R, x=ev.x, singular=singular, W_omega=ev.W_omega)
         ev.R_des = R_des
-        ev.object_wrench[:] = terms.object_wrench
-        ev.connection_forces[:] = terms.connection_forces
         ev.potential_energy = V_d
 
     def _current_damping(self, context, ev):

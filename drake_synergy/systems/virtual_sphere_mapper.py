@@ -116,7 +116,8 @@ class VirtualSphereMapper(LeafSystem):
         if not damping >= 0:
             raise ValueError(f"damping must be >= 0, got {damping}")
         self._synergies = synergies
-        self._damping = damping
+        self._S_h = np.ascontiguousarray(synergies.S, dtype=float)
+        self._damping = float(damping)
         self._human = _HandCalculator(human)
         # A_h's buffer: the mapping reads it only while computing its twist.
         self._A_h = np.empty((3 * human.num_fingers, 7))
@@ -203,9 +204,15 @@ class VirtualSphereMapper(LeafSystem):
         q_h, tips, center, radius = self._human_sphere(z)
         # The unchecked forms: the shapes are fixed by construction and the
         # inputs' are checked by their ports.
-        A_h = mapping._fill_sphere_motion_matrix(tips, center, self._A_h)
-        twist = mapping._sphere_twist(
-            A_h, self._human.jacobian(), self._synergies.S, zdot, self._damping
+        # Eq. (3) in one compiled call (A_h into its buffer).
+        twist = mapping.sphere_twist_kernel(
+            tips,
+            center,
+            self._human.jacobian(),
+            self._S_h,
+            zdot,
+            self._damping,
+            self._A_h,
         )
         result = _MappedSphere(q_h=q_h, center=center, radius=radius, twist=twist)
         if self._robot is not None:
