@@ -5,8 +5,10 @@ mapper, references, controller, support, recorder, and the actuation log
 the replay needs; no visualization) divided
 by the wall time of the same plant and contact replaying the actuation the
 closed loop applied, through a C++ TrajectorySource (zero-order hold at the
-plant step) — measured in the same process, alternating, several repeats,
-median. Also the closed loop's real-time factor.
+plant step) — measured in the same process, alternating closed loop and
+replay, >= 5 repeats, median and min-max. Also the closed loop's real-time
+factor. The replay ends in the closed loop's state exactly (a test checks
+it), so both time the same physics.
 
     python benchmarks/bench_closed_loop.py
 """
@@ -26,19 +28,33 @@ from drake_synergy.experiments.salvietti.diagram import make_diagram
 from drake_synergy.experiments.salvietti.physics import add_scenario_physics
 
 
-def _closed_loop(scenario):
+def _plant_state(plant, root_context):
+    return plant.GetPositionsAndVelocities(
+        plant.GetMyContextFromRoot(root_context)
+    ).copy()
+
+
+def closed_loop(scenario):
+    """(wall time of AdvanceTo, actuation times, actuation (n_u, k), final
+    plant state)."""
     built = make_diagram(scenario, record_actuation=True)
     simulator = Simulator(built.diagram)
     simulator.Initialize()
     start = time.perf_counter()
     simulator.AdvanceTo(scenario.duration)
     wall = time.perf_counter() - start
-    log = built.actuation_log.FindLog(simulator.get_context())
-    return wall, log.sample_times().copy(), log.data().copy()
+    context = simulator.get_context()
+    log = built.actuation_log.FindLog(context)
+    state = _plant_state(built.plant, context)
+    return wall, log.sample_times().copy(), log.data().copy(), state
 
 
-def _replay(scenario, times, u):
-    """The same plant, object and support, the actuation from a C++ source."""
+def replay(scenario, times, u):
+    """The same plant, object and support, the actuation from a C++ source.
+
+    Returns:
+        (wall time of AdvanceTo (s), final plant state).
+    """
     builder = DiagramBuilder()
     physics = add_scenario_physics(builder, scenario)
     source = builder.AddSystem(
@@ -52,23 +68,60 @@ def _replay(scenario, times, u):
     simulator.Initialize()
     start = time.perf_counter()
     simulator.AdvanceTo(scenario.duration)
-    return time.perf_counter() - start
+    wall = time.perf_counter() - start
+    return wall, _plant_state(physics.plant, simulator.get_context())
 
 
-def overhead(name: str = "sipc_ball_manipulation", repeats: int = 3, duration=None):
-    """(overhead ratio, real-time factor) of a scenario, medians of repeats."""
+def overhead(
+    name: str = "sipc_ball_manipulation",
+    repeats: int = 5,
+    duration=None,
+    *,
+    overrides=(),
+    details: dict | None = None,
+):
+    """(overhead ratio, real-time factor) of a scenario, medians of
+    ``repeats`` alternating closed-loop / replay pairs.
+
+    Args:
+        name: A scenario of diagrams/sipc.scenarios.yaml.
+        repeats: Closed-loop / replay pairs (>= 1).
+        duration: Simulated time (s); default the scenario's.
+        overrides: ``key=value`` scenario overrides (as ``run --set``).
+        details: If given, filled with the wall times, the min-max of the
+            ratio and of the real-time factor, and the largest difference
+            between the closed loop's and the replay's final plant states.
+    """
     scenario = scenarios.load_scenario(name)
+    for assignment in overrides:
+        scenarios.apply_override(scenario, assignment)
     if duration is not None:
         scenario.duration = duration
-    closed, replayed = [], []
+    closed, replayed, errors = [], [], []
     for _ in range(repeats):
-        wall, times, u = _closed_loop(scenario)
+        wall, times, u, x_closed = closed_loop(scenario)
         closed.append(wall)
-        replayed.append(_replay(scenario, times, u))
-    ratio = float(np.median(np.array(closed) / np.array(replayed)))
-    return ratio, float(scenario.duration / np.median(closed))
+        wall_replay, x_replay = replay(scenario, times, u)
+        replayed.append(wall_replay)
+        errors.append(float(np.abs(x_closed - x_replay).max()))
+    ratios = np.array(closed) / np.array(replayed)
+    rtfs = scenario.duration / np.array(closed)
+    if details is not None:
+        details.update(
+            closed_s=closed,
+            replay_s=replayed,
+            ratio_min_max=[float(ratios.min()), float(ratios.max())],
+            rtf_min_max=[float(rtfs.min()), float(rtfs.max())],
+            state_error=max(errors),
+        )
+    return float(np.median(ratios)), float(np.median(rtfs))
 
 
 if __name__ == "__main__":
-    ratio, rtf = overhead()
-    print(f"sipc_ball_manipulation: overhead {ratio:.2f}, real-time factor {rtf:.2f}")
+    details = {}
+    ratio, rtf = overhead(details=details)
+    low, high = details["ratio_min_max"]
+    print(
+        f"sipc_ball_manipulation: overhead {ratio:.2f} ({low:.2f}-{high:.2f}), "
+        f"real-time factor {rtf:.2f}"
+    )

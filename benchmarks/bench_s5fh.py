@@ -59,8 +59,9 @@ def clik_step_cost_us(
     alone (``centre_tick``) and over the other ticks (``plain_tick``).
 
     Returns:
-        {"all": ..., "quality_tick": ..., "centre_tick": ...,
-        "plain_tick": ...} (µs; the last three only with_quality).
+        {"all": median, "mean": mean (the refresh amortised over the
+        ticks), "quality_tick": ..., "centre_tick": ..., "plain_tick": ...}
+        (µs; the last three only with_quality).
     """
     dut = _clik(with_quality, quality_period)
     context = dut.CreateDefaultContext()
@@ -77,7 +78,12 @@ def clik_step_cost_us(
         update = dut.EvalUniquePeriodicDiscreteUpdate(context)
         context.SetDiscreteState(update)
         times[i] = time.perf_counter() - start
-    result = {"all": float(np.median(times) * 1e6)}
+    # "mean": every tick's share of the work the ticks trigger (the quality
+    # refresh's V* solves included), the median hides them.
+    result = {
+        "all": float(np.median(times) * 1e6),
+        "mean": float(np.mean(times) * 1e6),
+    }
     if with_quality:
         phase = np.arange(n) % ticks_per_refresh
         is_quality = phase < n_evaluations

@@ -5,7 +5,8 @@ s5fh_experiment.run_grasp builds it (servos, set-point ramp, synergy CLIK,
 stand, loggers; no visualization) divided by the wall time of the same
 plant, object and stand replaying the actuation the closed loop applied,
 through a C++ TrajectorySource (zero-order hold at the plant step) —
-measured in the same process, alternating, several repeats, median. Only
+measured in the same process, alternating, >= 5 repeats, median and
+min-max. Only
 ``Simulator.AdvanceTo`` is timed in both. Also the closed loop's real-time
 factor.
 
@@ -66,7 +67,7 @@ def replay(scenario, times, u):
 def overhead(
     grasp: str = "tripodal",
     law: str = "centroid_quality",
-    repeats: int = 3,
+    repeats: int = 5,
     duration=None,
     *,
     details: dict | None = None,
@@ -81,7 +82,8 @@ def overhead(
         duration: Simulated time (s); default the scenario's. A duration
             that ends before the stand's release moves the release to half
             the duration.
-        details: If given, filled with the wall times and the largest
+        details: If given, filled with the wall times, the min-max of the
+            ratio and of the real-time factor, and the largest
             difference between the closed loop's and the replay's final
             object states ("object_state_error").
     """
@@ -97,12 +99,17 @@ def overhead(
         wall_replay, x_replay = replay(scenario, times, u)
         replayed.append(wall_replay)
         errors.append(float(np.abs(x_closed - x_replay).max()))
-    ratio = float(np.median(np.array(closed) / np.array(replayed)))
+    ratios = np.array(closed) / np.array(replayed)
+    rtfs = scenario.duration / np.array(closed)
     if details is not None:
         details.update(
-            closed_s=closed, replay_s=replayed, object_state_error=max(errors)
+            closed_s=closed,
+            replay_s=replayed,
+            ratio_min_max=[float(ratios.min()), float(ratios.max())],
+            rtf_min_max=[float(rtfs.min()), float(rtfs.max())],
+            object_state_error=max(errors),
         )
-    return ratio, float(scenario.duration / np.median(closed))
+    return float(np.median(ratios)), float(np.median(rtfs))
 
 
 def main() -> None:

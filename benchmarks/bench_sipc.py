@@ -3,7 +3,9 @@
 Evaluates the ``actuation`` output of an SipcController (the static
 Intrinsically Passive Controller of Salvietti, Wimböck and Prattichizzo) on
 hand states around the ball grasp of the experiments, a new state each call
-so that no cache hides the work. Run as ``python benchmarks/bench_sipc.py``.
+so that no cache hides the work; and the damping redesign the controller
+triggers every ``damping_period``, amortised over the control ticks of that
+period. Run as ``python benchmarks/bench_sipc.py``.
 """
 
 import argparse
@@ -32,14 +34,24 @@ def realistic_states(n, seed=0):
     return np.hstack((q_ind @ C.T, v_ind @ C.T))
 
 
-def step_cost_us(n_calls=2000, params=None):
-    """Median wall time of one ``actuation`` evaluation, µs.
+def step_costs_us(n_calls=2000, params=None, control_period=0.004):
+    """Median wall times of the s-IPC's work, µs.
 
     Args:
         n_calls: Number of timed evaluations, each on a new hand state.
         params: SipcParams (default SipcParams(); with damping_period = 0 the
             damping design is part of every evaluation).
+        control_period: The period at which the loop evaluates the
+            controller (s): the ticks per damping redesign are
+            damping_period / control_period.
+
+    Returns:
+        {"tick": one ``actuation`` evaluation with D held, "redesign": one
+        damping redesign (the periodic discrete update, on the evaluated
+        kinematics), "amortised": tick + redesign * control_period /
+        damping_period (= tick when damping_period = 0)}.
     """
+    params = SipcParams() if params is None else params
     spec = models.hand_spec("dlr_hand_ii")
     controller = SipcController(spec, params)
     context = controller.CreateDefaultContext()
@@ -60,23 +72,47 @@ def step_cost_us(n_calls=2000, params=None):
     state_port.FixValue(context, states[-1])
     controller.ExecuteInitializationEvents(context)
     actuation.Eval(context)  # warm-up
-    costs = np.empty(n_calls)
+    redesigning = params.damping_period > 0.0
+    discrete = controller.AllocateDiscreteVariables()
+    ticks = np.empty(n_calls)
+    redesigns = np.empty(n_calls)
     for k in range(n_calls):
         state_port.FixValue(context, states[k])
         start = time.perf_counter()
         actuation.Eval(context)
-        costs[k] = time.perf_counter() - start
-    return float(np.median(costs) * 1e6)
+        ticks[k] = time.perf_counter() - start
+        if redesigning:
+            start = time.perf_counter()
+            controller.CalcForcedDiscreteVariableUpdate(context, discrete)
+            redesigns[k] = time.perf_counter() - start
+    tick = float(np.median(ticks) * 1e6)
+    if not redesigning:
+        return {"tick": tick, "redesign": 0.0, "amortised": tick}
+    redesign = float(np.median(redesigns) * 1e6)
+    share = control_period / params.damping_period
+    return {"tick": tick, "redesign": redesign, "amortised": tick + redesign * share}
+
+
+def step_cost_us(n_calls=2000, params=None, control_period=0.004):
+    """The amortised figure of `step_costs_us` (µs per control tick)."""
+    return step_costs_us(n_calls, params, control_period)["amortised"]
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--n_calls", type=int, default=2000)
     args = parser.parse_args()
-    held = step_cost_us(args.n_calls)
+    print(f"s-IPC, DLR Hand II, medians of {args.n_calls} calls:")
+    for control_period in (0.004, 0.001):
+        held = step_costs_us(
+            args.n_calls, SipcParams(damping_period=0.02), control_period
+        )
+        print(
+            f"  at {1 / control_period:.0f} Hz, D every 0.02 s: tick "
+            f"{held['tick']:.1f} µs + redesign {held['redesign']:.1f} µs "
+            f"-> {held['amortised']:.1f} µs per tick"
+        )
     fresh = step_cost_us(args.n_calls, SipcParams(damping_period=0.0))
-    print(f"s-IPC actuation, DLR Hand II, median of {args.n_calls} calls:")
-    print(f"  damping held (damping_period = 0.005 s): {held:.1f} µs")
     print(f"  damping redesigned every call (damping_period = 0): {fresh:.1f} µs")
 
 

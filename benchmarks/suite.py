@@ -32,6 +32,9 @@ def machine() -> dict:
     except (OSError, subprocess.SubprocessError):
         pass
     return {
+        # 1, 5 and 15 min load averages when the suite started (others'
+        # work on a shared machine skews every figure).
+        "load_average": list(os.getloadavg()),
         "cpu": model,
         "cores": os.cpu_count(),
         "machine": platform.machine(),
@@ -53,45 +56,79 @@ def run(quick: bool = False, progress=print) -> dict:
         bench_sipc,
         bench_vstar,
     )
+    from drake_synergy.experiments.salvietti import scenarios
 
+    at_start = machine()
     n = 300 if quick else 3000
     step = {}
     progress("per-step costs ...")
     step["VirtualSphereMapper"] = bench_mapper.step_cost_us(n)
     step["SphereToSipcReference"] = bench_reference.step_cost_us(n)
-    step["SipcController"] = bench_sipc.step_cost_us(n)
+    # The s-IPC as the experiments run it (their gains and damping period):
+    # a tick plus its share of the damping redesign.
+    scenario = scenarios.load_scenario("sipc_ball_manipulation")
+    params = scenario.controller.params
+    sipc = bench_sipc.step_costs_us(n, params, scenario.control_period)
+    step["SipcController"] = sipc["amortised"]
+    step["SipcController (tick, D held)"] = sipc["tick"]
+    step["SipcController (damping redesign)"] = sipc["redesign"]
+    step["SipcController at 1 kHz (amortised)"] = bench_sipc.step_cost_us(
+        n, params, 0.001
+    )
     step["S5fhSynergyClik"] = bench_s5fh.clik_step_cost_us(False, n)["all"]
     clik = bench_s5fh.clik_step_cost_us(True, n)
     # A refresh of the gradient spreads its 2 n_s + 1 V* evaluations over
     # ticks; the slowest is the one that solves V* at the centre.
     step["S5fhSynergyClik (quality tick)"] = clik["quality_tick"]
     step["S5fhSynergyClik (quality centre tick)"] = clik["centre_tick"]
-    step["S5fhSynergyClik (quality on, mean tick)"] = clik["all"]
+    # The mean: each tick with its share of the refresh.
+    step["S5fhSynergyClik (quality on, mean tick)"] = clik["mean"]
     step["S5fhMotorServo"] = bench_s5fh.servo_step_cost_us(n)
     step["S5fhLinearMotorServo"] = bench_s5fh.servo_step_cost_us(n, linear=True)
     progress("closed loop ...")
-    repeats = 1 if quick else 3
-    ratios, rtfs = {}, {}
-    name = "sipc_ball_manipulation"
-    ratios[name], rtfs[name] = bench_closed_loop.overhead(
-        name, repeats=repeats, duration=1.0 if quick else None
-    )
+    repeats = 1 if quick else 5
+    duration = 1.0 if quick else None
+    ratios, rtfs, ratio_ranges, rtf_ranges = {}, {}, {}, {}
+
+    def record(name, result, details):
+        ratios[name], rtfs[name] = result
+        ratio_ranges[name] = details["ratio_min_max"]
+        rtf_ranges[name] = details["rtf_min_max"]
+
+    for name, overrides in (
+        ("sipc_ball_manipulation", ()),
+        ("sipc_ball_manipulation at 1 kHz", ("control_period=0.001",)),
+    ):
+        details = {}
+        result = bench_closed_loop.overhead(
+            "sipc_ball_manipulation",
+            repeats=repeats,
+            duration=duration,
+            overrides=overrides,
+            details=details,
+        )
+        record(name, result, details)
     # One S5FH grasp of Table II under each control law.
     for law in ("centroid", "centroid_quality"):
-        name = f"s5fh_tripodal_{law}"
-        ratios[name], rtfs[name] = bench_s5fh_closed_loop.overhead(
-            "tripodal", law, repeats=repeats, duration=1.0 if quick else None
+        details = {}
+        result = bench_s5fh_closed_loop.overhead(
+            "tripodal", law, repeats=repeats, duration=duration, details=details
         )
+        record(f"s5fh_tripodal_{law}", result, details)
     progress("V* ...")
     vstar_ms, v_star = bench_vstar.solve_ms(20 if quick else 200)
+    at_start["load_average_at_end"] = list(os.getloadavg())
     return {
         "step_cost_us": step,
         "overhead_ratio": ratios,
+        "overhead_ratio_min_max": ratio_ranges,
         "real_time_factor": rtfs,
+        "real_time_factor_min_max": rtf_ranges,
+        "repeats": repeats,
         "vstar_solve_ms": vstar_ms,
         "vstar_value": v_star,
         "targets_us": TARGETS_US,
-        "machine": machine(),
+        "machine": at_start,
     }
 
 
@@ -106,11 +143,22 @@ def format_table(results: dict) -> str:
             f"{'' if target is None else f'{target:8.0f}'}"
         )
     for name, value in results["overhead_ratio"].items():
-        lines.append(f"{'overhead ratio ' + name:{width}s} {value:9.2f} {1.3:8.1f}")
+        low, high = results["overhead_ratio_min_max"][name]
+        label = "overhead ratio " + name
+        lines.append(
+            f"{label:{width}s} {value:9.2f} {1.3:8.1f}  ({low:.2f}-{high:.2f})"
+        )
     for name, value in results["real_time_factor"].items():
+        low, high = results["real_time_factor_min_max"][name]
         label = "real-time factor " + name
-        lines.append(f"{label:{width}s} {value:9.2f} {2.0:8.1f}")
+        lines.append(
+            f"{label:{width}s} {value:9.2f} {2.0:8.1f}  ({low:.2f}-{high:.2f})"
+        )
     label = "V* solve (ms), 5 contacts, 4 synergies"
     lines.append(f"{label:{width}s} {results['vstar_solve_ms']:9.2f} {2.0:8.1f}")
+    lines.append(
+        f"medians of {results['repeats']} alternating closed-loop / replay "
+        "pairs, (min-max)"
+    )
     lines.append(f"machine: {results['machine']}")
     return "\n".join(lines)
