@@ -27,6 +27,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--json", help="write the report as JSON to this file")
     parser.add_argument(
+        "--out",
+        help="append one JSON line per finished trial to this .jsonl file; a "
+        "rerun with the same arguments skips the trials already in it",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar (stderr)")
+    parser.add_argument(
         "--set",
         action="append",
         default=[],
@@ -42,6 +48,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     if args.json:
         replay.check_writable(args.json, "--json")
+    if args.out:
+        replay.check_writable(args.out, "--out")
     report = trials.run_trials(
         args.name,
         args.n,
@@ -49,6 +57,8 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         scheduler=args.scheduler,
         overrides=tuple(args.set),
+        out=args.out,
+        quiet=args.quiet,
     )
     displacement = np.array(report["max_displacement_m"]) * 1e3
     print(f"{report['scenario']}: {report['n']} trials, seed {report['seed']}")

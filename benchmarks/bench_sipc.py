@@ -82,8 +82,10 @@ def step_costs_us(n_calls=2000, params=None, control_period=0.004):
         actuation.Eval(context)
         ticks[k] = time.perf_counter() - start
         if redesigning:
+            # The callback of the periodic damping event, on the kinematics
+            # the tick evaluated (as in a simulation step).
             start = time.perf_counter()
-            controller.CalcForcedDiscreteVariableUpdate(context, discrete)
+            controller._update_damping(context, discrete)
             redesigns[k] = time.perf_counter() - start
     tick = float(np.median(ticks) * 1e6)
     if not redesigning:

@@ -54,7 +54,7 @@ def test_trials_run_on_a_dask_cluster():
     distributed = pytest.importorskip("dask.distributed")
     local = trials.run_trials("sipc_ball_grasp", 2, seed=5, overrides=SHORT)
     with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
     ) as cluster:
         remote = trials.run_trials(
             "sipc_ball_grasp",
@@ -96,3 +96,119 @@ def test_trials_cli_writes_the_documented_json(tmp_path):
         assert key in report
     assert report["n"] == 1 and report["seed"] == 2
     assert cli.main(["trials", "sipc_ball_grasp", "--n", "0"]) == 2
+
+
+# --- streaming, resuming, lost workers -------------------------------------
+
+TINY = ("duration=0.3", "support_release_time=0.2")
+
+
+def _lines(path):
+    return [json.loads(line) for line in path.read_text().splitlines()]
+
+
+def test_the_log_streams_one_line_per_trial_and_a_rerun_skips_them(tmp_path):
+    out = tmp_path / "trials.jsonl"
+    first = trials.run_trials("sipc_ball_grasp", 2, seed=4, overrides=TINY, out=out)
+    lines = _lines(out)
+    assert [line["trial"]["index"] for line in lines] == [0, 1]
+    assert {line["scenario"] for line in lines} == {"sipc_ball_grasp"}
+    assert all(line["seed"] == 4 and line["overrides"] == list(TINY) for line in lines)
+    # A torn last line (a run killed mid-write) is dropped, then a rerun of
+    # more trials runs only the missing one.
+    with open(out, "a") as file:
+        file.write('{"scenario": "sipc_ball_gr')
+    more = trials.run_trials("sipc_ball_grasp", 3, seed=4, overrides=TINY, out=out)
+    assert [line["trial"]["index"] for line in _lines(out)] == [0, 1, 2]
+    assert more["trials"][:2] == first["trials"]
+    assert more == trials.run_trials("sipc_ball_grasp", 3, seed=4, overrides=TINY)
+    # Another seed must not mix into the same file.
+    with pytest.raises(ValueError, match="other arguments"):
+        trials.run_trials("sipc_ball_grasp", 1, seed=5, overrides=TINY, out=out)
+
+
+def test_a_killed_run_resumes_where_it_stopped(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "trials.jsonl"
+    command = [sys.executable, "-m", "drake_synergy.apps.main", "trials",
+               "sipc_ball_grasp", "--n", "4", "--seed", "9", "--quiet",
+               "--out", str(out)]  # fmt: skip
+    for assignment in TINY:
+        command += ["--set", assignment]
+    run = subprocess.Popen(command, stdout=subprocess.DEVNULL)
+    try:
+        while not (out.exists() and out.read_text().count("\n") >= 1):
+            assert run.poll() is None, "the run ended before it could be killed"
+            time.sleep(0.05)
+    finally:
+        os.kill(run.pid, signal.SIGKILL)
+        run.wait()
+    before = _lines(out)
+    assert 1 <= len(before) < 4
+    resumed = trials.run_trials("sipc_ball_grasp", 4, seed=9, overrides=TINY, out=out)
+    after = _lines(out)
+    assert after[: len(before)] == before
+    assert sorted(line["trial"]["index"] for line in after) == [0, 1, 2, 3]
+    assert resumed == trials.run_trials("sipc_ball_grasp", 4, seed=9, overrides=TINY)
+
+
+def test_a_worker_killed_on_a_dask_cluster_loses_and_duplicates_nothing(tmp_path):
+    import os
+    import signal
+    import threading
+    import time
+
+    distributed = pytest.importorskip("dask.distributed")
+    out = tmp_path / "trials.jsonl"
+    n = 4
+    expected = trials.run_trials("sipc_ball_grasp", n, seed=6, overrides=TINY)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
+    ) as cluster, distributed.Client(cluster) as client:  # fmt: skip
+        result = {}
+
+        def run():
+            result["summary"] = trials.run_trials(
+                "sipc_ball_grasp",
+                n,
+                seed=6,
+                scheduler=cluster.scheduler_address,
+                overrides=TINY,
+                out=out,
+            )
+
+        thread = threading.Thread(target=run)
+        thread.start()
+        # Kill a worker in the middle of a trial: one that is processing.
+        killed = None
+        while killed is None and thread.is_alive():
+            busy = [w for w, tasks in client.processing().items() if tasks]
+            if busy:
+                pid = client.run(os.getpid, workers=[busy[0]])[busy[0]]
+                os.kill(pid, signal.SIGKILL)
+                killed = pid
+            time.sleep(0.05)
+        thread.join(timeout=600)
+    assert killed is not None
+    indices = [line["trial"]["index"] for line in _lines(out)]
+    assert sorted(indices) == list(range(n))  # nothing lost, nothing twice
+    assert result["summary"] == expected
+
+
+def test_a_bad_scheduler_address_fails_with_one_line(capsys):
+    pytest.importorskip("dask.distributed")
+    code = cli.main(
+        ["trials", "sipc_ball_grasp", "--n", "1", "--scheduler", "tcp://127.0.0.1:9"]
+    )
+    assert code == 2
+    error = capsys.readouterr().err.strip()
+    assert len(error.splitlines()) == 1
+    assert "cannot reach the Dask scheduler at 'tcp://127.0.0.1:9'" in error
+    assert cli.main(["trials", "sipc_ball_grasp", "--scheduler", "nonsense:::"]) == 2
+    error = capsys.readouterr().err.strip()
+    assert len(error.splitlines()) == 1 and "not an address" in error

@@ -97,14 +97,15 @@ def _dh_chain(finger: DhFinger, damping: float) -> tuple[list, list, FrameDef]:
     return links, joints, tip
 
 
-def _dh_hand(name, palm, fingers, comment, damping, color) -> str:
+def _dh_model(name, palm, fingers, comment, damping, color) -> dict:
+    """The keyword arguments of write_urdf for a palm and its DH fingers."""
     links, joints, frames = [palm], [], []
     for finger in fingers:
         finger_links, finger_joints, tip = _dh_chain(finger, damping)
         links += finger_links
         joints += finger_joints
         frames.append(tip)
-    return write_urdf(
+    return dict(
         name=name,
         links=links,
         joints=joints,
@@ -112,3 +113,7 @@ def _dh_hand(name, palm, fingers, comment, damping, color) -> str:
         comment=comment,
         color=color,
     )
+
+
+def _dh_hand(name, palm, fingers, comment, damping, color) -> str:
+    return write_urdf(**_dh_model(name, palm, fingers, comment, damping, color))

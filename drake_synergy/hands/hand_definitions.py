@@ -20,9 +20,9 @@ from drake_synergy.hands.dh_chains import (
     TIP_RADII,
     DhFinger,
     DhJoint,
-    _dh_hand,
+    _dh_model,
 )
-from drake_synergy.hands.schunk_s5fh_definition import s5fh_urdf
+from drake_synergy.hands.schunk_s5fh_definition import s5fh_model, s5fh_urdf
 from drake_synergy.hands.urdf_writer import (
     FrameDef,
     JointDef,
@@ -51,6 +51,10 @@ _HUMAN_LIMITS = {
 
 
 def paradigmatic_urdf() -> str:
+    return write_urdf(**paradigmatic_model())
+
+
+def paradigmatic_model() -> dict:
     """DH rows [alpha, a, theta = q, d = 0] and bases Rz(+90 deg) of DESIGN.md."""
     a_mm = {
         "thumb": (0, 25, 15, 10),
@@ -104,7 +108,7 @@ def paradigmatic_urdf() -> str:
     palm = LinkDef(
         name="palm", mass=0.3, box=((-0.005, 0.035, 0.0), (0.075, 0.09, 0.02))
     )
-    return _dh_hand(
+    return _dh_model(
         "paradigmatic_hand",
         palm,
         fingers,
@@ -152,6 +156,11 @@ def dlr_finger_bases() -> dict[str, np.ndarray]:
 
 
 def dlr_urdf() -> str:
+    return write_urdf(**dlr_model())
+
+
+def dlr_model() -> dict:
+    """The keyword arguments of write_urdf for the DLR Hand II."""
     links = [
         LinkDef(name="palm", mass=0.5, box=((0.0, 0.03, -0.05), (0.12, 0.1, 0.08)))
     ]
@@ -201,7 +210,7 @@ def dlr_urdf() -> str:
                 f"{finger}_tip", f"{finger}_dist_link", translation(0, 0, DLR_DISTAL)
             )
         )
-    return write_urdf(
+    return dict(
         name="dlr_hand_ii",
         links=links,
         joints=joints,
@@ -210,6 +219,14 @@ def dlr_urdf() -> str:
         color="0.55 0.6 0.68 1",
     )
 
+
+# The joints and frames of each model (write_urdf's arguments): the source
+# of the closed-form fingertip kinematics (fingertip_chains).
+MODELS = {
+    "paradigmatic_hand": paradigmatic_model,
+    "dlr_hand_ii": dlr_model,
+    "schunk_s5fh": s5fh_model,
+}
 
 GENERATORS = {
     "paradigmatic_hand": paradigmatic_urdf,

@@ -15,11 +15,9 @@ from drake_synergy.hands.dh_chains import (
     TIP_RADII,
     DhFinger,
     DhJoint,
-    _dh_hand,
+    _dh_model,
 )
-from drake_synergy.hands.urdf_writer import (
-    LinkDef,
-)
+from drake_synergy.hands.urdf_writer import LinkDef, write_urdf
 
 # --- SCHUNK S5FH (Ficuciello et al., Table I, base transforms and S_m of eq. (1)) ----
 
@@ -208,6 +206,11 @@ def _s5fh_limits(joint: str) -> tuple[float, float]:
 
 
 def s5fh_urdf() -> str:
+    return write_urdf(**s5fh_model())
+
+
+def s5fh_model() -> dict:
+    """The keyword arguments of write_urdf for the S5FH (Table I)."""
     bases = s5fh_base_transforms()
     fingers = []
     for finger, table in s5fh_dh_table().items():
@@ -240,7 +243,7 @@ def s5fh_urdf() -> str:
             )
         )
     palm = LinkDef(name="palm", mass=0.9, box=((0.0, 0.05, 0.0), (0.085, 0.1, 0.03)))
-    return _dh_hand(
+    return _dh_model(
         "schunk_s5fh",
         palm,
         fingers,

@@ -3,17 +3,19 @@ sensor-noise and contact-loss variations.
 
 Every trial's variant is drawn from ``numpy.random.default_rng([seed,
 index])``, so the results depend on (seed, index) only: the same for any
-number of workers, local processes or a Dask cluster.
+number of workers, local processes or a Dask cluster. The runs stream,
+resume and survive lost workers through `trial_runner`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 from scipy.optimize import least_squares
 
-from drake_synergy.experiments.salvietti import runs, scenarios
+from drake_synergy.experiments.salvietti import runs, scenarios, trial_runner
 from drake_synergy.experiments.salvietti.passivity import check_passivity
 from drake_synergy.experiments.salvietti.scenarios import Sipc
 from drake_synergy.hands import kinematics, models
@@ -163,25 +165,54 @@ def run_trials(
     workers: int = 1,
     scheduler: str | None = None,
     overrides: tuple[str, ...] = (),
+    out: str | None = None,
+    quiet: bool = True,
 ) -> dict:
     """Runs n trials locally (``workers`` processes) or on a Dask cluster
-    (``scheduler`` address); ``overrides`` are ``key=value`` assignments."""
+    (``scheduler`` address); ``overrides`` are ``key=value`` assignments.
+
+    With ``out`` (a .jsonl file) every finished trial is appended as one
+    line, and the trials already there for the same (name, seed, overrides)
+    are not run again (resume). A worker that dies mid-trial costs only a
+    re-run of its trials. The summary is the same whichever way the trials
+    ran. ``quiet=False`` shows a progress bar with an ETA on a terminal's
+    stderr.
+    """
+    if scheduler is not None:
+        trial_runner.probe_scheduler(scheduler)  # a bad address fails fast
     scenario = scenarios.load_scenario(name)  # a bad name fails before any work
     for assignment in overrides:
         scenarios.apply_override(scenario, assignment)
     scenarios.validate(scenario)
-    indices = list(range(n))
-    args = ([name] * n, [seed] * n, indices, [tuple(overrides)] * n)
-    if scheduler is not None:
-        from dask.distributed import Client
+    overrides = tuple(overrides)
+    log = None
+    done: dict[int, dict] = {}
+    if out is not None:
+        key = {"scenario": name, "seed": seed, "overrides": list(overrides)}
+        log = trial_runner.TrialLog(out, key)
+        done = {i: t for i, t in log.load().items() if i < n}
+    todo = [index for index in range(n) if index not in done]
+    bar = trial_runner.progress_bar(n, n - len(todo), quiet)
 
-        with Client(scheduler) as client:
-            trials = client.gather(client.map(run_trial, *args, pure=True))
-    elif workers > 1:
-        from concurrent.futures import ProcessPoolExecutor
+    def finished(trial):
+        trial = trial_runner.normalized(trial)
+        if trial["index"] in done:
+            return  # a re-run of a trial taken already
+        done[trial["index"]] = trial
+        if log is not None:
+            log.append(trial)
+        bar.update()
 
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            trials = list(pool.map(run_trial, *args))
-    else:
-        trials = [run_trial(*a) for a in zip(*args, strict=True)]
-    return summarize(name, n, seed, trials)
+    job = functools.partial(run_trial, name, seed, overrides=overrides)
+    try:
+        if not todo:
+            pass
+        elif scheduler is not None:
+            trial_runner.run_on_dask(job, todo, scheduler, finished)
+        elif workers > 1:
+            trial_runner.run_in_processes(job, todo, workers, finished)
+        else:
+            trial_runner.run_serially(job, todo, finished)
+    finally:
+        bar.close()
+    return summarize(name, n, seed, [done[index] for index in range(n)])
