@@ -16,6 +16,15 @@ from drake_synergy.jit import kernel
 
 
 @kernel
+def all_finite(x):
+    """True when no entry of the 1-D x is NaN or Inf."""
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return False
+    return True
+
+
+@kernel
 def cross(a, b):
     """a x b for two 3-vectors."""
     out = np.empty(3)

@@ -242,6 +242,29 @@ def sipc_spring_kernel(
     return singular, V_s + V_hc
 
 
+@kernel
+def sipc_actuation_kernel(
+    spring, gravity, D, v, joint_of_actuator, limits, u, saturated
+):
+    """Eq. (8) on the actuators: tau = -D theta_dot - (dV_d/dtheta)^T + g
+    with spring = -(dV_d/dtheta)^T and gravity = g on the independent
+    joints; actuator a drives joint joint_of_actuator[a] with
+    u_a = clip(tau, +-limits[a]) and saturated_a = 1.0 when clipped.
+    Returns False (u then unclipped) when tau is not finite."""
+    finite = True
+    for a in range(u.shape[0]):
+        i = joint_of_actuator[a]
+        tau = spring[i] + gravity[i]
+        for j in range(v.shape[0]):
+            tau -= D[i, j] * v[j]
+        if not math.isfinite(tau):
+            finite = False
+        limit = limits[a]
+        saturated[a] = 1.0 if abs(tau) > limit else 0.0
+        u[a] = min(max(tau, -limit), limit) if finite else tau
+    return finite
+
+
 def spatial_spring_potential(R, x, R_des, x_des, K_t, K_r):
     """Spatial spring potential V_s between the object frame and its target.
 

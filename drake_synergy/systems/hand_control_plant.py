@@ -16,6 +16,8 @@ from pydrake.multibody.plant import (
 )
 from pydrake.multibody.tree import JacobianWrtVariable
 
+from drake_synergy.hands.fingertip_chains import ClosedFormFingertips
+from drake_synergy.hands.hand_definitions import MODELS
 from drake_synergy.hands.kinematics import coupling_matrix
 from drake_synergy.hands.models import make_parser
 
@@ -72,6 +74,42 @@ class HandControlPlant:
         self._world = plant.world_frame()
         self._origin = np.zeros(3)
         self._index_maps(hand)
+        self._closed_form = self._closed_form_kinematics(hand)
+
+    def _closed_form_kinematics(self, hand):
+        """The compiled closed-form fingertip kinematics of a shipped hand,
+        if they agree with this plant's (else None: the plant computes)."""
+        if hand.name not in MODELS:
+            return None
+        try:
+            closed_form = ClosedFormFingertips(hand, self.X_WP, coupling_matrix(hand))
+        except ValueError:
+            return None
+        # q in hand.joint_names order, from the plant's positions.
+        self._q_of_joint = np.array(
+            [
+                self.plant.GetJointByName(name, self.instance).position_start()
+                for name in hand.joint_names
+            ]
+        )
+        q = np.random.default_rng(0).uniform(-0.5, 0.5, self.n_q)
+        tips, _, J_ind = closed_form.update(q[self._q_of_joint])
+        if not (
+            np.allclose(tips, self.tip_positions(q), rtol=0.0, atol=1e-9)
+            and np.allclose(J_ind, self.fingertip_jacobian() @ self.C_v, atol=1e-9)
+        ):
+            return None
+        return closed_form
+
+    def tips_and_independent_jacobian(self, q):
+        """Fingertip positions (n, 3) and J_ind = J C_v (3n, n_ind) at q, by
+        the compiled closed form for a shipped hand (buffers overwritten by
+        the next call)."""
+        if self._closed_form is None:
+            tips = self.tip_positions(q)
+            return tips, self.fingertip_jacobian() @ self.C_v
+        tips, _, J_ind = self._closed_form.update(q[self._q_of_joint])
+        return tips, J_ind
 
     def _index_maps(self, hand):
         plant = self.plant

@@ -19,6 +19,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_synergy.hands.models import HandSpec
+from drake_synergy.linalg_kernels import all_finite
 from drake_synergy.object_mapping.sipc_damping import (
     sipc_damping_kernel,
     stiffness_block,
@@ -29,7 +30,10 @@ from drake_synergy.object_mapping.sipc_frame import (
     object_frame,
 )
 from drake_synergy.object_mapping.sipc_params import SipcParams
-from drake_synergy.object_mapping.sipc_potentials import sipc_spring_kernel
+from drake_synergy.object_mapping.sipc_potentials import (
+    sipc_actuation_kernel,
+    sipc_spring_kernel,
+)
 from drake_synergy.systems.finite_guard import check_finite
 from drake_synergy.systems.hand_control_plant import (
     HandControlPlant,
@@ -44,9 +48,8 @@ class _Evaluation:
         q: Hand positions (n_q,), rad.
         v_ind: Velocities of the independent joints (n_ind,), rad/s.
         tips: Fingertip positions in world (n, 3), m.
-        J_tips: Stacked fingertip Jacobians (3n, n_v) w.r.t. all joints.
         J_ind: Stacked fingertip Jacobians (3n, n_ind) w.r.t. the
-            independent joints, J_tips C.
+            independent joints, J C.
         gravity_ind: Gravity compensation C^T (-tau_g) (n_ind,), N·m.
         spring_ind: -(dV_d/dtheta)^T on the independent joints (n_ind,), N·m.
         frame: The sipc.ObjectFrame of the tips (on R, x, W_omega below).
@@ -61,7 +64,6 @@ class _Evaluation:
         "q",
         "v_ind",
         "tips",
-        "J_tips",
         "J_ind",
         "gravity_ind",
         "spring_ind",
@@ -79,7 +81,6 @@ class _Evaluation:
         self.q = np.zeros(n_q)
         self.v_ind = np.zeros(n_ind)
         self.tips = np.zeros((n_fingers, 3))
-        self.J_tips = np.zeros((3 * n_fingers, n_v))
         self.J_ind = np.zeros((3 * n_fingers, n_ind))
         self.gravity_ind = np.zeros(n_ind)
         self.spring_ind = np.zeros(n_ind)
@@ -314,7 +315,7 @@ class SipcController(LeafSystem):
         plant, context = self._plant, self._plant_context
         self._set_positions(q)
         if J_ind is None:
-            J_ind = self._fingertip_jacobian() @ self._C_v
+            J_ind = self._control.tips_and_independent_jacobian(q)[1].copy()
         M = plant.CalcMassMatrix(context)
         M_ind = self._C_v.T @ M @ self._C_v
         K_x = self._fixed_K_x
@@ -331,13 +332,11 @@ class SipcController(LeafSystem):
             float(self._params.joint_damping),
         )
 
-    def _fingertip_jacobian(self, out=None):
-        return self._control.fingertip_jacobian(out)
-
     def _calc_evaluation(self, context, value):
         ev = value.get_mutable_value()
         state = self._state_port.Eval(context)
-        check_finite(state, system=self, port="hand_state", context=context)
+        if not all_finite(state):
+            check_finite(state, system=self, port="hand_state", context=context)
         X_des = self._X_des_port.Eval(context)
         rest_lengths = self._rest_lengths_port.Eval(context)
         n_q = self._n_q
@@ -345,11 +344,11 @@ class SipcController(LeafSystem):
         ev.v_ind[:] = state[n_q + self._independent_v]
 
         plant, plant_context = self._plant, self._plant_context
+        # Fingertips by the compiled closed form; gravity by the plant.
+        tips, J_ind = self._control.tips_and_independent_jacobian(ev.q)
+        ev.tips[:] = tips
+        ev.J_ind[:] = J_ind
         self._set_positions(ev.q)
-        for i, frame in enumerate(self._tip_frames):
-            ev.tips[i] = frame.CalcPoseInWorld(plant_context).translation()
-        self._fingertip_jacobian(out=ev.J_tips)
-        np.matmul(ev.J_tips, self._C_v, out=ev.J_ind)
         tau_g = plant.CalcGravityGeneralizedForces(plant_context)
         np.matmul(tau_g, self._C_v, out=ev.gravity_ind)
         ev.gravity_ind *= -1.0
@@ -386,13 +385,17 @@ class SipcController(LeafSystem):
         actuation = value.get_mutable_value()
         ev = self._evaluation.Eval(context)
         D = self._current_damping(context, ev)
-        tau = ev.spring_ind + ev.gravity_ind
-        tau -= D @ ev.v_ind
-        u = tau[self._independent_of_actuator]
-        check_finite(u, system=self, port="actuation", context=context)
-        limits = self._effort_limits
-        np.greater(np.abs(u), limits, out=actuation.saturated)
-        np.clip(u, -limits, limits, out=actuation.u)
+        if not sipc_actuation_kernel(
+            ev.spring_ind,
+            ev.gravity_ind,
+            D,
+            ev.v_ind,
+            self._independent_of_actuator,
+            self._effort_limits,
+            actuation.u,
+            actuation.saturated,
+        ):
+            check_finite(actuation.u, system=self, port="actuation", context=context)
 
     def _update_damping(self, context, discrete_state):
         ev = self._evaluation.Eval(context)

@@ -12,6 +12,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_synergy.hands import kinematics, models
+from drake_synergy.hands.fingertip_chains import ClosedFormFingertips
+from drake_synergy.hands.hand_definitions import MODELS
 from drake_synergy.object_mapping import virtual_sphere as mapping
 from drake_synergy.synergies.basis import SynergyBasis
 
@@ -34,7 +36,8 @@ def _allocate_mapped_sphere():
 
 class _HandCalculator:
     """A private plant of one hand, palm at the origin, used only as a
-    kinematics calculator (fingertips and Jacobians in the palm frame)."""
+    kinematics calculator (fingertips and Jacobians in the palm frame); a
+    shipped hand's fingertips come from the compiled closed form instead."""
 
     def __init__(self, spec: models.HandSpec):
         self.spec = spec
@@ -44,15 +47,32 @@ class _HandCalculator:
         self.context = self.plant.CreateDefaultContext()
         self.C = kinematics.coupling_matrix(spec)
         self._tips = kinematics.FingertipKinematics(self.plant, spec, self.instance)
+        self._closed_form = None
+        if spec.name in MODELS:
+            self._closed_form = ClosedFormFingertips(spec, C=self.C)
+            # The instance's positions (the plant's, from 0) in spec order.
+            self._q_of_joint = np.array(
+                [
+                    self.plant.GetJointByName(name, self.instance).position_start()
+                    for name in spec.joint_names
+                ]
+            )
 
     def set_positions(self, q: np.ndarray) -> None:
-        self.plant.SetPositions(self.context, self.instance, q)
+        if self._closed_form is None:
+            self.plant.SetPositions(self.context, self.instance, q)
+        else:
+            self._closed_form.update(q[self._q_of_joint])
 
     def tips(self) -> np.ndarray:
-        return self._tips.positions(self.context)
+        if self._closed_form is None:
+            return self._tips.positions(self.context)
+        return self._closed_form.tips.copy()
 
     def jacobian(self) -> np.ndarray:
-        return self._tips.jacobian(self.context)
+        if self._closed_form is None:
+            return self._tips.jacobian(self.context)
+        return self._closed_form.J_q.copy()
 
 
 class VirtualSphereMapper(LeafSystem):

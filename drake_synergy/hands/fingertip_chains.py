@@ -1,0 +1,204 @@
+"""Closed-form fingertip kinematics of the shipped hands (a compiled kernel).
+
+Each finger is the serial chain of revolute joints its model is written
+from (hand_definitions.MODELS: the DH tables of the paradigmatic hand and
+the S5FH's Table I, the DLR Hand II's joint list): joint k sits at X_PJ,k
+in its parent link and turns about its axis a_k by q_j(k); the tip frame
+sits at X_LT in the last link. With T_k the world pose of joint k's frame,
+
+    p_tip = (X_WP T_1 Rot(a_1, q_1) ... T_m Rot(a_m, q_m) X_LT) origin,
+    dp_tip/dq_j = sum over the finger's joints k with j(k) = j of
+                  (R_k a_k) x (p_tip - o_k),
+
+R_k, o_k the rotation and origin of joint k's frame in world. A joint shared
+by two chains (the S5FH's palm joint) enters both; coupled joints (URDF
+``<mimic>``, the S5FH's S_m) enter through the coupling matrix C (q = C
+theta): J_theta = J_q C. This is what the MultibodyPlant computes for the
+same models (tests check both to 1e-12), without its per-call overhead.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from drake_synergy.jit import kernel
+
+
+@dataclasses.dataclass(frozen=True)
+class FingertipChains:
+    """The fingers of one hand as arrays for the kernel.
+
+    Attributes:
+        joint_names: The hand's joints (HandSpec.joint_names), q's order.
+        X_PJ: (k, 4, 4) pose of each chain joint's frame in its parent link.
+        axes: (k, 3) each joint's unit axis in its own frame.
+        joints: (k,) index of each chain joint in ``joint_names``.
+        finger_start: (n + 1,) finger f's joints are [start[f], start[f+1]).
+        X_LT: (n, 4, 4) each tip frame in its finger's last link.
+    """
+
+    joint_names: tuple[str, ...]
+    X_PJ: np.ndarray
+    axes: np.ndarray
+    joints: np.ndarray
+    finger_start: np.ndarray
+    X_LT: np.ndarray
+
+
+def fingertip_chains(spec) -> FingertipChains:
+    """The chains of a shipped hand's HandSpec, from its definition."""
+    from drake_synergy.hands.hand_definitions import MODELS
+
+    if spec.name not in MODELS:
+        raise ValueError(
+            f"no closed-form kinematics for {spec.name!r}; shipped hands: "
+            f"{sorted(MODELS)}"
+        )
+    model = MODELS[spec.name]()
+    by_child = {joint.child: joint for joint in model["joints"]}
+    frames = {frame.name: frame for frame in model["frames"]}
+    X_PJ, axes, joints, starts, X_LT = [], [], [], [0], []
+    for tip in spec.tip_frames:
+        frame = frames[tip]
+        chain, link = [], frame.link
+        while link in by_child:
+            chain.append(by_child[link])
+            link = by_child[link].parent
+        for joint in reversed(chain):
+            X_PJ.append(joint.X_PC)
+            axis = np.asarray(joint.axis, dtype=float)
+            axes.append(axis / np.linalg.norm(axis))
+            joints.append(spec.joint_names.index(joint.name))
+        starts.append(len(joints))
+        X_LT.append(frame.X_LF)
+    return FingertipChains(
+        joint_names=tuple(spec.joint_names),
+        X_PJ=np.ascontiguousarray(X_PJ, dtype=float),
+        axes=np.ascontiguousarray(axes, dtype=float),
+        joints=np.asarray(joints, dtype=np.int64),
+        finger_start=np.asarray(starts, dtype=np.int64),
+        X_LT=np.ascontiguousarray(X_LT, dtype=float),
+    )
+
+
+@kernel
+def _compose_into(A, B, out):
+    """out = A B for two 4 x 4 homogeneous transforms (out not A or B)."""
+    for i in range(3):
+        for j in range(4):
+            total = A[i, 3] if j == 3 else 0.0
+            for k in range(3):
+                total += A[i, k] * B[k, j]
+            out[i, j] = total
+
+
+@kernel
+def _turn_into(axis, angle, R):
+    """R = the homogeneous rotation by ``angle`` about the unit ``axis``
+    (Rodrigues); R's last row must be [0, 0, 0, 1]."""
+    x, y, z = axis[0], axis[1], axis[2]
+    c, s = math.cos(angle), math.sin(angle)
+    v = 1.0 - c
+    R[0, 0], R[0, 1], R[0, 2] = c + x * x * v, x * y * v - z * s, x * z * v + y * s
+    R[1, 0], R[1, 1], R[1, 2] = y * x * v + z * s, c + y * y * v, y * z * v - x * s
+    R[2, 0], R[2, 1], R[2, 2] = z * x * v - y * s, z * y * v + x * s, c + z * z * v
+    R[0, 3] = R[1, 3] = R[2, 3] = 0.0
+
+
+@kernel
+def fingertip_kinematics_kernel(
+    q, X_WP, X_PJ, axes, joints, finger_start, X_LT, C, tips, J_q, J_theta
+):
+    """The module's equations: tips (n, 3) in world, J_q (3n, n_q) = dp/dq
+    and J_theta = J_q C (3n, n_theta) for q (n_q,) in the chains' order."""
+    n = finger_start.shape[0] - 1
+    for r in range(J_q.shape[0]):
+        for j in range(J_q.shape[1]):
+            J_q[r, j] = 0.0
+    # Two pose buffers used in turn, the joint's frame and its rotation.
+    T, frame, R = np.zeros((4, 4)), np.zeros((4, 4)), np.zeros((4, 4))
+    T[3, 3] = frame[3, 3] = R[3, 3] = 1.0
+    origins = np.empty((X_PJ.shape[0], 3))
+    world_axes = np.empty((X_PJ.shape[0], 3))
+    for f in range(n):
+        start, end = finger_start[f], finger_start[f + 1]
+        for i in range(4):
+            for j in range(4):
+                T[i, j] = X_WP[i, j]
+        for k in range(start, end):
+            _compose_into(T, X_PJ[k], frame)
+            for c in range(3):
+                origins[k, c] = frame[c, 3]
+                world_axes[k, c] = (
+                    frame[c, 0] * axes[k, 0]
+                    + frame[c, 1] * axes[k, 1]
+                    + frame[c, 2] * axes[k, 2]
+                )
+            _turn_into(axes[k], q[joints[k]], R)
+            _compose_into(frame, R, T)
+        _compose_into(T, X_LT[f], frame)
+        for c in range(3):
+            tips[f, c] = frame[c, 3]
+        for k in range(start, end):
+            d0 = tips[f, 0] - origins[k, 0]
+            d1 = tips[f, 1] - origins[k, 1]
+            d2 = tips[f, 2] - origins[k, 2]
+            a0, a1, a2 = world_axes[k, 0], world_axes[k, 1], world_axes[k, 2]
+            j = joints[k]
+            J_q[3 * f, j] += a1 * d2 - a2 * d1
+            J_q[3 * f + 1, j] += a2 * d0 - a0 * d2
+            J_q[3 * f + 2, j] += a0 * d1 - a1 * d0
+    for r in range(J_q.shape[0]):
+        for i in range(C.shape[1]):
+            total = 0.0
+            for j in range(C.shape[0]):
+                total += J_q[r, j] * C[j, i]
+            J_theta[r, i] = total
+
+
+class ClosedFormFingertips:
+    """Fingertip positions and Jacobians of a shipped hand at X_WP.
+
+    Args:
+        spec: The hand's HandSpec (a shipped model).
+        X_WP: Pose of the palm in world (RigidTransform or 4 x 4); default
+            identity (palm-frame kinematics).
+        C: Coupling q = C theta (n_q, n_theta); default
+            kinematics.coupling_matrix(spec).
+    """
+
+    def __init__(self, spec, X_WP=None, C=None):
+        from drake_synergy.hands.kinematics import coupling_matrix
+
+        self.chains = fingertip_chains(spec)
+        if X_WP is None:
+            X_WP = np.eye(4)
+        elif hasattr(X_WP, "GetAsMatrix4"):
+            X_WP = X_WP.GetAsMatrix4()
+        self._X_WP = np.ascontiguousarray(X_WP, dtype=float)
+        if self._X_WP.shape != (4, 4):
+            raise ValueError(f"X_WP must be 4 x 4, got {self._X_WP.shape}")
+        C = coupling_matrix(spec) if C is None else C
+        self.C = np.ascontiguousarray(C, dtype=float)
+        n_q, n = len(self.chains.joint_names), len(spec.tip_frames)
+        if self.C.shape[0] != n_q:
+            raise ValueError(f"C must have {n_q} rows, got {self.C.shape}")
+        self.tips = np.empty((n, 3))
+        self.J_q = np.empty((3 * n, n_q))
+        self.J_theta = np.empty((3 * n, self.C.shape[1]))
+
+    def update(self, q):
+        """Computes tips, J_q and J_theta (the attributes, overwritten) at q
+        (n_q,) in ``spec.joint_names`` order; returns (tips, J_q, J_theta)."""
+        q = np.ascontiguousarray(q, dtype=float)
+        if q.shape != (self.J_q.shape[1],):
+            raise ValueError(f"q must have shape ({self.J_q.shape[1]},), got {q.shape}")
+        c = self.chains
+        fingertip_kinematics_kernel(
+            q, self._X_WP, c.X_PJ, c.axes, c.joints, c.finger_start, c.X_LT,
+            self.C, self.tips, self.J_q, self.J_theta,
+        )  # fmt: skip
+        return self.tips, self.J_q, self.J_theta

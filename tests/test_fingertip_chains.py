@@ -1,0 +1,78 @@
+"""Closed-form fingertip kinematics against the MultibodyPlant of the same
+models (positions, Jacobians, the DLR's <mimic> and the S5FH's S_m)."""
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.plant import MultibodyPlant
+
+from drake_synergy.hands import kinematics, models
+from drake_synergy.hands.fingertip_chains import ClosedFormFingertips
+
+HANDS = ["paradigmatic_hand", "dlr_hand_ii", "schunk_s5fh"]
+X_WP = RigidTransform(RollPitchYaw(0.3, -0.5, 1.1), [0.1, -0.2, 0.3])
+
+
+@pytest.mark.parametrize("name", HANDS)
+def test_closed_form_kinematics_equal_the_plants(name):
+    spec = models.hand_spec(name)
+    plant = MultibodyPlant(0.0)
+    instance = models.add_hand(plant, name, X_WP)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    tips = kinematics.FingertipKinematics(plant, spec, instance)
+    dut = ClosedFormFingertips(spec, X_WP)
+    C = kinematics.coupling_matrix(spec)
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        # Any q (the kinematics do not need the coupling), and a coupled one.
+        for q in (
+            rng.uniform(-1.5, 1.5, C.shape[0]),
+            C @ rng.uniform(0, 1, C.shape[1]),
+        ):
+            for joint_name, value in zip(spec.joint_names, q, strict=True):
+                plant.GetJointByName(joint_name, instance).set_angle(context, value)
+            positions, J_q, J_theta = dut.update(q)
+            np.testing.assert_allclose(positions, tips.positions(context), atol=1e-12)
+            J_plant = tips.jacobian(context)
+            np.testing.assert_allclose(J_q, J_plant, atol=1e-12)
+            np.testing.assert_allclose(J_theta, J_plant @ C, atol=1e-12)
+
+
+def test_s5fh_motor_jacobian_through_S_m():
+    from drake_synergy.hands.schunk_s5fh_definition import S5FH_S_M
+
+    spec = models.hand_spec("schunk_s5fh")
+    plant = MultibodyPlant(0.0)
+    instance = models.add_hand(plant, "schunk_s5fh")
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    tips = kinematics.FingertipKinematics(plant, spec, instance)
+    dut = ClosedFormFingertips(spec, C=S5FH_S_M)
+    rng = np.random.default_rng(2)
+    m = rng.uniform(0.0, 0.8, 9)
+    q = S5FH_S_M @ m
+    for joint_name, value in zip(spec.joint_names, q, strict=True):
+        plant.GetJointByName(joint_name, instance).set_angle(context, value)
+    positions, _, J_m = (array.copy() for array in dut.update(q))
+    np.testing.assert_allclose(positions, tips.positions(context), atol=1e-12)
+    np.testing.assert_allclose(J_m, tips.jacobian(context) @ S5FH_S_M, atol=1e-12)
+    # The motor Jacobian is the derivative of the tips along the motors.
+    h = 1e-6
+    for k in range(9):
+        dm = np.zeros(9)
+        dm[k] = h
+        plus = dut.update(S5FH_S_M @ (m + dm))[0].copy()
+        minus = dut.update(S5FH_S_M @ (m - dm))[0].copy()
+        np.testing.assert_allclose(
+            (plus - minus).reshape(-1) / (2 * h), J_m[:, k], atol=1e-9
+        )
+
+
+def test_only_shipped_hands_and_checked_shapes():
+    spec = models.hand_spec("dlr_hand_ii")
+    dut = ClosedFormFingertips(spec)
+    with pytest.raises(ValueError, match="q must have shape"):
+        dut.update(np.zeros(3))
+    with pytest.raises(ValueError, match="X_WP must be 4 x 4"):
+        ClosedFormFingertips(spec, np.eye(3))
