@@ -12,9 +12,10 @@ import math
 
 import numpy as np
 import scipy.stats.qmc
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable
 
 from drake_synergy.hands import models
-from drake_synergy.hands.fingertip_chains import ClosedFormFingertips
 from drake_synergy.s5fh.motor_model import motor_range
 
 # Below this norm (m) a direction of eq. (3) or eq. (8) is undefined and
@@ -209,11 +210,10 @@ def motor_box_samples(lower, upper, n_interior=256) -> np.ndarray:
 class S5fhKinematics:
     """Fingertips and Jacobians of the S5FH as functions of the motors.
 
-    The compiled closed form of the hand's Table I chains
-    (hands.fingertip_chains, checked against the MultibodyPlant): palm at
-    the origin, so everything is in the palm frame. set_motors(m) poses it
-    at q = S_m m; tips() and the Jacobians then read that pose. Buffers are
-    allocated once, for per-step use.
+    A private plant of the hand (palm at the origin, so everything is in
+    the palm frame), used only as a calculator: set_motors(m) poses it at
+    q = S_m m; tips() and the Jacobians then read that pose. Frames and
+    buffers are looked up and allocated once, for per-step use.
 
     Args:
         spec: The S5FH HandSpec.
@@ -223,32 +223,68 @@ class S5fhKinematics:
         spec = spec if spec is not None else models.hand_spec("schunk_s5fh")
         self.spec = spec
         self.S_m = spec.S_m
+        self.plant = MultibodyPlant(time_step=0.0)
+        self.instance = models.add_hand(self.plant, spec.name)
+        self.plant.Finalize()
+        self.context = self.plant.CreateDefaultContext()
         self.lower, self.upper = motor_range(spec)
-        self._closed_form = ClosedFormFingertips(spec, C=self.S_m)
-        self._q = np.zeros(len(spec.joint_names))
+        plant = self.plant
+        self._frames = [plant.GetFrameByName(n, self.instance) for n in spec.tip_frames]
+        self._world = plant.world_frame()
+        self._origin = np.zeros(3)
+        # Plant velocity index of each joint of spec.joint_names.
+        self._columns = np.array(
+            [plant.GetJointByName(n).velocity_start() for n in spec.joint_names]
+        )
+        # q = S_q m in the plant's position order (revolute joints only).
+        self._S_q = np.zeros((plant.num_positions(), self.S_m.shape[1]))
+        for j, name in enumerate(spec.joint_names):
+            self._S_q[plant.GetJointByName(name).position_start()] = self.S_m[j]
+        self._identity_columns = np.array_equal(
+            self._columns, np.arange(plant.num_velocities())
+        )
+        self._q = np.zeros(plant.num_positions())
+        self._tips = np.empty((len(self._frames), 3))
+        self._J_h = np.empty((3 * len(self._frames), len(spec.joint_names)))
 
     @property
     def n_fingers(self) -> int:
-        return len(self.spec.tip_frames)
+        return len(self._frames)
 
     def set_motors(self, m) -> None:
         """Poses the calculator at q = S_m m (m (9,), rad)."""
-        np.matmul(self.S_m, m, out=self._q)
-        self._closed_form.update(self._q)
+        np.matmul(self._S_q, m, out=self._q)
+        self.plant.SetPositions(self.context, self._q)
 
     def tips(self) -> np.ndarray:
         """Fingertip positions (n_f, 3) in the palm frame (a view of an
         internal buffer, valid until the next call)."""
-        return self._closed_form.tips
+        for i, frame in enumerate(self._frames):
+            self._tips[i] = self.plant.CalcPointsPositions(
+                self.context, frame, self._origin, self._world
+            )[:, 0]
+        return self._tips
 
     def joint_jacobian(self) -> np.ndarray:
         """J_h (3 n_f, 20): stacked tip Jacobian w.r.t. q̇ (joint order of the
         spec), palm frame (an internal buffer, valid until the next call)."""
-        return self._closed_form.J_q
+        for i, frame in enumerate(self._frames):
+            J = self.plant.CalcJacobianTranslationalVelocity(
+                self.context,
+                JacobianWrtVariable.kV,
+                frame,
+                self._origin,
+                self._world,
+                self._world,
+            )
+            self._J_h[3 * i : 3 * i + 3] = (
+                J if self._identity_columns else J[:, self._columns]
+            )
+        return self._J_h
 
     def motor_jacobian(self) -> np.ndarray:
         """J_hm = J_h S_m (3 n_f, 9), eq. (2) (a new array)."""
-        return self._closed_form.J_theta.copy()
+        return self.joint_jacobian() @ self.S_m
 
 
 def synergy_jacobian_norm_bound(

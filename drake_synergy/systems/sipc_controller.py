@@ -39,69 +39,8 @@ from drake_synergy.systems.hand_control_plant import (
     HandControlPlant,
     palm_pose_in_world,
 )
-
-
-class _Evaluation:
-    """Everything that depends on the inputs only, computed once per change.
-
-    Attributes:
-        q: Hand positions (n_q,), rad.
-        v_ind: Velocities of the independent joints (n_ind,), rad/s.
-        tips: Fingertip positions in world (n, 3), m.
-        J_ind: Stacked fingertip Jacobians (3n, n_ind) w.r.t. the
-            independent joints, J C.
-        gravity_ind: Gravity compensation C^T (-tau_g) (n_ind,), N·m.
-        spring_ind: -(dV_d/dtheta)^T on the independent joints (n_ind,), N·m.
-        frame: The sipc.ObjectFrame of the tips (on R, x, W_omega below).
-        R, x, W_omega: The virtual object frame and its tip derivative.
-        R_des: Desired object rotation in world (3, 3).
-        object_wrench: [torque; force] of the spatial spring (6,).
-        connection_forces: (n,), N.
-        potential_energy: V_d, J.
-    """
-
-    __slots__ = (
-        "q",
-        "v_ind",
-        "tips",
-        "J_ind",
-        "gravity_ind",
-        "spring_ind",
-        "frame",
-        "R",
-        "x",
-        "W_omega",
-        "R_des",
-        "object_wrench",
-        "connection_forces",
-        "potential_energy",
-    )
-
-    def __init__(self, n_fingers, n_q, n_v, n_ind):
-        self.q = np.zeros(n_q)
-        self.v_ind = np.zeros(n_ind)
-        self.tips = np.zeros((n_fingers, 3))
-        self.J_ind = np.zeros((3 * n_fingers, n_ind))
-        self.gravity_ind = np.zeros(n_ind)
-        self.spring_ind = np.zeros(n_ind)
-        self.frame = None
-        self.R = np.eye(3)
-        self.x = np.zeros(3)
-        self.W_omega = np.zeros((3, 3 * n_fingers))
-        self.R_des = np.eye(3)
-        self.object_wrench = np.zeros(6)
-        self.connection_forces = np.zeros(n_fingers)
-        self.potential_energy = 0.0
-
-
-class _Actuation:
-    """The saturated actuation and its saturation flags (n_u each)."""
-
-    __slots__ = ("u", "saturated")
-
-    def __init__(self, n_u):
-        self.u = np.zeros(n_u)
-        self.saturated = np.zeros(n_u)
+from drake_synergy.systems.sipc_evaluation import Actuation as _Actuation
+from drake_synergy.systems.sipc_evaluation import Evaluation as _Evaluation
 
 
 class SipcController(LeafSystem):
