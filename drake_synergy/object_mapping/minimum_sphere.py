@@ -173,29 +173,34 @@ def _minimum_sphere_kernel(points, hint, center, touching):
     best = np.empty(3)
     best_r2 = -1.0
     k = hint.shape[0]
-    if 2 <= k <= 4 and hint.min() >= 0 and hint.max() < n:
+    valid = 2 <= k <= 4
+    for j in range(k):
+        valid = valid and 0 <= hint[j] < n
+    if valid:
         best_r2 = _certified_kernel(work, hint, k, tolerance, best)
     if best_r2 < 0.0:
         # The optimum is the smallest enclosing ball through 1-4 points (its
         # support): search them all, in a fixed order.
+        # Subsets of 1, 2, 3 then 4 points in lexicographic order (one call
+        # site, so that the subset size is not compiled as four constants).
         support = np.zeros(4, dtype=np.int64)
         best_r2 = np.inf
-        for i in range(n):
-            support[0] = i
-            best_r2 = _try_support(work, support, 1, tolerance, ball, best, best_r2)
-            for j in range(i + 1, n):
-                support[1] = j
-                best_r2 = _try_support(work, support, 2, tolerance, ball, best, best_r2)
-                for m in range(j + 1, n):
-                    support[2] = m
-                    best_r2 = _try_support(
-                        work, support, 3, tolerance, ball, best, best_r2
-                    )
-                    for q in range(m + 1, n):
-                        support[3] = q
-                        best_r2 = _try_support(
-                            work, support, 4, tolerance, ball, best, best_r2
-                        )
+        for size in range(1, min(4, n) + 1):
+            for j in range(size):
+                support[j] = j
+            while True:
+                best_r2 = _try_support(
+                    work, support, size, tolerance, ball, best, best_r2
+                )
+                # The next subset: raise the last index that can still move.
+                i = size - 1
+                while i >= 0 and support[i] == n - size + i:
+                    i -= 1
+                if i < 0:
+                    break
+                support[i] += 1
+                for j in range(i + 1, size):
+                    support[j] = support[j - 1] + 1
     radius2 = 0.0
     distances2 = np.empty(n)
     for c in range(3):
