@@ -87,11 +87,16 @@ def test_bench_quick_writes_the_documented_figures(tmp_path, capsys):
     assert (
         set(data["overhead_ratio"])
         == set(data["real_time_factor"])
+        == set(data["overhead_ratio_min_max"])
         == {
             "sipc_ball_manipulation",
+            "sipc_ball_manipulation at 1 kHz",
             "s5fh_tripodal_centroid",
             "s5fh_tripodal_centroid_quality",
         }
     )
     assert all(ratio > 1.0 for ratio in data["overhead_ratio"].values())
+    for name, (low, high) in data["overhead_ratio_min_max"].items():
+        assert low <= data["overhead_ratio"][name] <= high
+    assert len(data["machine"]["load_average"]) == 3
     assert "SipcController" in capsys.readouterr().out
