@@ -39,7 +39,6 @@ from drake_synergy.systems.hand_control_plant import (
     HandControlPlant,
     palm_pose_in_world,
 )
-from drake_synergy.systems.sipc_evaluation import Actuation as _Actuation
 from drake_synergy.systems.sipc_evaluation import Evaluation as _Evaluation
 
 
@@ -193,15 +192,13 @@ class SipcController(LeafSystem):
             ),
             {self.all_input_ports_ticket()},
         )
-        self._actuation = self.DeclareCacheEntry(
-            "s-IPC saturated actuation",
-            ValueProducer(
-                allocate=lambda: AbstractValue.Make(_Actuation(n_u)),
-                calc=self._calc_actuation,
-            ),
-            {self._evaluation.ticket(), self.xd_ticket()},
-        )
-        from_actuation = {self._actuation.ticket()}
+        # The actuation is computed by its output ports (Drake caches them)
+        # from the evaluation and the held D: a few µs of compiled work.
+        from_actuation = {self._evaluation.ticket(), self.xd_ticket()}
+        # Scratch buffers of that computation, outside the Context: every use
+        # writes them whole before copying them into the output.
+        self._u = np.zeros(n_u)
+        self._saturated = np.zeros(n_u)
         from_evaluation = {self._evaluation.ticket()}
         self.DeclareVectorOutputPort(
             "actuation", n_u, self._output_actuation, from_actuation
@@ -320,8 +317,8 @@ class SipcController(LeafSystem):
         flat = context.get_discrete_state(self._damping_state).value()
         return flat.reshape(self._n_ind, self._n_ind)
 
-    def _calc_actuation(self, context, value):
-        actuation = value.get_mutable_value()
+    def _compute_actuation(self, context):
+        """Eq. (8) saturated on the actuators, into the scratch buffers."""
         ev = self._evaluation.Eval(context)
         D = self._current_damping(context, ev)
         if not sipc_actuation_kernel(
@@ -331,10 +328,10 @@ class SipcController(LeafSystem):
             ev.v_ind,
             self._independent_of_actuator,
             self._effort_limits,
-            actuation.u,
-            actuation.saturated,
+            self._u,
+            self._saturated,
         ):
-            check_finite(actuation.u, system=self, port="actuation", context=context)
+            check_finite(self._u, system=self, port="actuation", context=context)
 
     def _update_damping(self, context, discrete_state):
         ev = self._evaluation.Eval(context)
@@ -346,10 +343,12 @@ class SipcController(LeafSystem):
     # ---------------------------------------------------------------- outputs
 
     def _output_actuation(self, context, output):
-        output.SetFromVector(self._actuation.Eval(context).u)
+        self._compute_actuation(context)
+        output.SetFromVector(self._u)
 
     def _output_saturated(self, context, output):
-        output.SetFromVector(self._actuation.Eval(context).saturated)
+        self._compute_actuation(context)
+        output.SetFromVector(self._saturated)
 
     def _output_X_WO(self, context, output):
         frame = self._evaluation.Eval(context).frame

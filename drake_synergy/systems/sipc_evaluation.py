@@ -1,6 +1,5 @@
 """What an SipcController computes once per input change (its cache
-entries' values): kinematics, spring and gravity terms, and the saturated
-actuation."""
+entry's value): kinematics, spring and gravity terms."""
 
 from __future__ import annotations
 
@@ -58,13 +57,3 @@ class Evaluation:
         self.object_wrench = np.zeros(6)
         self.connection_forces = np.zeros(n_fingers)
         self.potential_energy = 0.0
-
-
-class Actuation:
-    """The saturated actuation and its saturation flags (n_u each)."""
-
-    __slots__ = ("u", "saturated")
-
-    def __init__(self, n_u):
-        self.u = np.zeros(n_u)
-        self.saturated = np.zeros(n_u)
