@@ -154,10 +154,11 @@ def _try_support(work, support, k, tolerance, ball, best, best_r2):
 
 
 @kernel
-def _minimum_sphere_kernel(points, hint, center, touching):
+def minimum_sphere_kernel(points, hint, center, on_sphere):
     """The minimum enclosing sphere of ``points`` (see
-    `minimum_enclosing_sphere_and_support`): centre into ``center``, 1 into
-    ``touching`` for the points on it; returns the radius."""
+    `minimum_enclosing_sphere_and_support`; ``hint`` an int64 array of 0 or
+    2-4 indices): centre into ``center``, the indices of the points on it
+    into ``on_sphere[:count]``; returns (radius, count)."""
     n = points.shape[0]
     # Work relative to the first point (less cancellation far from the origin).
     work = np.empty((n, 3))
@@ -211,9 +212,12 @@ def _minimum_sphere_kernel(points, hint, center, touching):
             d2 += (points[i, c] - center[c]) ** 2
         distances2[i] = d2
         radius2 = max(radius2, d2)
+    count = 0
     for i in range(n):
-        touching[i] = distances2[i] >= radius2 - _SUPPORT_TOLERANCE * extent2
-    return math.sqrt(radius2)
+        if distances2[i] >= radius2 - _SUPPORT_TOLERANCE * extent2:
+            on_sphere[count] = i
+            count += 1
+    return math.sqrt(radius2), count
 
 
 def minimum_enclosing_sphere(points):
@@ -259,8 +263,7 @@ def minimum_enclosing_sphere_and_support(points, support_hint=None):
         else np.asarray(support_hint, dtype=np.int64).reshape(-1)
     )
     center = np.empty(3)
-    touching = np.zeros(points.shape[0], dtype=np.bool_)
-    radius = _minimum_sphere_kernel(points, hint, center, touching)
-    indices = np.flatnonzero(touching)
-    support = tuple(indices.tolist()) if 2 <= len(indices) <= 4 else None
+    on_sphere = np.empty(points.shape[0], dtype=np.int64)
+    radius, count = minimum_sphere_kernel(points, hint, center, on_sphere)
+    support = tuple(on_sphere[:count].tolist()) if 2 <= count <= 4 else None
     return center, float(radius), support

@@ -15,6 +15,7 @@ from drake_synergy.hands import kinematics, models
 from drake_synergy.hands.fingertip_chains import ClosedFormFingertips
 from drake_synergy.hands.hand_definitions import MODELS
 from drake_synergy.object_mapping import virtual_sphere as mapping
+from drake_synergy.object_mapping.minimum_sphere import minimum_sphere_kernel
 from drake_synergy.synergies.basis import SynergyBasis
 
 
@@ -57,12 +58,15 @@ class _HandCalculator:
                     for name in spec.joint_names
                 ]
             )
+            self._in_order = np.array_equal(
+                self._q_of_joint, np.arange(len(spec.joint_names))
+            )
 
     def set_positions(self, q: np.ndarray) -> None:
         if self._closed_form is None:
             self.plant.SetPositions(self.context, self.instance, q)
         else:
-            self._closed_form.update(q[self._q_of_joint])
+            self._closed_form.update(q if self._in_order else q[self._q_of_joint])
 
     def tips(self) -> np.ndarray:
         if self._closed_form is None:
@@ -141,7 +145,11 @@ class VirtualSphereMapper(LeafSystem):
         self._human = _HandCalculator(human)
         # A_h's buffer: the mapping reads it only while computing its twist.
         self._A_h = np.empty((3 * human.num_fingers, 7))
-        self._support_hint = None
+        # The last sphere's support as a hint (see _human_sphere) and the
+        # kernel's buffer for the next one.
+        self._support_hint = np.zeros(0, dtype=np.int64)
+        self._on_sphere = np.empty(human.num_fingers, dtype=np.int64)
+        self._no_hint = self._support_hint
         self._robot = _HandCalculator(robot) if robot is not None else None
         R = (R_robot_human or RotationMatrix()).matrix()
         # Rotates [o_dot; omega; rdot_rel] from the human to the robot palm.
@@ -200,8 +208,12 @@ class VirtualSphereMapper(LeafSystem):
         # The last sphere's support as a hint: a pure speed-up (the result
         # is the minimum enclosing sphere whatever the hint), so it may live
         # outside the Context.
-        center, radius, self._support_hint = (
-            mapping.minimum_enclosing_sphere_and_support(tips, self._support_hint)
+        center = np.empty(3)
+        radius, count = minimum_sphere_kernel(
+            tips, self._support_hint, center, self._on_sphere
+        )
+        self._support_hint = (
+            self._on_sphere[:count].copy() if 2 <= count <= 4 else self._no_hint
         )
         return q_h, tips, center, radius
 
@@ -271,7 +283,9 @@ class VirtualSphereMapper(LeafSystem):
 
     def _calc_sphere_output(self, context, output):
         result = self._cache.Eval(context)
-        output.SetFromVector(np.append(result.center, result.radius))
+        sphere = output.get_mutable_value()
+        sphere[:3] = result.center
+        sphere[3] = result.radius
 
     def scale(self, context) -> float:
         """k = r_r / r_h of this context (after initialization)."""
