@@ -10,7 +10,7 @@ import json
 
 import numpy as np
 
-from drake_synergy import progress, replay
+from drake_synergy import replay
 from drake_synergy.experiments.salvietti import trials
 
 
@@ -30,6 +30,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="address of an existing Dask scheduler (needs the [cluster] extra)",
     )
     parser.add_argument("--json", help="write the report as JSON to this file")
+    parser.add_argument(
+        "--out",
+        help="append one JSON line per finished trial to this .jsonl file; a "
+        "rerun with the same arguments skips the trials already in it",
+    )
     parser.add_argument(
         "--set",
         action="append",
@@ -51,6 +56,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     if args.json:
         replay.check_writable(args.json, "--json")
+    if args.out:
+        replay.check_writable(args.out, "--out")
     report = trials.run_trials(
         args.name,
         args.n,
@@ -58,7 +65,8 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         scheduler=args.scheduler,
         overrides=tuple(args.set),
-        progress=progress.wanted(args.quiet),
+        out=args.out,
+        quiet=args.quiet,
     )
     displacement = np.array(report["max_displacement_m"]) * 1e3
     print(f"{report['scenario']}: {report['n']} trials, seed {report['seed']}")

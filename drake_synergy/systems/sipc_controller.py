@@ -5,9 +5,10 @@ Prattichizzo, "A Static Intrinsically Passive Controller to Enhance Grasp
 Stability of Object-based Mapping between Human and Robotic Hands", on a
 fixed-base hand whose coupled joints are URDF ``<mimic>`` elements. The math
 (virtual object frame, potential, gradient, damping design) lives in
-`drake_synergy.object_mapping` (sipc_*); this module only evaluates the hand's
-kinematics and dynamics, reduces them to the independent joints and maps the
-result to the hand's actuators.
+`drake_synergy.object_mapping` (sipc_*, compiled kernels); this module only
+evaluates the hand's kinematics and dynamics, reduces them to the
+independent joints, calls the kernels and maps the result to the hand's
+actuators.
 """
 
 from __future__ import annotations
@@ -18,78 +19,27 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_synergy.hands.models import HandSpec
+from drake_synergy.linalg_kernels import all_finite
 from drake_synergy.object_mapping.sipc_damping import (
-    joint_damping_matrix,
+    sipc_damping_kernel,
     stiffness_block,
-    task_jacobian_from_tips,
 )
-from drake_synergy.object_mapping.sipc_frame import object_frame
+from drake_synergy.object_mapping.sipc_frame import (
+    ObjectFrame,
+    frame_pair_indices,
+    object_frame,
+)
 from drake_synergy.object_mapping.sipc_params import SipcParams
-from drake_synergy.object_mapping.sipc_potentials import sipc_potential_and_gradient
+from drake_synergy.object_mapping.sipc_potentials import (
+    sipc_actuation_kernel,
+    sipc_spring_kernel,
+)
 from drake_synergy.systems.finite_guard import check_finite
 from drake_synergy.systems.hand_control_plant import (
     HandControlPlant,
     palm_pose_in_world,
 )
-
-
-class _Evaluation:
-    """Everything that depends on the inputs only, computed once per change.
-
-    Attributes:
-        q: Hand positions (n_q,), rad.
-        v_ind: Velocities of the independent joints (n_ind,), rad/s.
-        tips: Fingertip positions in world (n, 3), m.
-        J_tips: Stacked fingertip Jacobians (3n, n_v) w.r.t. all joints.
-        J_ind: Stacked fingertip Jacobians (3n, n_ind) w.r.t. the
-            independent joints, J_tips C.
-        gravity_ind: Gravity compensation C^T (-tau_g) (n_ind,), N·m.
-        spring_ind: -(dV_d/dtheta)^T on the independent joints (n_ind,), N·m.
-        frame: The sipc.ObjectFrame of the tips.
-        R_des: Desired object rotation in world (3, 3).
-        object_wrench: [torque; force] of the spatial spring (6,).
-        connection_forces: (n,), N.
-        potential_energy: V_d, J.
-    """
-
-    __slots__ = (
-        "q",
-        "v_ind",
-        "tips",
-        "J_tips",
-        "J_ind",
-        "gravity_ind",
-        "spring_ind",
-        "frame",
-        "R_des",
-        "object_wrench",
-        "connection_forces",
-        "potential_energy",
-    )
-
-    def __init__(self, n_fingers, n_q, n_v, n_ind):
-        self.q = np.zeros(n_q)
-        self.v_ind = np.zeros(n_ind)
-        self.tips = np.zeros((n_fingers, 3))
-        self.J_tips = np.zeros((3 * n_fingers, n_v))
-        self.J_ind = np.zeros((3 * n_fingers, n_ind))
-        self.gravity_ind = np.zeros(n_ind)
-        self.spring_ind = np.zeros(n_ind)
-        self.frame = None
-        self.R_des = np.eye(3)
-        self.object_wrench = np.zeros(6)
-        self.connection_forces = np.zeros(n_fingers)
-        self.potential_energy = 0.0
-
-
-class _Actuation:
-    """The saturated actuation and its saturation flags (n_u each)."""
-
-    __slots__ = ("u", "saturated")
-
-    def __init__(self, n_u):
-        self.u = np.zeros(n_u)
-        self.saturated = np.zeros(n_u)
+from drake_synergy.systems.sipc_evaluation import Evaluation as _Evaluation
 
 
 class SipcController(LeafSystem):
@@ -201,6 +151,10 @@ class SipcController(LeafSystem):
         self._fixed_K_x = (
             stiffness_block(self._K_t, self._K_r, self._K_hc) if isotropic else None
         )
+        self._xi = np.ascontiguousarray(
+            np.broadcast_to(np.asarray(params.xi, dtype=float), (6 + self._n,))
+        )
+        self._pairs = frame_pair_indices(self._n)
 
         # A private plant of the hand, used only as a calculator.
         control = HandControlPlant(hand, X_WP, gravity_vector)
@@ -238,15 +192,13 @@ class SipcController(LeafSystem):
             ),
             {self.all_input_ports_ticket()},
         )
-        self._actuation = self.DeclareCacheEntry(
-            "s-IPC saturated actuation",
-            ValueProducer(
-                allocate=lambda: AbstractValue.Make(_Actuation(n_u)),
-                calc=self._calc_actuation,
-            ),
-            {self._evaluation.ticket(), self.xd_ticket()},
-        )
-        from_actuation = {self._actuation.ticket()}
+        # The actuation is computed by its output ports (Drake caches them)
+        # from the evaluation and the held D: a few µs of compiled work.
+        from_actuation = {self._evaluation.ticket(), self.xd_ticket()}
+        # Scratch buffers of that computation, outside the Context: every use
+        # writes them whole before copying them into the output.
+        self._u = np.zeros(n_u)
+        self._saturated = np.zeros(n_u)
         from_evaluation = {self._evaluation.ticket()}
         self.DeclareVectorOutputPort(
             "actuation", n_u, self._output_actuation, from_actuation
@@ -299,24 +251,28 @@ class SipcController(LeafSystem):
         plant, context = self._plant, self._plant_context
         self._set_positions(q)
         if J_ind is None:
-            J_ind = self._fingertip_jacobian() @ self._C_v
+            J_ind = self._control.tips_and_independent_jacobian(q)[1].copy()
         M = plant.CalcMassMatrix(context)
         M_ind = self._C_v.T @ M @ self._C_v
-        J_tot = task_jacobian_from_tips(frame, tips) @ J_ind
         K_x = self._fixed_K_x
         if K_x is None:
             K_x = stiffness_block(self._K_t, self._K_r, self._K_hc, R_des)
-        return joint_damping_matrix(
-            J_tot, M_ind, K_x, self._params.xi, self._params.joint_damping
+        return sipc_damping_kernel(
+            tips,
+            frame.x,
+            frame.W_omega,
+            J_ind,
+            M_ind,
+            K_x,
+            self._xi,
+            float(self._params.joint_damping),
         )
-
-    def _fingertip_jacobian(self, out=None):
-        return self._control.fingertip_jacobian(out)
 
     def _calc_evaluation(self, context, value):
         ev = value.get_mutable_value()
         state = self._state_port.Eval(context)
-        check_finite(state, system=self, port="hand_state", context=context)
+        if not all_finite(state):
+            check_finite(state, system=self, port="hand_state", context=context)
         X_des = self._X_des_port.Eval(context)
         rest_lengths = self._rest_lengths_port.Eval(context)
         n_q = self._n_q
@@ -324,30 +280,35 @@ class SipcController(LeafSystem):
         ev.v_ind[:] = state[n_q + self._independent_v]
 
         plant, plant_context = self._plant, self._plant_context
+        # Fingertips by the compiled closed form; gravity by the plant.
+        tips, J_ind = self._control.tips_and_independent_jacobian(ev.q)
+        ev.tips[:] = tips
+        ev.J_ind[:] = J_ind
         self._set_positions(ev.q)
-        for i, frame in enumerate(self._tip_frames):
-            ev.tips[i] = frame.CalcPoseInWorld(plant_context).translation()
-        self._fingertip_jacobian(out=ev.J_tips)
-        np.matmul(ev.J_tips, self._C_v, out=ev.J_ind)
         tau_g = plant.CalcGravityGeneralizedForces(plant_context)
         np.matmul(tau_g, self._C_v, out=ev.gravity_ind)
         ev.gravity_ind *= -1.0
 
         R_des = X_des.rotation().matrix()
-        V_d, dV_dtips, terms = sipc_potential_and_gradient(
+        singular, V_d = sipc_spring_kernel(
             ev.tips,
-            (R_des, X_des.translation()),
+            *self._pairs,
+            ev.J_ind,
+            R_des,
+            X_des.translation(),
             rest_lengths,
             self._K_t,
             self._K_r,
             self._K_hc,
+            ev.R,
+            ev.x,
+            ev.W_omega,
+            ev.object_wrench,
+            ev.connection_forces,
+            ev.spring_ind,
         )
-        np.matmul(dV_dtips.reshape(-1), ev.J_ind, out=ev.spring_ind)
-        ev.spring_ind *= -1.0
-        ev.frame = terms.frame
+        ev.frame = ObjectFrame(R=ev.R, x=ev.x, singular=singular, W_omega=ev.W_omega)
         ev.R_des = R_des
-        ev.object_wrench[:] = terms.object_wrench
-        ev.connection_forces[:] = terms.connection_forces
         ev.potential_energy = V_d
 
     def _current_damping(self, context, ev):
@@ -356,17 +317,21 @@ class SipcController(LeafSystem):
         flat = context.get_discrete_state(self._damping_state).value()
         return flat.reshape(self._n_ind, self._n_ind)
 
-    def _calc_actuation(self, context, value):
-        actuation = value.get_mutable_value()
+    def _compute_actuation(self, context):
+        """Eq. (8) saturated on the actuators, into the scratch buffers."""
         ev = self._evaluation.Eval(context)
         D = self._current_damping(context, ev)
-        tau = ev.spring_ind + ev.gravity_ind
-        tau -= D @ ev.v_ind
-        u = tau[self._independent_of_actuator]
-        check_finite(u, system=self, port="actuation", context=context)
-        limits = self._effort_limits
-        np.greater(np.abs(u), limits, out=actuation.saturated)
-        np.clip(u, -limits, limits, out=actuation.u)
+        if not sipc_actuation_kernel(
+            ev.spring_ind,
+            ev.gravity_ind,
+            D,
+            ev.v_ind,
+            self._independent_of_actuator,
+            self._effort_limits,
+            self._u,
+            self._saturated,
+        ):
+            check_finite(self._u, system=self, port="actuation", context=context)
 
     def _update_damping(self, context, discrete_state):
         ev = self._evaluation.Eval(context)
@@ -378,10 +343,12 @@ class SipcController(LeafSystem):
     # ---------------------------------------------------------------- outputs
 
     def _output_actuation(self, context, output):
-        output.SetFromVector(self._actuation.Eval(context).u)
+        self._compute_actuation(context)
+        output.SetFromVector(self._u)
 
     def _output_saturated(self, context, output):
-        output.SetFromVector(self._actuation.Eval(context).saturated)
+        self._compute_actuation(context)
+        output.SetFromVector(self._saturated)
 
     def _output_X_WO(self, context, output):
         frame = self._evaluation.Eval(context).frame

@@ -12,7 +12,10 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_synergy.hands import kinematics, models
+from drake_synergy.hands.fingertip_chains import ClosedFormFingertips
+from drake_synergy.hands.hand_definitions import MODELS
 from drake_synergy.object_mapping import virtual_sphere as mapping
+from drake_synergy.object_mapping.minimum_sphere import minimum_sphere_kernel
 from drake_synergy.synergies.basis import SynergyBasis
 
 
@@ -34,7 +37,8 @@ def _allocate_mapped_sphere():
 
 class _HandCalculator:
     """A private plant of one hand, palm at the origin, used only as a
-    kinematics calculator (fingertips and Jacobians in the palm frame)."""
+    kinematics calculator (fingertips and Jacobians in the palm frame); a
+    shipped hand's fingertips come from the compiled closed form instead."""
 
     def __init__(self, spec: models.HandSpec):
         self.spec = spec
@@ -44,15 +48,35 @@ class _HandCalculator:
         self.context = self.plant.CreateDefaultContext()
         self.C = kinematics.coupling_matrix(spec)
         self._tips = kinematics.FingertipKinematics(self.plant, spec, self.instance)
+        self._closed_form = None
+        if spec.name in MODELS:
+            self._closed_form = ClosedFormFingertips(spec, C=self.C)
+            # The instance's positions (the plant's, from 0) in spec order.
+            self._q_of_joint = np.array(
+                [
+                    self.plant.GetJointByName(name, self.instance).position_start()
+                    for name in spec.joint_names
+                ]
+            )
+            self._in_order = np.array_equal(
+                self._q_of_joint, np.arange(len(spec.joint_names))
+            )
 
     def set_positions(self, q: np.ndarray) -> None:
-        self.plant.SetPositions(self.context, self.instance, q)
+        if self._closed_form is None:
+            self.plant.SetPositions(self.context, self.instance, q)
+        else:
+            self._closed_form.update(q if self._in_order else q[self._q_of_joint])
 
     def tips(self) -> np.ndarray:
-        return self._tips.positions(self.context)
+        if self._closed_form is None:
+            return self._tips.positions(self.context)
+        return self._closed_form.tips.copy()
 
     def jacobian(self) -> np.ndarray:
-        return self._tips.jacobian(self.context)
+        if self._closed_form is None:
+            return self._tips.jacobian(self.context)
+        return self._closed_form.J_q.copy()
 
 
 class VirtualSphereMapper(LeafSystem):
@@ -116,11 +140,16 @@ class VirtualSphereMapper(LeafSystem):
         if not damping >= 0:
             raise ValueError(f"damping must be >= 0, got {damping}")
         self._synergies = synergies
-        self._damping = damping
+        self._S_h = np.ascontiguousarray(synergies.S, dtype=float)
+        self._damping = float(damping)
         self._human = _HandCalculator(human)
         # A_h's buffer: the mapping reads it only while computing its twist.
         self._A_h = np.empty((3 * human.num_fingers, 7))
-        self._support_hint = None
+        # The last sphere's support as a hint (see _human_sphere) and the
+        # kernel's buffer for the next one.
+        self._support_hint = np.zeros(0, dtype=np.int64)
+        self._on_sphere = np.empty(human.num_fingers, dtype=np.int64)
+        self._no_hint = self._support_hint
         self._robot = _HandCalculator(robot) if robot is not None else None
         R = (R_robot_human or RotationMatrix()).matrix()
         # Rotates [o_dot; omega; rdot_rel] from the human to the robot palm.
@@ -179,8 +208,12 @@ class VirtualSphereMapper(LeafSystem):
         # The last sphere's support as a hint: a pure speed-up (the result
         # is the minimum enclosing sphere whatever the hint), so it may live
         # outside the Context.
-        center, radius, self._support_hint = (
-            mapping.minimum_enclosing_sphere_and_support(tips, self._support_hint)
+        center = np.empty(3)
+        radius, count = minimum_sphere_kernel(
+            tips, self._support_hint, center, self._on_sphere
+        )
+        self._support_hint = (
+            self._on_sphere[:count].copy() if 2 <= count <= 4 else self._no_hint
         )
         return q_h, tips, center, radius
 
@@ -203,9 +236,15 @@ class VirtualSphereMapper(LeafSystem):
         q_h, tips, center, radius = self._human_sphere(z)
         # The unchecked forms: the shapes are fixed by construction and the
         # inputs' are checked by their ports.
-        A_h = mapping._fill_sphere_motion_matrix(tips, center, self._A_h)
-        twist = mapping._sphere_twist(
-            A_h, self._human.jacobian(), self._synergies.S, zdot, self._damping
+        # Eq. (3) in one compiled call (A_h into its buffer).
+        twist = mapping.sphere_twist_kernel(
+            tips,
+            center,
+            self._human.jacobian(),
+            self._S_h,
+            zdot,
+            self._damping,
+            self._A_h,
         )
         result = _MappedSphere(q_h=q_h, center=center, radius=radius, twist=twist)
         if self._robot is not None:
@@ -244,7 +283,9 @@ class VirtualSphereMapper(LeafSystem):
 
     def _calc_sphere_output(self, context, output):
         result = self._cache.Eval(context)
-        output.SetFromVector(np.append(result.center, result.radius))
+        sphere = output.get_mutable_value()
+        sphere[:3] = result.center
+        sphere[3] = result.radius
 
     def scale(self, context) -> float:
         """k = r_r / r_h of this context (after initialization)."""
