@@ -25,7 +25,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_synergy import replay
-from drake_synergy.hands import grasp_poses, models
+from drake_synergy.experiments import grasp_poses
+from drake_synergy.hands import models
 from drake_synergy.hands.object_definitions import object_def
 from drake_synergy.s5fh import grasp_library, motor_model
 from drake_synergy.systems import (

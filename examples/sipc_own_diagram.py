@@ -26,7 +26,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 
 from drake_synergy import replay
-from drake_synergy.hands import grasp_poses, kinematics, models
+from drake_synergy.experiments import grasp_poses
+from drake_synergy.hands import kinematics, models
 from drake_synergy.object_mapping.sipc_params import SipcParams
 from drake_synergy.object_mapping.sipc_references import references_from_tips
 from drake_synergy.systems import ObjectSupport, SipcController

@@ -23,7 +23,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_synergy import replay
-from drake_synergy.hands import grasp_poses, kinematics, models
+from drake_synergy.experiments import grasp_poses
+from drake_synergy.hands import kinematics, models
 from drake_synergy.object_mapping.sipc_params import SipcParams
 from drake_synergy.synergies import basis
 from drake_synergy.synergies.profiles import Ramp

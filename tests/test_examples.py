@@ -11,7 +11,9 @@ import pytest
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 
-from drake_synergy.hands import grasp_poses, kinematics, models
+from drake_synergy.experiments import grasp_poses
+from drake_synergy.hands import kinematics, models
+from drake_synergy.hands.dh_chains import TIP_RADII
 from drake_synergy.object_mapping.sipc_references import references_from_tips
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -69,27 +71,35 @@ def test_s5fh_clik_own_diagram_holds_the_ball(capsys):
     assert "motors frozen" in capsys.readouterr().out
 
 
-def test_grasp_poses_match_the_shipped_scenarios():
+def test_grasp_poses_put_the_objects_where_the_hands_grasp_them():
     from drake_synergy.experiments.ficuciello import placement
     from drake_synergy.experiments.ficuciello import scenarios as s5fh
-    from drake_synergy.experiments.salvietti import scenarios
+    from drake_synergy.hands.object_definitions import object_def
 
-    grasp = scenarios.load_scenario("sipc_ball_grasp")
+    # The DLR Hand II's ball: every fingertip sphere 8 mm from its surface,
+    # their centroid at its centre (the Salvietti et al. start).
     pose = grasp_poses.grasp_pose("dlr_hand_ii")
-    assert pose.object == grasp.object.name
-    np.testing.assert_allclose(pose.p_PO, grasp.object.position_in_palm)
-    np.testing.assert_allclose(pose.q_independent, grasp.initial_positions)
+    spec = models.hand_spec("dlr_hand_ii")
+    tips = kinematics.fingertip_positions_at(spec, pose.q_independent)
+    radius = object_def(pose.object).size[0] * pose.scale
+    np.testing.assert_allclose(tips.mean(axis=0), pose.p_PO, atol=1e-3)
+    gaps = np.linalg.norm(tips - pose.p_PO, axis=1) - radius - TIP_RADII[spec.name]
+    np.testing.assert_allclose(gaps, 0.008, atol=1e-3)
+    # The S5FH's Table II grasps: the object clear of the hand at its start
+    # posture, and the start posture open (m = 0).
     assert grasp_poses.grasp_names("schunk_s5fh") == s5fh.scenario_names()
     for name in s5fh.scenario_names():
-        scenario = s5fh.load_grasp_scenario(name)
         pose = grasp_poses.grasp_pose("schunk_s5fh", name)
+        scenario = s5fh.load_grasp_scenario(name)
         assert (pose.object, pose.scale) == (
             scenario.object.name,
             scenario.object.scale,
         )
-        np.testing.assert_allclose(pose.rpy_PO_deg, scenario.object.rpy_deg)
-        p_PO = placement.object_start_position(scenario)
-        np.testing.assert_allclose(pose.p_PO, p_PO, atol=1e-5)
+        assert not any(pose.q_independent)
+        distances = placement.HandObjectGeometry(scenario.object).distances(
+            np.zeros(9), np.asarray(pose.p_PO)
+        )
+        assert min(distances.values()) > 0.0, (name, distances)
 
 
 def test_grasp_pose_rejects_unknown_names():

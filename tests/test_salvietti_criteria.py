@@ -21,18 +21,9 @@ def test_held_criterion_is_fixed_a_priori():
     assert metrics.object_radius(scenario) == pytest.approx(0.035)
 
 
-def test_manipulation_follows_the_intended_motion(capsys):
+def test_manipulation_follows_the_intended_motion():
     scenario = scenarios.load_scenario("sipc_ball_manipulation")
     m = runs.run_scenario(scenario, name="sipc_ball_manipulation").metrics
-    with capsys.disabled():
-        print(
-            f"\nmanipulation: over the run tracking "
-            f"{1e3 * m['tracking_rms_run_m']:.2f} mm of "
-            f"{1e3 * m['desired_motion_rms_m']:.2f} mm; after release "
-            f"{1e3 * m['tracking_rms_m']:.2f} mm of "
-            f"{1e3 * m['desired_motion_rms_after_release_m']:.2f} mm; "
-            f"cosine {m['displacement_cosine']:.3f}, grip {m['grip_force_n']:.2f} N"
-        )
     assert m["object_held"]
     # Error and intended motion over the same window (the whole run: the
     # hand carries the free, gravity-supported ball while it closes).
@@ -46,7 +37,7 @@ def test_manipulation_follows_the_intended_motion(capsys):
     assert m["sphere_scale"] == pytest.approx(1.731, abs=0.01)
 
 
-def test_contact_loss_paired_comparison(capsys):
+def test_contact_loss_paired_comparison():
     report = trials.compare_paired(
         "sipc_ball_grasp_contact_loss",
         "joint_mapping_ball_grasp_contact_loss",
@@ -54,13 +45,6 @@ def test_contact_loss_paired_comparison(capsys):
         seed=0,
     )
     a, b = report["median_displacement_a_m"], report["median_displacement_b_m"]
-    with capsys.disabled():
-        print(
-            f"\ncontact loss, 20 paired variants: median displacement s-IPC "
-            f"{1e3 * a:.1f} mm (held {report['held_rate_a']:.2f}), joint mapping "
-            f"{1e3 * b:.1f} mm (held {report['held_rate_b']:.2f}), Wilcoxon "
-            f"p = {report['wilcoxon_p']:.2g}: {report['verdict']}"
-        )
     # The verdict follows the rule fixed before the comparison.
     p = report["wilcoxon_p"]
     if p < trials.CLAIM_P and b >= trials.CLAIM_RATIO * a:

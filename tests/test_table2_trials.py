@@ -95,7 +95,7 @@ def test_trials_json_rows_follow_the_contract(tmp_path, capsys):
     assert cli.main([*argv, "--workers", "1", "--json", str(path)]) == 0
     out = capsys.readouterr()
     assert "ratio V*(centroid)/V*(gradient)" in out.out
-    assert "table2" in out.err  # the progress bar
+    assert "table2" not in out.err  # no progress bar off a terminal
     document = json.loads(path.read_text())
     rows = document["rows"]
     assert len(rows) == 4
@@ -142,8 +142,11 @@ def test_plots_write_the_grasp_pictures(tmp_path, capsys):
     argv = ["table2", "--grasps", "lateral", "--workers", "1", "--plots"]
     assert cli.main([*argv, str(folder)]) == 0
     capsys.readouterr()
-    (picture,) = folder.glob("*.png")
-    assert picture.name == "fig9_11_lateral.png"
+    assert sorted(p.name for p in folder.glob("*.png")) == [
+        "fig7_sigma_lateral.png",
+        "fig9_11_lateral.png",
+    ]
+    picture = folder / "fig9_11_lateral.png"
     image = np.asarray(Image.open(picture).convert("RGB"))
     # Two renders side by side under a caption strip, neither blank.
     assert image.shape[1] == 2 * 640 and image.shape[0] == 480 + 24

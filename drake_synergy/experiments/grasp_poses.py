@@ -5,16 +5,16 @@ the scenario files.
 ``grasp_pose(hand, grasp)`` returns a GraspPose: the object (name, scale,
 orientation), its centre in the palm frame, and the start posture of the
 hand's independent joints (the ``<mimic>`` followers follow from
-``start_positions``). The poses are the ones the shipped experiments start
-from (``diagrams/*.scenarios.yaml``; tests check they still agree):
+``start_positions``). The poses are read from the shipped experiments' starts
+(``diagrams/*.scenarios.yaml``):
 
 * dlr_hand_ii / ball: the Salvietti et al. grasp (``sipc_ball_grasp``):
   every fingertip 8 mm from the 35 mm ball, their centroid at its centre;
   the s-IPC closes the fingers from there.
 * schunk_s5fh / one per Table II grasp type: the hand open (m = 0) and the
   object where the stand holds it (the placement rule of
-  ``experiments.ficuciello.placement``: the pre-shape's fingertips 5 mm deep
-  in the object); the synergy CLIK closes the hand from there.
+  ``experiments.ficuciello.placement``); the synergy CLIK closes the hand
+  from there.
 
 The box and the small cube have no documented grasp pose.
 """
@@ -22,6 +22,7 @@ The box and the small cube have no documented grasp pose.
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
@@ -84,76 +85,59 @@ def start_positions(spec: models.HandSpec, q_independent) -> np.ndarray:
     return C @ q_ind
 
 
-_S5FH_OPEN = (0.0,) * 9
-_S5FH_SOURCE = (
-    "diagrams/s5fh.scenarios.yaml ({grasp}): the open hand and the stand "
-    "position of experiments.ficuciello.placement"
-)
-
-_POSES = (
-    GraspPose(
-        hand="dlr_hand_ii",
-        grasp="ball",
-        object="ball",
-        scale=1.0,
-        p_PO=(0.0, 0.0924, 0.074),
-        rpy_PO_deg=(0.0, 0.0, 0.0),
-        # abd, prox, med of thumb, index, middle, ring.
-        q_independent=(
-            0.0,
-            0.061,
-            0.567,
-            0.138,
-            0.231,
-            1.094,
-            0.0,
-            -0.048,
-            0.679,
-            -0.138,
-            0.231,
-            1.094,
-        ),  # fmt: skip
-        source="diagrams/sipc.scenarios.yaml (sipc_ball_grasp): every fingertip "
-        "8 mm from the ball, their centroid at its centre",
-    ),
-    *(
-        GraspPose(
-            hand="schunk_s5fh",
-            grasp=grasp,
-            object=obj,
-            scale=scale,
-            p_PO=p_PO,
-            rpy_PO_deg=rpy,
-            q_independent=_S5FH_OPEN,
-            source=_S5FH_SOURCE.format(grasp=grasp),
-        )
-        for grasp, obj, scale, p_PO, rpy in (
-            ("bipodal", "small_sphere", 0.906, (0.02059, 0.12819, 0.05791), (0, 0, 0)),
-            ("tripodal", "small_sphere", 1.264, (0.01292, 0.13537, 0.05098), (0, 0, 0)),
-            (
-                "sphere_five_finger",
-                "ball",
-                1.1,
-                (-0.00019, 0.14786, 0.05092),
-                (0, 0, 0),
-            ),
-            (
-                "cylinder_five_finger",
-                "cylinder",
-                0.662,
-                (-0.00377, 0.12641, 0.05518),
-                (0, 0, 0),
-            ),
-            ("lateral", "plate", 0.636, (0.02858, 0.11568, 0.05432), (0, 90, 0)),
-        )
-    ),
-)
 _DEFAULT_GRASP = {"dlr_hand_ii": "ball", "schunk_s5fh": "sphere_five_finger"}
+
+
+@functools.cache
+def _poses() -> tuple[GraspPose, ...]:
+    """The poses, read from the shipped scenarios (so they cannot drift from
+    the experiments): the Salvietti et al. grasp's start, and each Table II
+    grasp's start by the placement rule of experiments.ficuciello."""
+    from drake_synergy.experiments.ficuciello import placement
+    from drake_synergy.experiments.ficuciello import scenarios as s5fh
+    from drake_synergy.experiments.salvietti import scenarios as salvietti
+    from drake_synergy.s5fh import grasp_library
+
+    dlr = salvietti.load_scenario("sipc_ball_grasp")
+    poses = [
+        GraspPose(
+            hand="dlr_hand_ii",
+            grasp="ball",
+            object=dlr.object.name,
+            scale=dlr.object.scale,
+            p_PO=tuple(float(v) for v in dlr.object.position_in_palm),
+            rpy_PO_deg=(0.0, 0.0, 0.0),
+            q_independent=tuple(float(v) for v in dlr.initial_positions),
+            source="diagrams/sipc.scenarios.yaml (sipc_ball_grasp): every "
+            "fingertip 8 mm from the ball, their centroid at its centre",
+        )
+    ]
+    spec = models.hand_spec("schunk_s5fh")
+    independent = [spec.joint_names.index(n) for n in spec.independent_joint_names]
+    S_s, m_bar, _ = grasp_library.load_s5fh_synergies()
+    for grasp in s5fh.scenario_names():
+        scenario = s5fh.load_grasp_scenario(grasp)
+        q = spec.S_m @ placement.start_motors(scenario, S_s, m_bar)
+        poses.append(
+            GraspPose(
+                hand="schunk_s5fh",
+                grasp=grasp,
+                object=scenario.object.name,
+                scale=scenario.object.scale,
+                p_PO=tuple(float(v) for v in placement.object_start_position(scenario)),
+                rpy_PO_deg=tuple(float(v) for v in scenario.object.rpy_deg),
+                q_independent=tuple(float(v) for v in q[independent]),
+                source=f"diagrams/s5fh.scenarios.yaml ({grasp}): the start "
+                "posture and the stand position of experiments.ficuciello."
+                "placement",
+            )
+        )
+    return tuple(poses)
 
 
 def grasp_names(hand: str) -> list[str]:
     """The documented grasps of ``hand`` ([] for a hand without any)."""
-    return [pose.grasp for pose in _POSES if pose.hand == hand]
+    return [pose.grasp for pose in _poses() if pose.hand == hand]
 
 
 def grasp_pose(hand: str, grasp: str | None = None) -> GraspPose:
@@ -169,7 +153,7 @@ def grasp_pose(hand: str, grasp: str | None = None) -> GraspPose:
             f"documented grasp pose), got {hand!r}"
         )
     grasp = _DEFAULT_GRASP[hand] if grasp is None else grasp
-    for pose in _POSES:
+    for pose in _poses():
         if pose.hand == hand and pose.grasp == grasp:
             return pose
     raise ValueError(
