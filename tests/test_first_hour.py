@@ -201,11 +201,14 @@ def test_simulation_bar_never_overruns_its_duration(capsys):
     stages.close()
 
 
-def test_trials_show_a_bar_of_finished_trials(capsys):
+def test_trials_show_a_bar_of_finished_trials(capsys, monkeypatch):
+    from drake_synergy import progress
     from drake_synergy.experiments.salvietti import trials
 
+    # As on a terminal (pytest's stderr is none).
+    monkeypatch.setattr(progress, "wanted", lambda quiet=False, stream=None: not quiet)
     report = trials.run_trials(
-        "sipc_ball_grasp", 2, 0, overrides=("duration=0.05",), progress=True
+        "sipc_ball_grasp", 2, 0, overrides=("duration=0.05",), quiet=False
     )
     assert report["n"] == 2 and len(report["trials"]) == 2
     assert "2/2" in capsys.readouterr().err

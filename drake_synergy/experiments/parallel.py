@@ -1,16 +1,26 @@
 """Runs independent jobs in parallel: local processes or a Dask cluster.
 
 Shared by the papers' trial runners (experiments.salvietti.trials and
-experiments.ficuciello.trials). A job is a picklable function of plain
-arguments; results come back in the order of the arguments, whatever order
-the workers finish in, so a seeded run gives the same rows for any number
-of workers. ``progress`` names a tqdm progress bar written to stderr.
+experiments.ficuciello.trials) and built on trial_runner's executors, so
+that both survive a lost worker (its jobs run again elsewhere) and a bad
+scheduler address fails within seconds with one line. A job is a picklable
+function of plain arguments; results come back in the order of the
+arguments, whatever order the workers finish in, so a seeded run gives the
+same rows for any number of workers. ``progress`` labels a tqdm bar on
+stderr (None: no bar; there is none either when stderr is no terminal).
 """
 
 from __future__ import annotations
 
-import sys
+import functools
 from collections.abc import Callable, Sequence
+
+from drake_synergy.experiments import trial_runner
+
+
+def _indexed(function: Callable, jobs: list, index: int):
+    """(index, function(*jobs[index])): a job that says which it was."""
+    return index, function(*jobs[index])
 
 
 def map_jobs(
@@ -24,37 +34,26 @@ def map_jobs(
     local processes (1: in this process), or on the Dask cluster at
     ``scheduler``; with a tqdm bar labelled ``progress`` on stderr."""
     jobs = list(zip(*argument_lists, strict=True))
-    bar = None
-    if progress is not None:
-        from tqdm import tqdm
+    if scheduler is not None:
+        trial_runner.probe_scheduler(scheduler)  # a bad address fails fast
+    results: dict[int, object] = {}
+    bar = trial_runner.progress_bar(len(jobs), 0, progress is None, desc=progress)
 
-        bar = tqdm(total=len(jobs), desc=progress, file=sys.stderr, leave=True)
+    def finished(indexed) -> None:
+        index, result = indexed
+        if index not in results:  # a re-run of a job taken already
+            results[index] = result
+            bar.update()
+
+    job = functools.partial(_indexed, function, jobs)
+    indices = list(range(len(jobs)))
     try:
         if scheduler is not None:
-            from dask.distributed import Client, as_completed
-
-            with Client(scheduler) as client:
-                lists = [list(a) for a in argument_lists]
-                futures = client.map(function, *lists, pure=True)
-                for _ in as_completed(futures):
-                    if bar is not None:
-                        bar.update()
-                return client.gather(futures)
-        if workers > 1 and len(jobs) > 1:
-            from concurrent.futures import ProcessPoolExecutor, as_completed
-
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = [pool.submit(function, *job) for job in jobs]
-                for _ in as_completed(futures):
-                    if bar is not None:
-                        bar.update()
-                return [future.result() for future in futures]
-        results = []
-        for job in jobs:
-            results.append(function(*job))
-            if bar is not None:
-                bar.update()
-        return results
+            trial_runner.run_on_dask(job, indices, scheduler, finished)
+        elif workers > 1 and len(jobs) > 1:
+            trial_runner.run_in_processes(job, indices, workers, finished)
+        else:
+            trial_runner.run_serially(job, indices, finished)
     finally:
-        if bar is not None:
-            bar.close()
+        bar.close()
+    return [results[index] for index in indices]

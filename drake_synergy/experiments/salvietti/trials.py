@@ -15,7 +15,8 @@ import functools
 import numpy as np
 from scipy.optimize import least_squares
 
-from drake_synergy.experiments.salvietti import runs, scenarios, trial_runner
+from drake_synergy.experiments import trial_runner
+from drake_synergy.experiments.salvietti import runs, scenarios
 from drake_synergy.experiments.salvietti.passivity import check_deployed_passivity
 from drake_synergy.experiments.salvietti.scenarios import Sipc
 from drake_synergy.hands import kinematics, models

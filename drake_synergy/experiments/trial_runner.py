@@ -1,5 +1,6 @@
-"""Running many trials: a JSON-lines log that streams and resumes them, and
-executors that survive a lost worker (local processes or a Dask cluster).
+"""Running many trials of either paper: a JSON-lines log that streams and
+resumes them, and executors that survive a lost worker (local processes or
+a Dask cluster; experiments.parallel.map_jobs runs on them).
 
 The log (``--out FILE.jsonl``) holds one line per finished trial, each with
 the arguments that define it (scenario, seed, overrides) and its index. A
@@ -16,6 +17,8 @@ import os
 import sys
 from collections.abc import Callable, Iterable
 from pathlib import Path
+
+from drake_synergy import progress
 
 # A TCP connection to the scheduler's address must open within this long
 # (s), and the Dask handshake complete within SCHEDULER_TIMEOUT_S: a wrong
@@ -81,17 +84,18 @@ class TrialLog:
             os.fsync(file.fileno())
 
 
-def progress_bar(total: int, initial: int, quiet: bool):
+def progress_bar(total: int, initial: int, quiet: bool, desc: str | None = None):
     """A tqdm bar on stderr with an ETA; off with ``quiet`` or when stderr is
-    not a terminal."""
+    not a terminal (progress.wanted)."""
     from tqdm import tqdm
 
     return tqdm(
         total=total,
         initial=initial,
-        unit="trial",
+        desc=desc,
+        unit="job" if desc else "trial",
         file=sys.stderr,
-        disable=quiet or not sys.stderr.isatty(),
+        disable=not progress.wanted(quiet),
     )
 
 
