@@ -12,16 +12,17 @@ import dataclasses
 from pathlib import Path
 
 import numpy as np
-from pydrake.geometry import Role
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder, PortDataType
 from pydrake.systems.primitives import VectorLogSink, ZeroOrderHold
-from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
-from drake_synergy import replay
+from drake_synergy.experiments.salvietti.diagram_parts import (
+    DiagramParts,
+    add_human_hand,
+    add_visualization,
+)
 from drake_synergy.experiments.salvietti.physics import (
-    ScenarioPhysics,
     add_scenario_physics,
     check_object_clear_of_hand,
     joint_reference_offset,
@@ -39,7 +40,6 @@ from drake_synergy.systems.joint_impedance import (
 from drake_synergy.systems.joint_noise import JointSensorNoise
 from drake_synergy.systems.monitors import FingerForces, PoseToVector
 from drake_synergy.systems.recorder import SignalRecorder
-from drake_synergy.systems.replay_overlay import ReplayOverlay
 from drake_synergy.systems.sipc_controller import SipcController
 from drake_synergy.systems.sphere_to_sipc_reference import SphereToSipcReference
 from drake_synergy.systems.synergy_sliders import SynergySliders
@@ -147,7 +147,7 @@ def make_diagram(
     if sliders and meshcat is None:
         raise ValueError("make_diagram: sliders=True needs a meshcat")
     builder = DiagramBuilder()
-    parts = _Parts(
+    parts = DiagramParts(
         scenario=scenario,
         spec=models.hand_spec(scenario.hand),
         X_WP=scenario.X_WP.GetDeterministicValue(),
@@ -156,7 +156,7 @@ def make_diagram(
     # 1. The simulation plant with the hand, the object and its support.
     parts.physics = add_scenario_physics(builder, scenario)
     # 2. The paradigmatic hand, drawn beside the robot (replays only).
-    _add_human_hand(builder, parts, meshcat)
+    add_human_hand(builder, parts, meshcat)
     # 3. Synergy source → virtual-sphere mapper (eqs. (1)-(3)).
     _add_synergy_mapping(builder, parts, meshcat if sliders else None)
     # 4. The joint sensors the controllers read (optionally noisy).
@@ -177,7 +177,7 @@ def make_diagram(
     _record_signals(builder, parts)
     energy_logs = _add_energy_logs(builder, parts) if record_energy else None
     # 8. Visualization: both hands, contact forces and the overlay.
-    visualizer = _add_visualization(builder, parts, meshcat)
+    visualizer = add_visualization(builder, parts, meshcat)
 
     diagram = builder.Build()
     physics = parts.physics
@@ -198,61 +198,7 @@ def make_diagram(
     )
 
 
-@dataclasses.dataclass
-class _Parts:
-    """What the steps of make_diagram add, for the steps after them."""
-
-    scenario: Scenario
-    spec: models.HandSpec
-    X_WP: RigidTransform
-    # The paradigmatic hand's palm in the robot's palm.
-    R_rh: RotationMatrix
-    physics: ScenarioPhysics | None = None
-    to_pose: object | None = None
-    X_WH: RigidTransform | None = None
-    source: object | None = None
-    mapper: object | None = None
-    # The plant's hand state, and what the controllers read (noisy or not).
-    true_hand_state: object | None = None
-    hand_state: object | None = None
-    recorder: SignalRecorder | None = None
-    controller: object | None = None
-    reference: object | None = None
-
-
-def _add_human_hand(builder, parts: _Parts, meshcat) -> None:
-    """A kinematic plant of the paradigmatic hand in the same SceneGraph,
-    posed from the mapper's joint positions (no proximity geometry, or the
-    simulation plant would meet geometry it does not own). Only drawn:
-    without a Meshcat it is left out (it costs a pose update of its 20
-    links at every step)."""
-    vis = parts.scenario.visualization
-    parts.X_WH = parts.X_WP @ RigidTransform(
-        parts.R_rh, np.asarray(vis.human_offset, dtype=float)
-    )
-    if meshcat is None or not vis.show_human_hand:
-        return
-    scene_graph = parts.physics.scene_graph
-    human_plant = MultibodyPlant(0.0)
-    human_plant.RegisterAsSourceForSceneGraph(scene_graph)
-    models.add_hand(human_plant, "paradigmatic_hand", parts.X_WH)
-    human_plant.Finalize()
-    source_id = human_plant.get_source_id()
-    for body_index in human_plant.GetBodyIndices(
-        human_plant.GetModelInstanceByName("paradigmatic_hand")
-    ):
-        body = human_plant.get_body(body_index)
-        for geometry_id in human_plant.GetCollisionGeometriesForBody(body):
-            scene_graph.RemoveRole(source_id, geometry_id, Role.kProximity)
-    parts.to_pose = builder.AddNamedSystem(
-        "human_hand_pose", MultibodyPositionToGeometryPose(human_plant)
-    )
-    builder.Connect(
-        parts.to_pose.get_output_port(), scene_graph.get_source_pose_port(source_id)
-    )
-
-
-def _add_synergy_mapping(builder, parts: _Parts, slider_meshcat) -> None:
+def _add_synergy_mapping(builder, parts: DiagramParts, slider_meshcat) -> None:
     """The synergy source (the scenario's profile, or Meshcat sliders that
     start where the profile starts) and the virtual-sphere mapper."""
     scenario = parts.scenario
@@ -290,7 +236,7 @@ def _add_synergy_mapping(builder, parts: _Parts, slider_meshcat) -> None:
     parts.source, parts.mapper = source, mapper
 
 
-def _add_joint_sensors(builder, parts: _Parts) -> None:
+def _add_joint_sensors(builder, parts: DiagramParts) -> None:
     """The controllers read noisy joint sensors; the logs the true state."""
     scenario, physics = parts.scenario, parts.physics
     hand_state = physics.plant.get_state_output_port(physics.hand_instance)
@@ -311,7 +257,7 @@ def _add_joint_sensors(builder, parts: _Parts) -> None:
     parts.hand_state = noise.get_output_port()
 
 
-def _add_sipc(builder, parts: _Parts) -> None:
+def _add_sipc(builder, parts: DiagramParts) -> None:
     """The sphere's motion → s-IPC references (eqs. (4), (11)) → s-IPC."""
     scenario, control, mapper = parts.scenario, parts.scenario.controller, parts.mapper
     reference = builder.AddNamedSystem(
@@ -358,7 +304,7 @@ def _add_sipc(builder, parts: _Parts) -> None:
     parts.controller, parts.reference = controller, reference
 
 
-def _add_joint_mapping(builder, parts: _Parts) -> None:
+def _add_joint_mapping(builder, parts: DiagramParts) -> None:
     """Eq. (5) joint velocities → joint references → joint impedance."""
     control, spec, mapper = parts.scenario.controller, parts.spec, parts.mapper
     references = builder.AddNamedSystem(
@@ -389,7 +335,7 @@ def _add_joint_mapping(builder, parts: _Parts) -> None:
     parts.controller = controller
 
 
-def _add_actuation_path(builder, parts: _Parts, record_actuation: bool):
+def _add_actuation_path(builder, parts: DiagramParts, record_actuation: bool):
     """Controller → sample and hold → optional actuation cut → plant; with
     ``record_actuation`` a VectorLogSink of what the plant receives at every
     plant step (replayed by the benchmarks), else None. The controllers
@@ -429,7 +375,7 @@ def _add_actuation_path(builder, parts: _Parts, record_actuation: bool):
     return actuation_log
 
 
-def _record_signals(builder, parts: _Parts) -> None:
+def _record_signals(builder, parts: DiagramParts) -> None:
     """The object's and the hand's state, z, the sphere and finger forces."""
     physics, recorder = parts.physics, parts.recorder
     plant, object_body = physics.plant, physics.object_body
@@ -451,7 +397,7 @@ def _record_signals(builder, parts: _Parts) -> None:
         ).record(recorder, builder, name)
 
 
-def _add_energy_logs(builder, parts: _Parts) -> dict:
+def _add_energy_logs(builder, parts: DiagramParts) -> dict:
     """VectorLogSinks at every plant step (each sees the state before that
     step) of the hand's and the object's states and the s-IPC's V_d."""
     physics = parts.physics
@@ -473,57 +419,6 @@ def _add_energy_logs(builder, parts: _Parts) -> dict:
         builder.Connect(port, sink.get_input_port())
         logs[key] = sink
     return logs
-
-
-def _add_visualization(builder, parts: _Parts, meshcat):
-    """Meshcat visualizer of the scene (both hands, contact forces) and the
-    replay overlay (virtual sphere; s-IPC frame and springs); None without a
-    Meshcat.
-
-    The sphere drawn is the mapper's minimum enclosing sphere of the human
-    fingertips. The references integrate eq. (3)'s twist instead (eq. (4):
-    the centre ∫ ȯ_h; eq. (11): the radius strain ρ = ∫ ṙ_h / r_h), which
-    the least-squares fit of all the reference points gives: the drawn
-    centre departs from the integrated one by up to 4 mm along synergy 1,
-    and the drawn radius is not monotone in z1 (smallest near z1 = 0.7)
-    while ρ is. The metrics' human_sphere_displacement_m and Fig. 6's radius
-    are the integrated ones."""
-    if meshcat is None:
-        return None
-    vis, physics = parts.scenario.visualization, parts.physics
-    visualizer = replay.add_visualization(
-        builder,
-        physics.scene_graph,
-        physics.plant,
-        meshcat,
-        vis.publish_period,
-        translucent=() if vis.opaque_object else (physics.object_body,),
-    )
-    is_sipc = parts.reference is not None
-    overlay = builder.AddNamedSystem(
-        "replay_overlay",
-        ReplayOverlay(
-            meshcat=meshcat,
-            X_WH=parts.X_WH,
-            hand=parts.spec,
-            X_WP=parts.X_WP,
-            period=vis.publish_period,
-            sipc=is_sipc,
-        ),
-    )
-    builder.Connect(
-        parts.mapper.GetOutputPort("sphere"), overlay.GetInputPort("sphere")
-    )
-    if is_sipc:
-        builder.Connect(
-            parts.controller.GetOutputPort("X_WO"), overlay.GetInputPort("X_WO")
-        )
-        builder.Connect(
-            parts.reference.GetOutputPort("X_WO_desired"),
-            overlay.GetInputPort("X_WO_desired"),
-        )
-        builder.Connect(parts.true_hand_state, overlay.GetInputPort("hand_state"))
-    return visualizer
 
 
 def object_positions_in_palm(built: BuiltDiagram, logs: dict) -> tuple:
