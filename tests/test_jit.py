@@ -117,7 +117,7 @@ def test_a_read_only_install_compiles_into_the_user_cache():
         shutil.rmtree(root)
 
 
-def test_disabling_the_jit_runs_the_same_functions_as_python():
+def test_disabling_the_jit_runs_the_same_functions_as_python(tmp_path):
     script = textwrap.dedent(
         """
         import numpy as np
@@ -134,6 +134,7 @@ def test_disabling_the_jit_runs_the_same_functions_as_python():
     result = subprocess.run(
         [sys.executable, "-c", script],
         env=env,
+        cwd=tmp_path,  # the installed package, not the checkout's folder
         capture_output=True,
         text=True,
         timeout=300,

@@ -140,7 +140,8 @@ def test_a_killed_run_resumes_where_it_stopped(tmp_path):
                "--out", str(out)]  # fmt: skip
     for assignment in TINY:
         command += ["--set", assignment]
-    run = subprocess.Popen(command, stdout=subprocess.DEVNULL)
+    # From tmp_path: the installed package, not the checkout's source folder.
+    run = subprocess.Popen(command, stdout=subprocess.DEVNULL, cwd=tmp_path)
     try:
         while not (out.exists() and out.read_text().count("\n") >= 1):
             assert run.poll() is None, "the run ended before it could be killed"
