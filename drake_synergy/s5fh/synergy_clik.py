@@ -13,19 +13,16 @@ import math
 import numpy as np
 import scipy.stats.qmc
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable
 
 from drake_synergy.hands import models
+from drake_synergy.hands.fingertip_chains import ClosedFormFingertips
+from drake_synergy.s5fh import clik_kernels
 from drake_synergy.s5fh.motor_model import motor_range
 
-# Below this norm (m) a direction of eq. (3) or eq. (8) is undefined and
-# the correction is zero.
-_DIRECTION_EPSILON = 1e-12
 # Default multiplier of the sampled maximum of |J_hms| (see
 # synergy_jacobian_norm_bound): the samples only bound the supremum from
 # below, and |J_hms| varies by a few percent between neighbouring samples.
 DEFAULT_SAFETY_FACTOR = 1.1
-# Newton steps of the perturbed evaluations of quality_gradient (see there).
 
 
 # --- CLIK corrections and law (eqs. (3), (5)-(8)) ----------------------------
@@ -57,31 +54,12 @@ def centroid_correction(tips, employed, alpha_c, out=None) -> np.ndarray:
         )
     if not alpha_c >= 0:
         raise ValueError(f"alpha_c must be >= 0, got {alpha_c}")
-    mask = employed.astype(float)
-    return centroid_correction_unchecked(
-        tips, mask, alpha_c, np.zeros(tips.size) if out is None else out
+    out = np.zeros(tips.size) if out is None else out
+    if out.shape != (tips.size,) or out.dtype != float:
+        raise ValueError(f"out must be a float64 array of shape ({tips.size},)")
+    clik_kernels.centroid_correction_kernel(
+        np.ascontiguousarray(tips), employed.astype(float), float(alpha_c), out
     )
-
-
-def centroid_correction_unchecked(tips, mask, alpha_c, out) -> np.ndarray:
-    """centroid_correction on checked arguments (the CLIK's update calls it at
-    every tick): ``mask`` is 1.0 for an employed finger, else 0.0; writes
-    dx_c into ``out`` (3 n_f,) and returns it."""
-    dx = out.reshape(tips.shape)
-    n_employed = mask.sum()
-    if n_employed == 0:
-        dx[:] = 0.0
-        return out
-    centroid = (mask / n_employed) @ tips
-    np.subtract(centroid, tips, out=dx)
-    dx *= mask[:, None]
-    lengths = np.sqrt(np.einsum("ij,ij->i", dx, dx))
-    # alpha_c / |obj_c - x_f|, and 0 where the direction is undefined (or
-    # the finger is not employed: its row is already zero).
-    scale = np.divide(
-        alpha_c, lengths, out=np.zeros_like(lengths), where=lengths > _DIRECTION_EPSILON
-    )
-    dx *= scale[:, None]
     return out
 
 
@@ -112,16 +90,14 @@ def quality_correction(J_hms, grad_sigma_V, alpha_q) -> np.ndarray:
             "J_hms must have shape (n_x, n_s) and grad_sigma_V shape (n_s,), "
             f"got {J_hms.shape} and {grad_sigma_V.shape}"
         )
-    return quality_correction_unchecked(J_hms, grad_sigma_V, alpha_q)
-
-
-def quality_correction_unchecked(J_hms, grad_sigma_V, alpha_q) -> np.ndarray:
-    """quality_correction on checked arguments (the CLIK's update)."""
-    dx = J_hms @ grad_sigma_V
-    norm = math.sqrt(float(dx @ dx))
-    if not (math.isfinite(norm) and norm > _DIRECTION_EPSILON):
-        return np.zeros(J_hms.shape[0])
-    return dx * (-abs(alpha_q) / norm)
+    out = np.empty(J_hms.shape[0])
+    clik_kernels.quality_correction_kernel(
+        np.ascontiguousarray(J_hms),
+        np.ascontiguousarray(grad_sigma_V),
+        float(alpha_q),
+        out,
+    )
+    return out
 
 
 def clik_sigma_rate(J_hms, K_gain, x_r, x) -> np.ndarray:
@@ -139,7 +115,17 @@ def clik_sigma_rate(J_hms, K_gain, x_r, x) -> np.ndarray:
     Returns:
         sigma_dot (n_s,), rad/s.
     """
-    return K_gain * (np.asarray(x_r, dtype=float) - x) @ J_hms
+    J_hms = np.ascontiguousarray(J_hms, dtype=float)
+    x_r = np.ascontiguousarray(x_r, dtype=float)
+    x = np.ascontiguousarray(x, dtype=float)
+    if J_hms.ndim != 2 or x_r.shape != (J_hms.shape[0],) or x.shape != x_r.shape:
+        raise ValueError(
+            "J_hms must have shape (n_x, n_s), x_r and x shape (n_x,), got "
+            f"{J_hms.shape}, {x_r.shape} and {x.shape}"
+        )
+    out = np.empty(J_hms.shape[1])
+    clik_kernels.sigma_rate_kernel(J_hms, float(K_gain), x_r, x, out)
+    return out
 
 
 def stability_bound(jacobian_norm_max, T) -> float:
@@ -210,10 +196,16 @@ def motor_box_samples(lower, upper, n_interior=256) -> np.ndarray:
 class S5fhKinematics:
     """Fingertips and Jacobians of the S5FH as functions of the motors.
 
-    A private plant of the hand (palm at the origin, so everything is in
-    the palm frame), used only as a calculator: set_motors(m) poses it at
-    q = S_m m; tips() and the Jacobians then read that pose. Frames and
-    buffers are looked up and allocated once, for per-step use.
+    The closed-form fingertip chains of the hand's definition
+    (hands.fingertip_chains, equal to the MultibodyPlant's to 1e-12) with
+    the palm at the origin, so everything is in the palm frame:
+    set_motors(m) poses them at q = S_m m and computes, in one compiled
+    call, the tips x, J_h = dx/dq and the motor Jacobian J_hm = J_h S_m of
+    eq. (2); tips() and the Jacobians then read that pose.
+
+    ``plant``/``context``: a private MultibodyPlant of the hand at the same
+    pose, built on first use (for callers needing more than the tips: the
+    object model's contact points on the finger links).
 
     Args:
         spec: The S5FH HandSpec.
@@ -222,69 +214,73 @@ class S5fhKinematics:
     def __init__(self, spec: models.HandSpec | None = None):
         spec = spec if spec is not None else models.hand_spec("schunk_s5fh")
         self.spec = spec
-        self.S_m = spec.S_m
-        self.plant = MultibodyPlant(time_step=0.0)
-        self.instance = models.add_hand(self.plant, spec.name)
-        self.plant.Finalize()
-        self.context = self.plant.CreateDefaultContext()
+        self.S_m = np.ascontiguousarray(spec.S_m, dtype=float)
         self.lower, self.upper = motor_range(spec)
-        plant = self.plant
-        self._frames = [plant.GetFrameByName(n, self.instance) for n in spec.tip_frames]
-        self._world = plant.world_frame()
-        self._origin = np.zeros(3)
-        # Plant velocity index of each joint of spec.joint_names.
-        self._columns = np.array(
-            [plant.GetJointByName(n).velocity_start() for n in spec.joint_names]
-        )
-        # q = S_q m in the plant's position order (revolute joints only).
-        self._S_q = np.zeros((plant.num_positions(), self.S_m.shape[1]))
-        for j, name in enumerate(spec.joint_names):
-            self._S_q[plant.GetJointByName(name).position_start()] = self.S_m[j]
-        self._identity_columns = np.array_equal(
-            self._columns, np.arange(plant.num_velocities())
-        )
-        self._q = np.zeros(plant.num_positions())
-        self._tips = np.empty((len(self._frames), 3))
-        self._J_h = np.empty((3 * len(self._frames), len(spec.joint_names)))
+        self._fingertips = ClosedFormFingertips(spec, C=self.S_m)
+        self._q = np.zeros(len(spec.joint_names))
+        self._m = np.zeros(self.S_m.shape[1])
+        self._fingertips.update(self._q)
+        self._plant = None
+        self._plant_stale = True
 
     @property
     def n_fingers(self) -> int:
-        return len(self._frames)
+        return self._fingertips.tips.shape[0]
 
     def set_motors(self, m) -> None:
         """Poses the calculator at q = S_m m (m (9,), rad)."""
-        np.matmul(self._S_q, m, out=self._q)
-        self.plant.SetPositions(self.context, self._q)
+        self._m[:] = m
+        np.matmul(self.S_m, self._m, out=self._q)
+        self._fingertips.update(self._q)
+        self._plant_stale = True
 
     def tips(self) -> np.ndarray:
         """Fingertip positions (n_f, 3) in the palm frame (a view of an
-        internal buffer, valid until the next call)."""
-        for i, frame in enumerate(self._frames):
-            self._tips[i] = self.plant.CalcPointsPositions(
-                self.context, frame, self._origin, self._world
-            )[:, 0]
-        return self._tips
+        internal buffer, valid until the next set_motors)."""
+        return self._fingertips.tips
 
     def joint_jacobian(self) -> np.ndarray:
         """J_h (3 n_f, 20): stacked tip Jacobian w.r.t. q̇ (joint order of the
-        spec), palm frame (an internal buffer, valid until the next call)."""
-        for i, frame in enumerate(self._frames):
-            J = self.plant.CalcJacobianTranslationalVelocity(
-                self.context,
-                JacobianWrtVariable.kV,
-                frame,
-                self._origin,
-                self._world,
-                self._world,
-            )
-            self._J_h[3 * i : 3 * i + 3] = (
-                J if self._identity_columns else J[:, self._columns]
-            )
-        return self._J_h
+        spec), palm frame (an internal buffer, valid until the next
+        set_motors)."""
+        return self._fingertips.J_q
 
     def motor_jacobian(self) -> np.ndarray:
         """J_hm = J_h S_m (3 n_f, 9), eq. (2) (a new array)."""
-        return self.joint_jacobian() @ self.S_m
+        return self._fingertips.J_theta.copy()
+
+    # --- the plant, for what the closed form does not cover -----------------
+
+    def _build_plant(self):
+        plant = MultibodyPlant(time_step=0.0)
+        self._instance = models.add_hand(plant, self.spec.name)
+        plant.Finalize()
+        self._plant = plant
+        self._context = plant.CreateDefaultContext()
+        # q = S_q m in the plant's position order (revolute joints only).
+        self._S_q = np.zeros((plant.num_positions(), self.S_m.shape[1]))
+        for j, name in enumerate(self.spec.joint_names):
+            self._S_q[plant.GetJointByName(name).position_start()] = self.S_m[j]
+
+    @property
+    def plant(self) -> MultibodyPlant:
+        if self._plant is None:
+            self._build_plant()
+        return self._plant
+
+    @property
+    def instance(self):
+        self.plant  # noqa: B018 (built on first use)
+        return self._instance
+
+    @property
+    def context(self):
+        """The plant's context at the last set_motors' pose."""
+        plant = self.plant
+        if self._plant_stale:
+            plant.SetPositions(self._context, self._S_q @ self._m)
+            self._plant_stale = False
+        return self._context
 
 
 def synergy_jacobian_norm_bound(

@@ -11,7 +11,13 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from drake_synergy.hands import models
-from drake_synergy.s5fh import grasp_quality, motor_model, object_quality, synergy_clik
+from drake_synergy.s5fh import (
+    clik_kernels,
+    grasp_quality,
+    motor_model,
+    object_quality,
+    synergy_clik,
+)
 from drake_synergy.s5fh.object_geometry import ObjectModel
 from drake_synergy.systems.finite_guard import check_finite
 from drake_synergy.systems.s5fh_quality_refresh import QualityRefreshes
@@ -293,9 +299,14 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
             self._calc_force_synergies,
             {self._motor_currents.ticket()},
         )
-        # Scratch buffers of the update (no per-step allocation where cheap).
-        self._dx_c = np.zeros(3 * n_f)
-        self._x_r_buffer = np.zeros(3 * n_f)
+        # Buffers of the update: sigma, m_d, x_r, dx_q (set_value copies).
+        self._outputs = (
+            np.zeros(n_s),
+            np.zeros(n_m),
+            np.zeros(3 * n_f),
+            np.zeros(3 * n_f),
+        )
+        self._no_gradient = np.zeros(n_s)
         self._employed_mask = self._employed.astype(float)
 
     def _check_quality_period(self, quality_period):
@@ -328,82 +339,36 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
         c = self._motor_currents.Eval(context)
         kinematics = self._kinematics
         kinematics.set_motors(m)
+        # Copies: the quality refresh reuses the calculator.
         x = kinematics.tips().reshape(-1).copy()
-        tips = x.reshape(-1, 3)  # (the quality refresh reuses the calculator)
+        J_hm = kinematics.motor_jacobian()
         sigma = state.get_vector(self._sigma).get_value()
-        frozen_before = state.get_vector(self._frozen).get_value() > 0.5
-        if self._freeze_aware:
-            # J_hms = J_h S_m diag(follows) S_s: a frozen motor no longer
-            # follows sigma, nor does one clipped at a bound of its range
-            # (see _following below).
-            J_hm = kinematics.motor_jacobian()
-            m_sigma = self._S_s @ sigma + self._m_bar
-            follows = ~frozen_before
-            if self._exclude_saturated:
-                follows &= (m_sigma >= self._lower) & (m_sigma <= self._upper)
-            J_hms = J_hm @ (follows[:, None] * self._S_s)
-        else:
-            J_hms = kinematics.motor_jacobian() @ self._S_s
-
+        frozen = state.get_vector(self._frozen).get_value().copy()
+        use_quality = True
         if self._object_quality is not None:
             gradient = self._refresh_object_quality(
-                state, discrete_state, m, ~frozen_before
+                state, discrete_state, m, frozen < 0.5
             )
-            dx_q = synergy_clik.quality_correction_unchecked(
-                J_hms, gradient, self._alpha_q
-            )
-            discrete_state.set_value(self._dx_q, dx_q)
         elif self._alpha_q != 0.0:
             gradient = self._refresh_quality(state, discrete_state, sigma)
-            dx_q = synergy_clik.quality_correction_unchecked(
-                J_hms, gradient, self._alpha_q
-            )
-            discrete_state.set_value(self._dx_q, dx_q)
         else:
-            dx_q = 0.0
-
-        dx_c = synergy_clik.centroid_correction_unchecked(
-            tips, self._employed_mask, self._alpha_c, self._dx_c
-        )
-        x_r = self._x_r_buffer
-        np.add(self._x_d, dx_c, out=x_r)
-        x_r += dx_q
-        sigma_rate = synergy_clik.clik_sigma_rate(J_hms, self._k, x_r, x)
-        if self._freeze_aware and self._exclude_saturated:
-            # A reference on a bound follows sigma only while sigma moves it
-            # inwards (the open hand m = 0 lies on every lower bound): drop
-            # the motors that this rate would push outwards and recompute.
-            # Without it a motor held on its bound (the thumb opposition at
-            # 0 in the cylinder grasp) chatters in and out of J_hms, and its
-            # error stalls the fingers still closing.
-            motion = self._S_s @ sigma_rate
-            outwards = follows & (
-                ((m_sigma <= self._lower) & (motion < 0.0))
-                | ((m_sigma >= self._upper) & (motion > 0.0))
-            )
-            if outwards.any():
-                follows &= ~outwards
-                J_hms = J_hm @ (follows[:, None] * self._S_s)
-                sigma_rate = synergy_clik.clik_sigma_rate(J_hms, self._k, x_r, x)
-        sigma_new = sigma + self._T * sigma_rate
-
-        m_d_previous = state.get_vector(self._m_d).get_value()
-        frozen = state.get_vector(self._frozen).get_value() > 0.5
-        frozen |= np.abs(c) > self._c_d
-        m_free = self._S_s @ sigma_new + self._m_bar
-        blocked = frozen | (m_free < self._lower) | (m_free > self._upper)
-        if blocked.all():
-            sigma_new = sigma
-            m_free = self._S_s @ sigma + self._m_bar
-        np.maximum(m_free, self._lower, out=m_free)
-        np.minimum(m_free, self._upper, out=m_free)
-        m_d = np.where(frozen, m_d_previous, m_free)
+            gradient, use_quality = self._no_gradient, False
+        sigma_new, m_d, x_r, dx_q = self._outputs
+        clik_kernels.clik_tick_kernel(
+            x, J_hm, self._S_s, self._m_bar, self._lower, self._upper, sigma,
+            frozen, c, self._c_d, self._x_d, self._employed_mask,
+            self._alpha_c, self._alpha_q, gradient, self._k, self._T,
+            state.get_vector(self._m_d).get_value(), use_quality,
+            self._freeze_aware, self._exclude_saturated,
+            sigma_new, m_d, x_r, dx_q,
+        )  # fmt: skip
         if not math.isfinite(m_d @ m_d):
             check_finite(m_d, system=self, port="motor_references", context=context)
-
+        if use_quality:
+            discrete_state.set_value(self._dx_q, dx_q)
         discrete_state.set_value(self._sigma, sigma_new)
         discrete_state.set_value(self._m_d, m_d)
-        discrete_state.set_value(self._frozen, frozen.astype(float))
+        discrete_state.set_value(self._frozen, frozen)
         discrete_state.set_value(self._x_r, x_r)
 
     def _calc_force_synergies(self, context, output):
