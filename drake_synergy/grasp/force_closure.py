@@ -14,13 +14,14 @@ import math
 import numpy as np
 
 from drake_synergy import checks
+from drake_synergy.jit import kernel
 
 # Regularisation of the contact-force norm in the derivatives of the cost:
 # |lambda_i| is replaced by sqrt(|lambda_i|^2 + eps^2) (N) where its gradient
 # lambda_i / |lambda_i| and Hessian are evaluated, so that both stay finite
 # at lambda_i = 0 (the apex of the friction cone). Cost values use the exact
 # norm; the derivative error is O(eps^2 / |lambda_i|^2) elsewhere.
-_NORM_EPSILON = 1e-9
+NORM_EPSILON = 1e-9
 
 
 # Relative tolerance of |normal| = 1.
@@ -82,22 +83,29 @@ def penalty_coefficients(k=0.01):
     return 1.5 / k**4, 4.0 / k**3, 3.0 / k**2
 
 
-def _penalty(sigma, k, a, b, c):
-    inner = sigma < -k
-    # The barrier branch is only used where sigma < -k; clamping keeps the
-    # discarded entries of np.where away from the pole at sigma = 0.
-    inv = 1.0 / np.minimum(sigma, -k)
-    return np.where(inner, 0.5 * inv * inv, (a * sigma + b) * sigma + c)
+@kernel
+def penalty_kernel(sigma, k, a, b, c):
+    """V_ij of eq. (4) for one constraint value: 1 / (2 sigma^2) below -k,
+    a sigma^2 + b sigma + c above."""
+    if sigma < -k:
+        return 0.5 / (sigma * sigma)
+    return (a * sigma + b) * sigma + c
 
 
-def _penalty_derivatives(sigma, k, a, b, c):
-    inner = sigma < -k
-    inv = 1.0 / np.minimum(sigma, -k)
-    inv2 = inv * inv
-    value = np.where(inner, 0.5 * inv2, (a * sigma + b) * sigma + c)
-    first = np.where(inner, -inv2 * inv, 2.0 * a * sigma + b)
-    second = np.where(inner, 3.0 * inv2 * inv2, 2.0 * a)
-    return value, first, second
+@kernel
+def penalty_derivatives_kernel(sigma, k, a, b, c):
+    """(V_ij, dV_ij/dsigma, d2V_ij/dsigma2) of eq. (4) at one value."""
+    if sigma < -k:
+        inv = 1.0 / sigma
+        inv2 = inv * inv
+        return 0.5 * inv2, -inv2 * inv, 3.0 * inv2 * inv2
+    return (a * sigma + b) * sigma + c, 2.0 * a * sigma + b, 2.0 * a
+
+
+@kernel
+def _penalties_kernel(sigma, k, a, b, c, value, first, second):
+    for i in range(sigma.shape[0]):
+        value[i], first[i], second[i] = penalty_derivatives_kernel(sigma[i], k, a, b, c)
 
 
 def force_closure_penalty(sigma, k=0.01):
@@ -114,8 +122,7 @@ def force_closure_penalty(sigma, k=0.01):
     Returns:
         Array of V_ij, same shape as sigma.
     """
-    a, b, c = penalty_coefficients(k)
-    return _penalty(np.asarray(sigma, dtype=float), k, a, b, c)
+    return force_closure_penalty_derivatives(sigma, k)[0]
 
 
 def force_closure_penalty_derivatives(sigma, k=0.01):
@@ -129,17 +136,111 @@ def force_closure_penalty_derivatives(sigma, k=0.01):
         Tuple (V, dV/dsigma, d2V/dsigma2), each shaped like sigma.
     """
     a, b, c = penalty_coefficients(k)
-    return _penalty_derivatives(np.asarray(sigma, dtype=float), k, a, b, c)
+    sigma = np.asarray(sigma, dtype=float)
+    flat = np.ascontiguousarray(sigma.reshape(-1))
+    value, first, second = (np.empty(flat.shape) for _ in range(3))
+    _penalties_kernel(flat, k, a, b, c, value, first, second)
+    return tuple(x.reshape(sigma.shape) for x in (value, first, second))
 
 
-def _cost_terms(forces, normals, inv_sqrt, f_min, f_max, out):
-    # (a * b).sum(axis=1): cheaper than einsum on a few contacts.
-    norms = np.sqrt((forces * forces).sum(axis=1))
-    normal_forces = (forces * normals).sum(axis=1)
-    out[:, 0] = f_min - normal_forces
-    out[:, 1] = norms - f_max
-    out[:, 2] = norms * inv_sqrt - normal_forces
-    return out
+@kernel
+def cost_terms_kernel(forces, normals, c, f_min, f_max, out):
+    """sigma_ij (n_c, 3) of eq. (4) for forces and normals (n_c, 3), c =
+    1 / sqrt(1 + mu^2): f_min - lambda_i . n_i, |lambda_i| - f_max and
+    c |lambda_i| - lambda_i . n_i."""
+    for i in range(forces.shape[0]):
+        f0, f1, f2 = forces[i, 0], forces[i, 1], forces[i, 2]
+        norm = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+        normal_force = f0 * normals[i, 0] + f1 * normals[i, 1] + f2 * normals[i, 2]
+        out[i, 0] = f_min - normal_force
+        out[i, 1] = norm - f_max
+        out[i, 2] = norm * c - normal_force
+
+
+@kernel
+def cost_value_kernel(lambda_0, E, y, normals, c, f_min, f_max, k, sigma):
+    """V = sum_ij V_ij(sigma_ij) at lambda = lambda_0 + E y (lambda_0 (3 n_c,),
+    E (3 n_c, h)); leaves sigma_ij in ``sigma`` (n_c, 3)."""
+    a, b, cc = 1.5 / k**4, 4.0 / k**3, 3.0 / k**2
+    n = normals.shape[0]
+    forces = np.empty((n, 3))
+    for r in range(3 * n):
+        total = lambda_0[r]
+        for j in range(E.shape[1]):
+            total += E[r, j] * y[j]
+        forces[r // 3, r % 3] = total
+    cost_terms_kernel(forces, normals, c, f_min, f_max, sigma)
+    value = 0.0
+    for i in range(n):
+        for j in range(3):
+            value += penalty_kernel(sigma[i, j], k, a, b, cc)
+    return value
+
+
+@kernel
+def cost_derivatives_kernel(
+    lambda_0, E, y, normals, c, f_min, f_max, k, gradient, hessian
+):
+    """V, its gradient (h,) and Hessian (h, h) in y at lambda = lambda_0 + E y.
+
+    With u_i = lambda_i / |lambda_i|_eps (|.|_eps = sqrt(|.|^2 + eps^2)), the
+    rows d sigma_ij / d y are -n_i^T E_i, u_i^T E_i and c u_i^T E_i - n_i^T
+    E_i; the norm's curvature adds (dV_i2 + c dV_i3) / |lambda_i|_eps
+    (E_i^T E_i - (u_i^T E_i)^T u_i^T E_i).
+    """
+    a, b, cc = 1.5 / k**4, 4.0 / k**3, 3.0 / k**2
+    n, h = normals.shape[0], E.shape[1]
+    for p in range(h):
+        gradient[p] = 0.0
+        for q in range(h):
+            hessian[p, q] = 0.0
+    normal_row, unit_row = np.empty(h), np.empty(h)
+    rows = np.empty((3, h))
+    value = 0.0
+    for i in range(n):
+        f = np.empty(3)
+        for d in range(3):
+            total = lambda_0[3 * i + d]
+            for j in range(h):
+                total += E[3 * i + d, j] * y[j]
+            f[d] = total
+        squared = f[0] * f[0] + f[1] * f[1] + f[2] * f[2]
+        norm = math.sqrt(squared)
+        norm_eps = math.sqrt(squared + NORM_EPSILON * NORM_EPSILON)
+        normal_force = (
+            f[0] * normals[i, 0] + f[1] * normals[i, 1] + f[2] * normals[i, 2]
+        )
+        v0, d0, s0 = penalty_derivatives_kernel(f_min - normal_force, k, a, b, cc)
+        v1, d1, s1 = penalty_derivatives_kernel(norm - f_max, k, a, b, cc)
+        v2, d2, s2 = penalty_derivatives_kernel(norm * c - normal_force, k, a, b, cc)
+        value += v0 + v1 + v2
+        for j in range(h):
+            nr, ur = 0.0, 0.0
+            for d in range(3):
+                nr += normals[i, d] * E[3 * i + d, j]
+                ur += f[d] * E[3 * i + d, j]
+            normal_row[j] = nr
+            unit_row[j] = ur / norm_eps
+            rows[0, j] = -nr
+            rows[1, j] = unit_row[j]
+            rows[2, j] = c * unit_row[j] - nr
+        curvature = (d1 + c * d2) / norm_eps
+        for p in range(h):
+            gradient[p] += d0 * rows[0, p] + d1 * rows[1, p] + d2 * rows[2, p]
+            for q in range(p, h):
+                gram = 0.0
+                for d in range(3):
+                    gram += E[3 * i + d, p] * E[3 * i + d, q]
+                hessian[p, q] += (
+                    s0 * rows[0, p] * rows[0, q]
+                    + s1 * rows[1, p] * rows[1, q]
+                    + s2 * rows[2, p] * rows[2, q]
+                    + curvature * (gram - unit_row[p] * unit_row[q])
+                )
+    for p in range(h):
+        for q in range(p):
+            hessian[p, q] = hessian[q, p]
+    return value
 
 
 def force_closure_cost_terms(forces, normals, mu=0.8, f_min=1.0, f_max=30.0):
@@ -164,9 +265,15 @@ def force_closure_cost_terms(forces, normals, mu=0.8, f_min=1.0, f_max=30.0):
     normals = _check_normals(normals)
     forces = _check_forces(forces, normals.shape[0])
     sigma = np.empty((normals.shape[0], 3))
-    return _cost_terms(
-        forces, normals, 1.0 / math.sqrt(1.0 + mu * mu), f_min, f_max, sigma
+    cost_terms_kernel(
+        np.ascontiguousarray(forces),
+        normals,
+        1.0 / math.sqrt(1.0 + mu * mu),
+        f_min,
+        f_max,
+        sigma,
     )
+    return sigma
 
 
 def force_closure_cost(forces, normals, mu=0.8, f_min=1.0, f_max=30.0, k=0.01):
@@ -185,77 +292,6 @@ def force_closure_cost(forces, normals, mu=0.8, f_min=1.0, f_max=30.0, k=0.01):
     """
     sigma = force_closure_cost_terms(forces, normals, mu, f_min, f_max)
     return float(force_closure_penalty(sigma, k).sum())
-
-
-class _CostModel:
-    """V(y) for lambda = lambda_0 + E y, with its gradient and Hessian in y.
-
-    Precomputes what is constant over a minimisation; every method is
-    vectorised over the contacts. With n_i the normal, u_i = lambda_i /
-    |lambda_i| and c = 1 / sqrt(1 + mu^2), the constraint gradients w.r.t.
-    lambda_i are -n_i, u_i and c u_i - n_i; the norm adds the curvature
-    (I - u_i u_i^T) / |lambda_i| weighted by dV_i2 + c dV_i3.
-    """
-
-    def __init__(self, lambda_0, E, normals, mu, f_min, f_max, k):
-        n_contacts = normals.shape[0]
-        h = E.shape[1]
-        self.n_contacts = n_contacts
-        self.lambda_0 = lambda_0.reshape(n_contacts, 3)
-        self.E = E
-        self.E3 = E.reshape(n_contacts, 3, h)
-        self.normals = normals
-        self.c = 1.0 / math.sqrt(1.0 + mu * mu)
-        self.f_min = f_min
-        self.f_max = f_max
-        self.k = k
-        self.abc = penalty_coefficients(k)
-        # n_i^T E_i and E_i^T E_i do not depend on y.
-        self.normal_rows = np.einsum("ci,cih->ch", normals, self.E3)
-        # As (n_c, h * h), for one matmul with the curvatures.
-        self.block_grams = np.einsum("cih,cik->chk", self.E3, self.E3).reshape(
-            n_contacts, h * h
-        )
-        self.h = h
-        self.sigma = np.empty((n_contacts, 3))
-        self.gradient_rows = np.empty((n_contacts, 3, h))
-
-    def forces(self, y):
-        return self.lambda_0 + (self.E @ y).reshape(self.n_contacts, 3)
-
-    def value(self, y):
-        sigma = _cost_terms(
-            self.forces(y), self.normals, self.c, self.f_min, self.f_max, self.sigma
-        )
-        return float(_penalty(sigma, self.k, *self.abc).sum())
-
-    def derivatives(self, y):
-        """Returns (V, gradient (h,), Hessian (h, h)) at y."""
-        forces = self.forces(y)
-        squared = (forces * forces).sum(axis=1)
-        norms = np.sqrt(squared)
-        norms_eps = np.sqrt(squared + _NORM_EPSILON**2)
-        normal_forces = (forces * self.normals).sum(axis=1)
-        sigma = self.sigma
-        sigma[:, 0] = self.f_min - normal_forces
-        sigma[:, 1] = norms - self.f_max
-        sigma[:, 2] = norms * self.c - normal_forces
-        value, first, second = _penalty_derivatives(sigma, self.k, *self.abc)
-
-        # Rows of d sigma_ij / d y: -n_i^T E_i, u_i^T E_i, c u_i^T E_i - n_i^T E_i.
-        unit_rows = ((forces / norms_eps[:, None])[:, None, :] @ self.E3)[:, 0, :]
-        rows = self.gradient_rows
-        np.negative(self.normal_rows, out=rows[:, 0])
-        rows[:, 1] = unit_rows
-        np.subtract(self.c * unit_rows, self.normal_rows, out=rows[:, 2])
-
-        flat = rows.reshape(-1, rows.shape[2])
-        gradient = first.reshape(-1) @ flat
-        hessian = (flat.T * second.reshape(-1)) @ flat
-        curvature = (first[:, 1] + self.c * first[:, 2]) / norms_eps
-        hessian += (curvature @ self.block_grams).reshape(self.h, self.h)
-        hessian -= (unit_rows.T * curvature) @ unit_rows
-        return float(value.sum()), gradient, hessian
 
 
 def force_closure_cost_derivatives(
@@ -282,7 +318,11 @@ def force_closure_cost_derivatives(
     normals = _check_normals(normals)
     n_contacts = normals.shape[0]
     forces = _check_forces(forces, n_contacts)
-    model = _CostModel(
-        forces.reshape(-1), np.eye(3 * n_contacts), normals, mu, f_min, f_max, k
-    )
-    return model.derivatives(np.zeros(3 * n_contacts))
+    n = 3 * n_contacts
+    gradient, hessian = np.empty(n), np.empty((n, n))
+    value = cost_derivatives_kernel(
+        np.ascontiguousarray(forces.reshape(-1)), np.eye(n), np.zeros(n),
+        normals, 1.0 / math.sqrt(1.0 + mu * mu), f_min, f_max, k,
+        gradient, hessian,
+    )  # fmt: skip
+    return value, gradient, hessian

@@ -14,9 +14,11 @@ from drake_synergy import checks, small_linalg
 from drake_synergy.grasp.force_closure import (
     _check_cost_parameters,
     _check_normals,
-    _CostModel,
+    cost_derivatives_kernel,
+    cost_value_kernel,
 )
 from drake_synergy.grasp.grasp_matrix import _GRASP_RANK_RTOL
+from drake_synergy.jit import kernel
 
 # Relative tolerance of G E = 0.
 _INTERNAL_TOLERANCE = 1e-6
@@ -24,21 +26,21 @@ _INTERNAL_TOLERANCE = 1e-6
 # balance the load (feasible = False).
 _EQUILIBRIUM_RTOL = 1e-8
 # Armijo sufficient-decrease constant and smallest step of the line search.
-_ARMIJO = 1e-4
-_MIN_STEP = 1e-12
+ARMIJO = 1e-4
+MIN_STEP = 1e-12
 # Relative rounding slack of V values (a few ulps of a sum of 3 n_c terms).
-_ROUNDING = 1e-14
+ROUNDING = 1e-14
 # Step expansion: tried when a full Newton step decreases V by more than this
 # multiple of the decrease its quadratic model predicts; at most this many
 # doublings.
-_EXPANSION_RATIO = 1.2
-_MAX_EXPANSIONS = 10
+EXPANSION_RATIO = 1.2
+MAX_EXPANSIONS = 10
 # ... and only while the predicted decrease exceeds this fraction of V, far
 # above rounding.
-_EXPANSION_MIN_DECREMENT = 1e-6
+EXPANSION_MIN_DECREMENT = 1e-6
 # Levenberg damping, relative to the mean Hessian diagonal: keeps the Newton
 # system solvable when E is rank deficient (e.g. a synergy-mapped E S).
-_HESSIAN_DAMPING = 1e-12
+HESSIAN_DAMPING = 1e-12
 
 
 class ForceClosureQuality(NamedTuple):
@@ -58,93 +60,168 @@ class ForceClosureQuality(NamedTuple):
     iterations: int
 
 
-def _default_start(model, target_force):
-    """y pushing every contact along its normal, or zeros if E cannot push.
+@kernel
+def _lu_solve_kernel(A, b, x):
+    """x with A x = b by LU with partial pivoting (LAPACK's dgesv); False on
+    an exactly singular A (A is overwritten)."""
+    n = A.shape[0]
+    for i in range(n):
+        x[i] = b[i]
+    for j in range(n):
+        pivot = j
+        for i in range(j + 1, n):
+            if abs(A[i, j]) > abs(A[pivot, j]):
+                pivot = i
+        if A[pivot, j] == 0.0 or not math.isfinite(A[pivot, j]):
+            return False
+        if pivot != j:
+            for q in range(n):
+                A[j, q], A[pivot, q] = A[pivot, q], A[j, q]
+            x[j], x[pivot] = x[pivot], x[j]
+        for i in range(j + 1, n):
+            factor = A[i, j] / A[j, j]
+            for q in range(j + 1, n):
+                A[i, q] -= factor * A[j, q]
+            x[i] -= factor * x[j]
+    for i in range(n - 1, -1, -1):
+        total = x[i]
+        for q in range(i + 1, n):
+            total -= A[i, q] * x[q]
+        x[i] = total / A[i, i]
+    return True
 
-    Along y = s E^T n (n: stacked normals) the mean normal force is set to
-    target_force; the better of that point and y = 0 is returned.
-    """
-    h = model.E.shape[1]
-    zeros = np.zeros(h)
-    push = model.normal_rows.sum(axis=0)
-    push_squared = float(push @ push)
+
+@kernel
+def _default_start_kernel(lambda_0, E, normals, c, f_min, f_max, k, target, y, sigma):
+    """y pushing every contact along its normal, or zeros if E cannot push:
+    along y = s E^T n (n the stacked normals) the mean normal force is
+    ``target``; the better of that point and y = 0 (written into y)."""
+    n, h = normals.shape[0], E.shape[1]
+    push = np.zeros(h)
+    energy, current = 0.0, 0.0
+    for r in range(3 * n):
+        current += lambda_0[r] * normals[r // 3, r % 3]
+        for j in range(h):
+            push[j] += normals[r // 3, r % 3] * E[r, j]
+            energy += E[r, j] * E[r, j]
+    push_squared = 0.0
+    for j in range(h):
+        push_squared += push[j] * push[j]
+        y[j] = 0.0
     # |E^T n|^2 <= n_c |E|_F^2: below a tiny fraction of it E cannot push.
-    if push_squared <= 1e-12 * model.n_contacts * float(np.sum(model.E**2)):
-        return zeros
-    current = float(np.einsum("ij,ij->", model.lambda_0, model.normals))
-    y = ((model.n_contacts * target_force - current) / push_squared) * push
-    return y if model.value(y) < model.value(zeros) else zeros
+    if push_squared <= 1e-12 * n * energy:
+        return
+    zero_value = cost_value_kernel(lambda_0, E, y, normals, c, f_min, f_max, k, sigma)
+    scale = (n * target - current) / push_squared
+    for j in range(h):
+        push[j] *= scale
+    if cost_value_kernel(lambda_0, E, push, normals, c, f_min, f_max, k, sigma) < (
+        zero_value
+    ):
+        for j in range(h):
+            y[j] = push[j]
 
 
-def _newton(model, y, tol, max_iter):
-    """Damped Newton with Armijo backtracking; returns (y, V, iterations)."""
-    h = y.shape[0]
-    value = model.value(y) if max_iter == 0 else math.nan
-    iterations = 0
-    eye = np.eye(h)
-    while iterations < max_iter:
-        value, gradient, hessian = model.derivatives(y)
-        damping = _HESSIAN_DAMPING * max(np.trace(hessian) / h, 1e-300)
-        try:
-            step = small_linalg.solve(hessian + damping * eye, -gradient)
-        except small_linalg.LinAlgError:
-            step = -gradient
-        decrement = -float(gradient @ step)
-        if not (math.isfinite(decrement) and decrement > 0.0):
-            # The step is no descent direction (rounding): fall back on the
-            # gradient; a zero gradient means the minimum is reached.
-            step = -gradient
-            decrement = float(gradient @ gradient)
-        # decrement / 2 estimates V - V*: stop at relative suboptimality tol,
-        # after one last full step (free in the region of quadratic
-        # convergence; it refines y far below the tolerance on V). The step
-        # comes from the analytic gradient, which resolves y better than V
-        # values do: it is kept unless V rises beyond rounding.
-        if 0.5 * decrement <= tol * value:
-            candidate = y + step
-            candidate_value = model.value(candidate)
-            if candidate_value <= value * (1.0 + _ROUNDING):
-                y, value = candidate, candidate_value
-                iterations += 1
-            break
-        accepted = _line_search(model, y, value, step, decrement)
-        if accepted is None:
-            break
-        y, value = accepted
-        iterations += 1
-    return y, value, iterations
-
-
-def _line_search(model, y, value, step, decrement):
-    """Armijo backtracking along step, with expansion; None if no decrease.
+@kernel
+def _line_search_kernel(
+    lambda_0, E, normals, c, f_min, f_max, k, y, value, step, decrement, sigma
+):
+    """Armijo backtracking along step, with expansion: writes the accepted
+    point into y and returns its V, or returns NaN (y untouched).
 
     A full step whose decrease beats the quadratic model's (decrement / 2)
     by a wide margin means that V is flatter than its model along the step:
     on the 1 / (2 sigma^2) branch a Newton step only scales sigma by 4/3.
     Then the step is doubled while V keeps falling.
     """
+    h = y.shape[0]
+    candidate, longer = np.empty(h), np.empty(h)
     t = 1.0
     while True:
-        candidate = y + t * step
-        candidate_value = model.value(candidate)
-        if candidate_value <= value - _ARMIJO * t * decrement and (
+        for j in range(h):
+            candidate[j] = y[j] + t * step[j]
+        candidate_value = cost_value_kernel(
+            lambda_0, E, candidate, normals, c, f_min, f_max, k, sigma
+        )
+        if candidate_value <= value - ARMIJO * t * decrement and (
             candidate_value < value
         ):
             break
         t *= 0.5
-        if t < _MIN_STEP:
-            return None
+        if t < MIN_STEP:
+            return math.nan
     predicted = 0.5 * decrement
-    underestimated = value - candidate_value > _EXPANSION_RATIO * predicted
-    if t == 1.0 and underestimated and predicted > _EXPANSION_MIN_DECREMENT * value:
-        for _ in range(_MAX_EXPANSIONS):
+    underestimated = value - candidate_value > EXPANSION_RATIO * predicted
+    if t == 1.0 and underestimated and predicted > EXPANSION_MIN_DECREMENT * value:
+        for _ in range(MAX_EXPANSIONS):
             t *= 2.0
-            longer = y + t * step
-            longer_value = model.value(longer)
+            for j in range(h):
+                longer[j] = y[j] + t * step[j]
+            longer_value = cost_value_kernel(
+                lambda_0, E, longer, normals, c, f_min, f_max, k, sigma
+            )
             if longer_value >= candidate_value:
                 break
-            candidate, candidate_value = longer, longer_value
-    return candidate, candidate_value
+            candidate[:] = longer
+            candidate_value = longer_value
+    y[:] = candidate
+    return candidate_value
+
+
+@kernel
+def newton_kernel(lambda_0, E, normals, c, f_min, f_max, k, y, tol, max_iter, sigma):
+    """V* = min_y V(lambda_0 + E y) by damped Newton with Armijo backtracking
+    from y (overwritten with the minimiser); returns (V*, iterations) and
+    leaves sigma_ij at the minimiser in ``sigma``.
+
+    Stops when (Newton decrement)^2 / 2 <= tol V, after one last full step
+    (kept unless V rises beyond rounding: the analytic gradient resolves y
+    better than V values do). A step that is no descent direction falls
+    back on the gradient.
+    """
+    h = y.shape[0]
+    gradient, hessian = np.empty(h), np.empty((h, h))
+    step, negative, candidate = np.empty(h), np.empty(h), np.empty(h)
+    iterations = 0
+    while iterations < max_iter:
+        value = cost_derivatives_kernel(
+            lambda_0, E, y, normals, c, f_min, f_max, k, gradient, hessian
+        )
+        trace = 0.0
+        for j in range(h):
+            trace += hessian[j, j]
+            negative[j] = -gradient[j]
+        damping = HESSIAN_DAMPING * max(trace / h, 1e-300)
+        for j in range(h):
+            hessian[j, j] += damping
+        if not _lu_solve_kernel(hessian, negative, step):
+            step[:] = negative
+        decrement = 0.0
+        for j in range(h):
+            decrement -= gradient[j] * step[j]
+        if not (math.isfinite(decrement) and decrement > 0.0):
+            step[:] = negative
+            decrement = 0.0
+            for j in range(h):
+                decrement += gradient[j] * gradient[j]
+        if 0.5 * decrement <= tol * value:
+            for j in range(h):
+                candidate[j] = y[j] + step[j]
+            candidate_value = cost_value_kernel(
+                lambda_0, E, candidate, normals, c, f_min, f_max, k, sigma
+            )
+            if candidate_value <= value * (1.0 + ROUNDING):
+                y[:] = candidate
+                iterations += 1
+            break
+        accepted = _line_search_kernel(
+            lambda_0, E, normals, c, f_min, f_max, k, y, value, step, decrement, sigma
+        )
+        if math.isnan(accepted):
+            break
+        iterations += 1
+    value = cost_value_kernel(lambda_0, E, y, normals, c, f_min, f_max, k, sigma)
+    return value, iterations
 
 
 def force_closure_quality(
@@ -233,15 +310,22 @@ def _force_closure_quality(G, E, normals, w, mu, f_min, f_max, k, y0, tol, max_i
     such as a controller's quality refresh, use it on their hot path)."""
     h = E.shape[1]
     lambda_0, balanced = _balancing_forces(G, w)
-    model = _CostModel(lambda_0, E, normals, mu, f_min, f_max, k)
+    E = np.ascontiguousarray(E)
+    normals = np.ascontiguousarray(normals)
+    c = 1.0 / math.sqrt(1.0 + mu * mu)
+    sigma = np.empty((normals.shape[0], 3))
     if y0 is None:
-        target = math.sqrt(max(f_min, 1e-3 * f_max) * f_max)
-        y = _default_start(model, target) if h else np.zeros(0)
+        y = np.zeros(h)
+        if h:
+            target = math.sqrt(max(f_min, 1e-3 * f_max) * f_max)
+            _default_start_kernel(
+                lambda_0, E, normals, c, f_min, f_max, k, target, y, sigma
+            )
     else:
         y = np.array(y0, dtype=float)
-    iterations = 0
-    if h:
-        y, _, iterations = _newton(model, y, tol, int(max_iter))
-    value = model.value(y)  # also leaves model.sigma at the returned y
-    feasible = bool(balanced and np.all(model.sigma < 0.0))
+    value, iterations = newton_kernel(
+        lambda_0, E, normals, c, f_min, f_max, k, y, tol, int(max_iter) if h else 0,
+        sigma,
+    )  # fmt: skip
+    feasible = bool(balanced and np.all(sigma < 0.0))
     return ForceClosureQuality(value, y, feasible, iterations)

@@ -239,6 +239,10 @@ class _QualityEvaluator:
         return SynergyQuality(result.v_star, E @ result.y, result.feasible)
 
 
+# E with no columns (the forces of _quality_at are fixed), enough rows.
+_NO_BASIS = np.zeros((300, 0))
+
+
 def _quality_at(G, internal_forces, normals, model, w, checked=True):
     """V(-G^+ w + internal forces) without a solve: what
     quality_index.force_closure_quality returns with max_iter = 0 (same pseudo-inverse
@@ -250,16 +254,18 @@ def _quality_at(G, internal_forces, normals, model, w, checked=True):
         force_closure.force_closure_cost_terms(
             forces, normals, model.mu, model.f_min, model.f_max
         )
-    terms = force_closure._cost_terms(
-        forces,
-        normals,
+    terms = np.empty((normals.shape[0], 3))
+    v = force_closure.cost_value_kernel(
+        np.ascontiguousarray((lambda_0 + internal_forces).reshape(-1)),
+        _NO_BASIS[: forces.size],
+        _NO_BASIS[0, :0],
+        np.ascontiguousarray(normals),
         1.0 / math.sqrt(1.0 + model.mu * model.mu),
         model.f_min,
         model.f_max,
-        np.empty((normals.shape[0], 3)),
+        model.margin,
+        terms,
     )
-    a, b, c = force_closure.penalty_coefficients(model.margin)
-    v = float(force_closure._penalty(terms, model.margin, a, b, c).sum())
     return SynergyQuality(v, internal_forces, bool(balanced and np.all(terms < 0.0)))
 
 
