@@ -10,6 +10,6 @@ Layers, imports one way: maths (plain functions on arrays) → systems
     s5fh/            Ficuciello et al.: S5FH motors, synergy CLIK, quality
     systems/         the LeafSystems (re-exported by drake_synergy.systems)
     experiments/     salvietti/ and ficuciello/: the papers' experiments
-    checks, small_linalg, replay, figures: shared by every layer
+    checks, replay, figures: shared by every layer
     jit, linalg_kernels: the compiled kernels (numba) and their linear algebra
 """

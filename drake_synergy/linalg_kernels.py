@@ -174,3 +174,61 @@ def cholesky(A):
     if not cholesky_into(A, L):
         raise np.linalg.LinAlgError("Matrix is not positive definite.")
     return L
+
+
+@kernel
+def jacobi_svd(A, U, s, V):
+    """Thin SVD A = U diag(s) V^T of an m x n A (m >= n) by one-sided
+    (Hestenes) Jacobi rotations, s descending: U (m, n) with orthonormal
+    columns where s > 0 (zero columns where s = 0), V (n, n) orthogonal.
+    Accurate to the rounding of A's entries (relative, per singular value);
+    for the small systems of a quality evaluation."""
+    m, n = A.shape
+    W = A.copy()
+    for i in range(n):
+        for j in range(n):
+            V[i, j] = 1.0 if i == j else 0.0
+    for _ in range(60):
+        rotated = False
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                alpha, beta, gamma = 0.0, 0.0, 0.0
+                for i in range(m):
+                    alpha += W[i, p] * W[i, p]
+                    beta += W[i, q] * W[i, q]
+                    gamma += W[i, p] * W[i, q]
+                if abs(gamma) <= 1e-15 * math.sqrt(alpha * beta) or gamma == 0.0:
+                    continue
+                rotated = True
+                zeta = (beta - alpha) / (2.0 * gamma)
+                t = math.copysign(1.0, zeta) / (
+                    abs(zeta) + math.sqrt(1.0 + zeta * zeta)
+                )
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                sn = c * t
+                for i in range(m):
+                    wp, wq = W[i, p], W[i, q]
+                    W[i, p] = c * wp - sn * wq
+                    W[i, q] = sn * wp + c * wq
+                for i in range(n):
+                    vp, vq = V[i, p], V[i, q]
+                    V[i, p] = c * vp - sn * vq
+                    V[i, q] = sn * vp + c * vq
+        if not rotated:
+            break
+    norms = np.empty(n)
+    for j in range(n):
+        total = 0.0
+        for i in range(m):
+            total += W[i, j] * W[i, j]
+        norms[j] = math.sqrt(total)
+    order = np.argsort(-norms)
+    V_copy = V.copy()
+    for jj in range(n):
+        j = order[jj]
+        s[jj] = norms[j]
+        scale = 1.0 / norms[j] if norms[j] > 0.0 else 0.0
+        for i in range(m):
+            U[i, jj] = W[i, j] * scale
+        for i in range(n):
+            V[i, jj] = V_copy[i, j]

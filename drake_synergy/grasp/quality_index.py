@@ -10,7 +10,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from drake_synergy import checks, small_linalg
+from drake_synergy import checks
 from drake_synergy.grasp.force_closure import (
     _check_cost_parameters,
     _check_normals,
@@ -19,12 +19,13 @@ from drake_synergy.grasp.force_closure import (
 )
 from drake_synergy.grasp.grasp_matrix import _GRASP_RANK_RTOL
 from drake_synergy.jit import kernel
+from drake_synergy.linalg_kernels import jacobi_svd
 
 # Relative tolerance of G E = 0.
 _INTERNAL_TOLERANCE = 1e-6
 # Relative wrench residual |G lambda + w| / |w| above which no contact forces
 # balance the load (feasible = False).
-_EQUILIBRIUM_RTOL = 1e-8
+EQUILIBRIUM_RTOL = 1e-8
 # Armijo sufficient-decrease constant and smallest step of the line search.
 ARMIJO = 1e-4
 MIN_STEP = 1e-12
@@ -294,13 +295,56 @@ def force_closure_quality(
     )
 
 
+@kernel
+def balancing_forces_kernel(GT, U_G, s_G, V_G, rank, w, equilibrium_rtol, lambda_0):
+    """lambda_0 = -G^+ w (into lambda_0), the least-squares contact forces
+    that balance the load w, from the SVD G^T = U_G diag(s_G) V_G^T (its
+    first ``rank`` singular values kept); True when they do balance it
+    (|G lambda_0 + w| <= equilibrium_rtol |w|)."""
+    m = GT.shape[0]
+    for i in range(m):
+        lambda_0[i] = 0.0
+    for j in range(rank):
+        coefficient = 0.0
+        for i in range(6):
+            coefficient += V_G[i, j] * w[i]
+        coefficient /= s_G[j]
+        for i in range(m):
+            lambda_0[i] -= U_G[i, j] * coefficient
+    residual, load = 0.0, 0.0
+    for r in range(6):
+        total = w[r]
+        for i in range(m):
+            total += GT[i, r] * lambda_0[i]
+        residual += total * total
+        load += w[r] * w[r]
+    return math.sqrt(residual) <= equilibrium_rtol * math.sqrt(load)
+
+
+@kernel
+def _balancing_forces_kernel(GT, w, grasp_rtol, equilibrium_rtol, lambda_0):
+    m = GT.shape[0]
+    U_G, s_G, V_G = np.empty((m, 6)), np.empty(6), np.empty((6, 6))
+    jacobi_svd(GT, U_G, s_G, V_G)
+    rank = 0
+    for j in range(6):
+        if s_G[j] > grasp_rtol * s_G[0]:
+            rank += 1
+    return balancing_forces_kernel(
+        GT, U_G, s_G, V_G, rank, w, equilibrium_rtol, lambda_0
+    )
+
+
 def _balancing_forces(G, w):
-    """lambda_0 = -G^+ w, the least-squares contact forces that balance the
-    load w, and whether they do (|G lambda_0 + w| within _EQUILIBRIUM_RTOL)."""
-    lambda_0 = -small_linalg.lstsq(G, w, _GRASP_RANK_RTOL)
-    residual = G @ lambda_0 + w
-    balanced = math.sqrt(residual @ residual) <= _EQUILIBRIUM_RTOL * math.sqrt(w @ w)
-    return lambda_0, balanced
+    """lambda_0 = -G^+ w and whether it balances w (balancing_forces_kernel;
+    singular values of G below _GRASP_RANK_RTOL s_max treated as zero, the
+    rule of numpy.linalg.lstsq)."""
+    lambda_0 = np.empty(G.shape[1])
+    balanced = _balancing_forces_kernel(
+        np.ascontiguousarray(G.T), np.ascontiguousarray(w, dtype=float),
+        _GRASP_RANK_RTOL, EQUILIBRIUM_RTOL, lambda_0,
+    )  # fmt: skip
+    return lambda_0, bool(balanced)
 
 
 def _force_closure_quality(G, E, normals, w, mu, f_min, f_max, k, y0, tol, max_iter):

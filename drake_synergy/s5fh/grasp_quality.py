@@ -13,8 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from drake_synergy import small_linalg
-from drake_synergy.grasp import force_closure, grasp_matrix, quality_index
+from drake_synergy.grasp import grasp_matrix, quality_index, synergy_quality_kernel
 from drake_synergy.s5fh.motor_model import GRAVITY
 from drake_synergy.s5fh.synergy_clik import S5fhKinematics
 
@@ -101,16 +100,53 @@ def synergy_internal_force_basis(
         E (3 n_c, r), E^T E = I, with the rank tolerance of
         grasp_matrix.internal_force_basis.
     """
-    _, s, Vt = small_linalg.svd(G)
-    rows = Vt[: int(np.count_nonzero(s > grasp_matrix._GRASP_RANK_RTOL * s[0]))]
-    NJ = J - rows.T @ (rows @ J)
-    stiffness = contact_stiffness * (NJ.T @ NJ)
-    stiffness.flat[:: stiffness.shape[0] + 1] += joint_stiffness
-    P = NJ @ small_linalg.spd_solve(stiffness, S)
-    U, s, _ = small_linalg.svd(P)
-    if s.size == 0 or s[0] == 0.0:
-        return np.zeros((P.shape[0], 0))
-    return U[:, : int(np.count_nonzero(s > grasp_matrix._BASIS_RANK_RTOL * s[0]))]
+    G = np.asarray(G, dtype=float)
+    E, *_ = synergy_quality_kernel.internal_force_basis_kernel(
+        np.ascontiguousarray(G.T),
+        np.ascontiguousarray(J, dtype=float),
+        np.ascontiguousarray(S, dtype=float),
+        float(contact_stiffness),
+        float(joint_stiffness),
+        grasp_matrix._GRASP_RANK_RTOL,
+        grasp_matrix._BASIS_RANK_RTOL,
+    )
+    return E
+
+
+def evaluate_quality(points, center, normals, J, S, model, wrench, warm, max_iter):
+    """One V* evaluation (grasp.synergy_quality_kernel) on float arrays of
+    checked shapes: returns (V*, internal forces E y*, feasible, contact
+    forces (n_c, 3), sigma_ij (n_c, 3)). ``warm``: internal forces of a
+    nearby posture (3 n_c,) or None; with max_iter = 0 and a warm start, V
+    at those forces without a solve."""
+    n = points.shape[0]
+    forces, sigma = np.empty(3 * n), np.empty((n, 3))
+    has_warm = warm is not None and np.shape(warm) == (3 * n,)
+    v, internal, feasible = synergy_quality_kernel.synergy_quality_kernel(
+        np.ascontiguousarray(points, dtype=float),
+        np.ascontiguousarray(center, dtype=float),
+        np.ascontiguousarray(normals, dtype=float),
+        np.ascontiguousarray(J, dtype=float),
+        S,
+        model.contact_stiffness,
+        model.joint_stiffness,
+        wrench,
+        grasp_matrix._GRASP_RANK_RTOL,
+        grasp_matrix._BASIS_RANK_RTOL,
+        quality_index.EQUILIBRIUM_RTOL,
+        np.ascontiguousarray(warm, dtype=float) if has_warm else forces,
+        has_warm,
+        int(max_iter) if has_warm else max(int(max_iter), 0),
+        model.tol,
+        1.0 / math.sqrt(1.0 + model.mu * model.mu),
+        model.f_min,
+        model.f_max,
+        model.margin,
+        math.sqrt(max(model.f_min, 1e-3 * model.f_max) * model.f_max),
+        forces,
+        sigma,
+    )
+    return v, internal, bool(feasible), forces.reshape(n, 3), sigma
 
 
 class SynergyQuality(NamedTuple):
@@ -166,16 +202,15 @@ def synergy_quality(
         )
     S_s = np.asarray(S_s, dtype=float)
     evaluate = _QualityEvaluator(kinematics, S_s, motor_mean, employed, model)
-    return evaluate(sigma, internal_forces0, max_iter, checked=True)
+    return evaluate(sigma, internal_forces0, max_iter)
 
 
 class _QualityEvaluator:
     """synergy_quality with its constant arguments validated and its
     constants precomputed once (S_m S_s, the employed rows, w), for a
-    controller's per-tick use; the same arithmetic. With checked=False the
-    V* solve skips quality_index.force_closure_quality's argument checks (the
-    posture's G, E and normals are valid by construction for a finite
-    sigma; the caller checks what it computes from the result)."""
+    controller's per-tick use: one compiled evaluation (evaluate_quality;
+    the posture's G, E and normals are valid by construction for a finite
+    sigma, the caller checks what it computes from the result)."""
 
     def __init__(self, kinematics, S_s, motor_mean, employed, model):
         self.kinematics = kinematics
@@ -183,90 +218,24 @@ class _QualityEvaluator:
         self.motor_mean = np.asarray(motor_mean, dtype=float)
         self.fingers = np.flatnonzero(employed)
         self.rows = np.flatnonzero(np.repeat(employed, 3))
-        self.S = kinematics.S_m @ S_s
+        self.S = np.ascontiguousarray(kinematics.S_m @ S_s)
         self.model = model
         self.wrench = model.wrench()
         self.n_forces = 3 * len(self.fingers)
 
-    def __call__(
-        self, sigma, internal_forces0=None, max_iter=50, checked=False
-    ) -> SynergyQuality:
-        model = self.model
+    def __call__(self, sigma, internal_forces0=None, max_iter=50):
         kinematics = self.kinematics
         kinematics.set_motors(self.S_s @ sigma + self.motor_mean)
         points = kinematics.tips()[self.fingers]
         J = kinematics.joint_jacobian()[self.rows]
         center = points.sum(axis=0) * (1.0 / len(points))
-        G = grasp_matrix.grasp_matrix_unchecked(points, center)
         inward = center - points
         normals = inward / np.sqrt((inward * inward).sum(axis=1))[:, None]
-        E = synergy_internal_force_basis(
-            G, J, self.S, model.contact_stiffness, model.joint_stiffness
-        )
-        y0 = None
-        if internal_forces0 is not None and np.shape(internal_forces0) == (E.shape[0],):
-            y0 = E.T @ internal_forces0
-            if max_iter == 0:
-                return _quality_at(G, E @ y0, normals, model, self.wrench, checked)
-        if checked:
-            result = quality_index.force_closure_quality(
-                G,
-                E,
-                normals,
-                self.wrench,
-                mu=model.mu,
-                f_min=model.f_min,
-                f_max=model.f_max,
-                k=model.margin,
-                y0=y0,
-                tol=model.tol,
-                max_iter=max_iter,
-            )
-            return SynergyQuality(result.v_star, E @ result.y, result.feasible)
-        result = quality_index._force_closure_quality(
-            G,
-            E,
-            normals,
-            self.wrench,
-            model.mu,
-            model.f_min,
-            model.f_max,
-            model.margin,
-            y0,
-            model.tol,
-            max_iter,
-        )
-        return SynergyQuality(result.v_star, E @ result.y, result.feasible)
-
-
-# E with no columns (the forces of _quality_at are fixed), enough rows.
-_NO_BASIS = np.zeros((300, 0))
-
-
-def _quality_at(G, internal_forces, normals, model, w, checked=True):
-    """V(-G^+ w + internal forces) without a solve: what
-    quality_index.force_closure_quality returns with max_iter = 0 (same pseudo-inverse
-    and feasibility tests), for the perturbed evaluations of a gradient
-    (checked=False: grasp's cost terms without their argument checks)."""
-    lambda_0, balanced = quality_index._balancing_forces(G, w)
-    forces = (lambda_0 + internal_forces).reshape(-1, 3)
-    if checked:
-        force_closure.force_closure_cost_terms(
-            forces, normals, model.mu, model.f_min, model.f_max
-        )
-    terms = np.empty((normals.shape[0], 3))
-    v = force_closure.cost_value_kernel(
-        np.ascontiguousarray((lambda_0 + internal_forces).reshape(-1)),
-        _NO_BASIS[: forces.size],
-        _NO_BASIS[0, :0],
-        np.ascontiguousarray(normals),
-        1.0 / math.sqrt(1.0 + model.mu * model.mu),
-        model.f_min,
-        model.f_max,
-        model.margin,
-        terms,
-    )
-    return SynergyQuality(v, internal_forces, bool(balanced and np.all(terms < 0.0)))
+        v, internal, feasible, _, _ = evaluate_quality(
+            points, center, normals, J, self.S, self.model, self.wrench,
+            internal_forces0, max_iter,
+        )  # fmt: skip
+        return SynergyQuality(v, internal, feasible)
 
 
 def quality_gradient(

@@ -32,13 +32,8 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_synergy.grasp import force_closure, grasp_matrix, quality_index
 from drake_synergy.hands import models
-from drake_synergy.s5fh.grasp_quality import (
-    GraspQualityModel,
-    _quality_at,
-    synergy_internal_force_basis,
-)
+from drake_synergy.s5fh.grasp_quality import GraspQualityModel, evaluate_quality
 from drake_synergy.s5fh.object_geometry import (
     ObjectModel,
     object_closest_points,
@@ -249,7 +244,6 @@ def grasp_quality(
     model: GraspQualityModel,
     y0_forces=None,
     max_iter: int = 50,
-    checked: bool = True,
 ) -> ObjectGraspQuality:
     """V* = min_y V(-G^+ w + E y) of eq. (4) for the given contacts: G of the
     object points about the object centre, inward object normals, E the
@@ -257,38 +251,11 @@ def grasp_quality(
     points = np.array([c.object_point for c in contacts])
     normals = np.array([c.normal for c in contacts])
     J = np.vstack([c.jacobian for c in contacts])
-    G = grasp_matrix.grasp_matrix_unchecked(points, np.asarray(center, dtype=float))
-    E = synergy_internal_force_basis(
-        G, J, S, model.contact_stiffness, model.joint_stiffness
-    )
-    y0 = None
-    if y0_forces is not None and np.shape(y0_forces) == (E.shape[0],):
-        y0 = E.T @ y0_forces
-    if E.shape[1] == 0:
-        y0 = np.zeros(0)
-    if max_iter == 0 and y0 is not None:
-        q = _quality_at(G, E @ y0, normals, model, wrench, checked)
-        v, feasible, internal = q.v_star, q.feasible, q.internal_forces
-    else:
-        result = quality_index.force_closure_quality(
-            G,
-            E,
-            normals,
-            wrench,
-            mu=model.mu,
-            f_min=model.f_min,
-            f_max=model.f_max,
-            k=model.margin,
-            y0=y0,
-            tol=model.tol,
-            max_iter=max_iter,
-        )
-        v, feasible, internal = result.v_star, result.feasible, E @ result.y
-    lambda_0, _ = quality_index._balancing_forces(G, wrench)
-    forces = (lambda_0 + internal).reshape(-1, 3)
-    terms = force_closure.force_closure_cost_terms(
-        forces, normals, model.mu, model.f_min, model.f_max
-    )
+    v, internal, feasible, forces, terms = evaluate_quality(
+        points, np.asarray(center, dtype=float), normals, J,
+        np.ascontiguousarray(S, dtype=float), model, np.asarray(wrench, dtype=float),
+        y0_forces, max_iter,
+    )  # fmt: skip
     return ObjectGraspQuality(
         float(v), internal, bool(feasible), contacts, forces, terms
     )
