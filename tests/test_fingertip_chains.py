@@ -76,3 +76,20 @@ def test_only_shipped_hands_and_checked_shapes():
         dut.update(np.zeros(3))
     with pytest.raises(ValueError, match="X_WP must be 4 x 4"):
         ClosedFormFingertips(spec, np.eye(3))
+
+
+@pytest.mark.parametrize("name", HANDS)
+def test_closed_form_gravity_is_the_plants(name):
+    from drake_synergy.systems.hand_control_plant import HandControlPlant
+
+    X_WP = RigidTransform(RollPitchYaw(0.3, -0.2, 0.5), [0.1, -0.05, 0.2])
+    control = HandControlPlant(models.hand_spec(name), X_WP)
+    assert control.closed_form_gravity
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        q = rng.uniform(-1.0, 1.0, control.n_q)
+        control.set_positions(q)
+        tau_g = control.plant.CalcGravityGeneralizedForces(control.context)
+        np.testing.assert_allclose(
+            control.gravity_compensation(q), -tau_g @ control.C_v, rtol=0, atol=1e-12
+        )

@@ -57,13 +57,28 @@ def fingertip_chains(spec) -> FingertipChains:
             f"no closed-form kinematics for {spec.name!r}; shipped hands: "
             f"{sorted(MODELS)}"
         )
+    frames = {frame.name: frame for frame in MODELS[spec.name]()["frames"]}
+    return link_chains(
+        spec, [(frames[tip].link, frames[tip].X_LF) for tip in spec.tip_frames]
+    )
+
+
+def link_chains(spec, points) -> FingertipChains:
+    """Chains ending at given points of a shipped hand's links: ``points``
+    is a list of (link name, X_LT 4 x 4 pose of the point's frame in the
+    link); a link on no joint's child side (the palm) gives an empty chain."""
+    from drake_synergy.hands.hand_definitions import MODELS
+
+    if spec.name not in MODELS:
+        raise ValueError(
+            f"no closed-form kinematics for {spec.name!r}; shipped hands: "
+            f"{sorted(MODELS)}"
+        )
     model = MODELS[spec.name]()
     by_child = {joint.child: joint for joint in model["joints"]}
-    frames = {frame.name: frame for frame in model["frames"]}
     X_PJ, axes, joints, starts, X_LT = [], [], [], [0], []
-    for tip in spec.tip_frames:
-        frame = frames[tip]
-        chain, link = [], frame.link
+    for link, X_L in points:
+        chain = []
         while link in by_child:
             chain.append(by_child[link])
             link = by_child[link].parent
@@ -73,11 +88,11 @@ def fingertip_chains(spec) -> FingertipChains:
             axes.append(axis / np.linalg.norm(axis))
             joints.append(spec.joint_names.index(joint.name))
         starts.append(len(joints))
-        X_LT.append(frame.X_LF)
+        X_LT.append(np.asarray(X_L, dtype=float))
     return FingertipChains(
         joint_names=tuple(spec.joint_names),
-        X_PJ=np.ascontiguousarray(X_PJ, dtype=float),
-        axes=np.ascontiguousarray(axes, dtype=float),
+        X_PJ=np.ascontiguousarray(X_PJ, dtype=float).reshape(-1, 4, 4),
+        axes=np.ascontiguousarray(axes, dtype=float).reshape(-1, 3),
         joints=np.asarray(joints, dtype=np.int64),
         finger_start=np.asarray(starts, dtype=np.int64),
         X_LT=np.ascontiguousarray(X_LT, dtype=float),
@@ -168,12 +183,14 @@ class ClosedFormFingertips:
             identity (palm-frame kinematics).
         C: Coupling q = C theta (n_q, n_theta); default
             kinematics.coupling_matrix(spec).
+        chains: Other points than the fingertips (link_chains); default
+            fingertip_chains(spec).
     """
 
-    def __init__(self, spec, X_WP=None, C=None):
+    def __init__(self, spec, X_WP=None, C=None, chains=None):
         from drake_synergy.hands.kinematics import coupling_matrix
 
-        self.chains = fingertip_chains(spec)
+        self.chains = fingertip_chains(spec) if chains is None else chains
         if X_WP is None:
             X_WP = np.eye(4)
         elif hasattr(X_WP, "GetAsMatrix4"):
@@ -183,7 +200,7 @@ class ClosedFormFingertips:
             raise ValueError(f"X_WP must be 4 x 4, got {self._X_WP.shape}")
         C = coupling_matrix(spec) if C is None else C
         self.C = np.ascontiguousarray(C, dtype=float)
-        n_q, n = len(self.chains.joint_names), len(spec.tip_frames)
+        n_q, n = len(self.chains.joint_names), len(self.chains.X_LT)
         if self.C.shape[0] != n_q:
             raise ValueError(f"C must have {n_q} rows, got {self.C.shape}")
         self.tips = np.empty((n, 3))
@@ -202,3 +219,18 @@ class ClosedFormFingertips:
             self.C, self.tips, self.J_q, self.J_theta,
         )  # fmt: skip
         return self.tips, self.J_q, self.J_theta
+
+
+@kernel
+def weighted_jacobian_sum_kernel(J, weights, vector, out):
+    """out = sum_l w_l J_l^T v: J (3 L, n) stacked point Jacobians, weights
+    (L,), v (3,). With w the link masses and v = -g: the gravity
+    compensation -tau_g = -sum_l m_l J_l^T g of the links' centres of mass."""
+    for j in range(J.shape[1]):
+        total = 0.0
+        for link in range(weights.shape[0]):
+            r = 3 * link
+            total += weights[link] * (
+                J[r, j] * vector[0] + J[r + 1, j] * vector[1] + J[r + 2, j] * vector[2]
+            )
+        out[j] = total

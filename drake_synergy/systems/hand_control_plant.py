@@ -16,7 +16,11 @@ from pydrake.multibody.plant import (
 )
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from drake_synergy.hands.fingertip_chains import ClosedFormFingertips
+from drake_synergy.hands.fingertip_chains import (
+    ClosedFormFingertips,
+    link_chains,
+    weighted_jacobian_sum_kernel,
+)
 from drake_synergy.hands.hand_definitions import MODELS
 from drake_synergy.hands.kinematics import coupling_matrix
 from drake_synergy.hands.models import make_parser
@@ -75,6 +79,8 @@ class HandControlPlant:
         self._origin = np.zeros(3)
         self._index_maps(hand)
         self._closed_form = self._closed_form_kinematics(hand)
+        self._closed_form_gravity = self._closed_form_gravity_terms(hand)
+        self._gravity_ind = np.zeros(self.n_ind)
 
     def _closed_form_kinematics(self, hand):
         """The compiled closed-form fingertip kinematics of a shipped hand,
@@ -100,6 +106,73 @@ class HandControlPlant:
         ):
             return None
         return closed_form
+
+    def _closed_form_gravity_terms(self, hand):
+        """The links' centres of mass as closed-form chains (link_chains),
+        their masses and -g, if their gravity agrees with this plant's to
+        1e-12 (else None: the plant computes)."""
+        if self._closed_form is None:
+            return None
+        plant, points, masses = self.plant, [], []
+        for index in plant.GetBodyIndices(self.instance):
+            body = plant.get_body(index)
+            if body.default_mass() > 0.0:
+                X_LC = np.eye(4)
+                X_LC[:3, 3] = body.default_com()
+                points.append((body.name(), X_LC))
+                masses.append(body.default_mass())
+        try:
+            chains = link_chains(hand, points)
+        except (ValueError, KeyError):
+            return None
+        centres = ClosedFormFingertips(
+            hand, self.X_WP, coupling_matrix(hand), chains=chains
+        )
+        terms = (
+            centres,
+            np.asarray(masses, dtype=float),
+            -np.asarray(plant.gravity_field().gravity_vector(), dtype=float),
+        )
+        for seed in range(3):
+            q = np.random.default_rng(seed).uniform(-0.7, 0.7, self.n_q)
+            self.set_positions(q)
+            reference = (
+                -self.plant.CalcGravityGeneralizedForces(self.context) @ self.C_v
+            )
+            ours = self._gravity_from(terms, q)
+            scale = max(1.0, np.abs(reference).max())
+            if not np.allclose(ours, reference, rtol=0.0, atol=1e-12 * scale):
+                return None
+        return terms
+
+    def _gravity_from(self, terms, q):
+        centres, masses, minus_g = terms
+        _, _, J_theta = centres.update(q[self._q_of_joint])
+        out = np.empty(self.n_ind)
+        weighted_jacobian_sum_kernel(J_theta, masses, minus_g, out)
+        return out
+
+    @property
+    def closed_form_gravity(self) -> bool:
+        """True when gravity_compensation uses the closed form."""
+        return self._closed_form_gravity is not None
+
+    def gravity_compensation(self, q):
+        """-C^T tau_g(q) (n_ind,): the independent joints' gravity
+        compensation, sum over the links of -m_l J_l^T g (J_l the Jacobian
+        of link l's centre of mass through C) by the compiled closed form
+        for a shipped hand, else the plant's (buffer overwritten by the next
+        call)."""
+        if self._closed_form_gravity is None:
+            self.set_positions(q)
+            tau_g = self.plant.CalcGravityGeneralizedForces(self.context)
+            np.matmul(tau_g, self.C_v, out=self._gravity_ind)
+            self._gravity_ind *= -1.0
+            return self._gravity_ind
+        centres, masses, minus_g = self._closed_form_gravity
+        _, _, J_theta = centres.update(q[self._q_of_joint])
+        weighted_jacobian_sum_kernel(J_theta, masses, minus_g, self._gravity_ind)
+        return self._gravity_ind
 
     def tips_and_independent_jacobian(self, q):
         """Fingertip positions (n, 3) and J_ind = J C_v (3n, n_ind) at q, by

@@ -279,15 +279,11 @@ class SipcController(LeafSystem):
         ev.q[:] = state[:n_q]
         ev.v_ind[:] = state[n_q + self._independent_v]
 
-        plant, plant_context = self._plant, self._plant_context
-        # Fingertips by the compiled closed form; gravity by the plant.
+        # Fingertips and gravity by the compiled closed forms.
         tips, J_ind = self._control.tips_and_independent_jacobian(ev.q)
         ev.tips[:] = tips
         ev.J_ind[:] = J_ind
-        self._set_positions(ev.q)
-        tau_g = plant.CalcGravityGeneralizedForces(plant_context)
-        np.matmul(tau_g, self._C_v, out=ev.gravity_ind)
-        ev.gravity_ind *= -1.0
+        ev.gravity_ind[:] = self._control.gravity_compensation(ev.q)
 
         R_des = X_des.rotation().matrix()
         singular, V_d = sipc_spring_kernel(
