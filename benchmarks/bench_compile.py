@@ -21,9 +21,10 @@ import time
 from pathlib import Path
 
 _ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(_ROOT))
 
 
-def _workload():
+def _workload(steps):
     import numpy as np
 
     sys.path.insert(0, str(_ROOT))
@@ -38,12 +39,17 @@ def _workload():
     from drake_synergy.hands import models
     from drake_synergy.s5fh import object_geometry, object_quality, synergy_clik
 
-    bench_sipc.step_costs_us(n_calls=3)
-    bench_mapper.step_cost_us(n_calls=3)
-    bench_reference.step_cost_us(n_calls=3)
-    bench_s5fh.clik_step_cost_us(True, n=25)
-    bench_s5fh.clik_step_cost_us(False, n=3)
-    bench_vstar.solve_ms(repeats=1)
+    def timed(name, function, *args, **kwargs):
+        start = time.process_time()
+        function(*args, **kwargs)
+        steps[name] = steps.get(name, 0.0) + time.process_time() - start
+
+    timed("sipc", bench_sipc.step_costs_us, n_calls=3)
+    timed("mapper", bench_mapper.step_cost_us, n_calls=3)
+    timed("reference", bench_reference.step_cost_us, n_calls=3)
+    timed("clik quality", bench_s5fh.clik_step_cost_us, True, n=25)
+    timed("clik plain", bench_s5fh.clik_step_cost_us, False, n=3)
+    timed("vstar", bench_vstar.solve_ms, repeats=1)
     kinematics = synergy_clik.S5fhKinematics(models.hand_spec("schunk_s5fh"))
     m = np.full(9, 0.4)
     kinematics.set_motors(m)
@@ -54,7 +60,13 @@ def _workload():
     S_s = np.linalg.qr(np.random.default_rng(0).normal(size=(9, 3)))[0]
     employed = np.array([True, True, True, False, False])
     model = object_quality.ObjectQualityModel(kinematics, S_s, employed, obj)
-    model.gradient(m, np.ones(9, dtype=bool), perturbed_newton_steps=0)
+    timed(
+        "object quality",
+        model.gradient,
+        m,
+        np.ones(9, dtype=bool),
+        perturbed_newton_steps=0,
+    )
     synergy_clik.centroid_correction(tips, np.ones(5, dtype=bool), 0.01)
     synergy_clik.quality_correction(np.ones((15, 3)), np.ones(3), 0.01)
     synergy_clik.clik_sigma_rate(np.ones((15, 3)), 1.0, np.ones(15), np.zeros(15))
@@ -66,11 +78,16 @@ def _workload():
 def _child() -> None:
     import numba
 
+    # Imports first (pydrake's alone is ~1 s): only the kernels are timed.
+    import benchmarks.bench_s5fh  # noqa: F401
+    import drake_synergy.s5fh.object_quality  # noqa: F401
+
+    first_steps, second_steps = {}, {}
     start, cpu = time.perf_counter(), time.process_time()
-    _workload()
+    _workload(first_steps)
     first, first_cpu = time.perf_counter() - start, time.process_time() - cpu
     start, cpu = time.perf_counter(), time.process_time()
-    _workload()
+    _workload(second_steps)
     second, second_cpu = time.perf_counter() - start, time.process_time() - cpu
     dispatchers = [
         value
@@ -88,6 +105,9 @@ def _child() -> None:
                 "kernels": len(unique),
                 "specialisations": sum(len(d.signatures) for d in unique),
                 "unused": sorted(d.__name__ for d in unique if not d.signatures),
+                "steps_cpu_s": {
+                    k: round(first_steps[k] - second_steps[k], 2) for k in first_steps
+                },
             }
         )
     )
@@ -123,6 +143,8 @@ def main() -> None:
         f"kernels {compiles[0]['kernels']}, specialisations "
         f"{compiles[0]['specialisations']}, unused {compiles[0]['unused']}"
     )
+    print("per step (CPU s, compile):", compiles[-1]["steps_cpu_s"])
+    print("per step (CPU s, load):", loads[-1]["steps_cpu_s"])
     for label, runs in (
         ("compile (empty cache)", compiles),
         ("load (warm cache)", loads),
