@@ -124,6 +124,34 @@ def _turn_into(axis, angle, R):
 
 
 @kernel
+def _chain_kernel(
+    q, X_WP, X_PJ, axes, joints, start, end, X_LT, buffers, origins, world_axes, tip
+):
+    """One chain's forward kinematics: the world origin and axis of each of
+    its joints k in [start, end) (into origins[k], world_axes[k]) and its
+    end point (into tip). ``buffers`` (3, 4, 4): scratch poses whose last
+    rows are [0, 0, 0, 1]."""
+    T, frame, R = buffers[0], buffers[1], buffers[2]
+    for i in range(4):
+        for j in range(4):
+            T[i, j] = X_WP[i, j]
+    for k in range(start, end):
+        _compose_into(T, X_PJ[k], frame)
+        for c in range(3):
+            origins[k, c] = frame[c, 3]
+            world_axes[k, c] = (
+                frame[c, 0] * axes[k, 0]
+                + frame[c, 1] * axes[k, 1]
+                + frame[c, 2] * axes[k, 2]
+            )
+        _turn_into(axes[k], q[joints[k]], R)
+        _compose_into(frame, R, T)
+    _compose_into(T, X_LT, frame)
+    for c in range(3):
+        tip[c] = frame[c, 3]
+
+
+@kernel
 def fingertip_kinematics_kernel(
     q, X_WP, X_PJ, axes, joints, finger_start, X_LT, C, tips, J_q, J_theta
 ):
@@ -133,30 +161,16 @@ def fingertip_kinematics_kernel(
     for r in range(J_q.shape[0]):
         for j in range(J_q.shape[1]):
             J_q[r, j] = 0.0
-    # Two pose buffers used in turn, the joint's frame and its rotation.
-    T, frame, R = np.zeros((4, 4)), np.zeros((4, 4)), np.zeros((4, 4))
-    T[3, 3] = frame[3, 3] = R[3, 3] = 1.0
+    buffers = np.zeros((3, 4, 4))
+    buffers[:, 3, 3] = 1.0
     origins = np.empty((X_PJ.shape[0], 3))
     world_axes = np.empty((X_PJ.shape[0], 3))
     for f in range(n):
         start, end = finger_start[f], finger_start[f + 1]
-        for i in range(4):
-            for j in range(4):
-                T[i, j] = X_WP[i, j]
-        for k in range(start, end):
-            _compose_into(T, X_PJ[k], frame)
-            for c in range(3):
-                origins[k, c] = frame[c, 3]
-                world_axes[k, c] = (
-                    frame[c, 0] * axes[k, 0]
-                    + frame[c, 1] * axes[k, 1]
-                    + frame[c, 2] * axes[k, 2]
-                )
-            _turn_into(axes[k], q[joints[k]], R)
-            _compose_into(frame, R, T)
-        _compose_into(T, X_LT[f], frame)
-        for c in range(3):
-            tips[f, c] = frame[c, 3]
+        _chain_kernel(
+            q, X_WP, X_PJ, axes, joints, start, end, X_LT[f], buffers, origins,
+            world_axes, tips[f],
+        )  # fmt: skip
         for k in range(start, end):
             d0 = tips[f, 0] - origins[k, 0]
             d1 = tips[f, 1] - origins[k, 1]
@@ -172,6 +186,48 @@ def fingertip_kinematics_kernel(
             for j in range(C.shape[0]):
                 total += J_q[r, j] * C[j, i]
             J_theta[r, i] = total
+
+
+@kernel
+def gravity_kernel(
+    q, X_WP, X_PJ, axes, joints, finger_start, X_LT, masses, minus_g, C, out
+):
+    """Gravity compensation -C^T tau_g (n_theta,) of links whose centres of
+    mass end the chains (link_chains, X_LT the centres in their links):
+    -tau_g,j = sum over the chains' joints k with j(k) = j of
+    m_l ((R_k a_k) x (c_l - o_k)) . (-g), the moment of the link's weight
+    about the joint's axis (dp/dq_j of the module's Jacobian, projected)."""
+    n = finger_start.shape[0] - 1
+    n_q = C.shape[0]
+    tau = np.zeros(n_q)
+    buffers = np.zeros((3, 4, 4))
+    buffers[:, 3, 3] = 1.0
+    origins = np.empty((X_PJ.shape[0], 3))
+    world_axes = np.empty((X_PJ.shape[0], 3))
+    centre = np.empty(3)
+    g0, g1, g2 = minus_g[0], minus_g[1], minus_g[2]
+    for f in range(n):
+        start, end = finger_start[f], finger_start[f + 1]
+        _chain_kernel(
+            q, X_WP, X_PJ, axes, joints, start, end, X_LT[f], buffers, origins,
+            world_axes, centre,
+        )  # fmt: skip
+        m = masses[f]
+        for k in range(start, end):
+            d0 = centre[0] - origins[k, 0]
+            d1 = centre[1] - origins[k, 1]
+            d2 = centre[2] - origins[k, 2]
+            a0, a1, a2 = world_axes[k, 0], world_axes[k, 1], world_axes[k, 2]
+            tau[joints[k]] += m * (
+                (a1 * d2 - a2 * d1) * g0
+                + (a2 * d0 - a0 * d2) * g1
+                + (a0 * d1 - a1 * d0) * g2
+            )
+    for i in range(C.shape[1]):
+        total = 0.0
+        for j in range(n_q):
+            total += tau[j] * C[j, i]
+        out[i] = total
 
 
 class ClosedFormFingertips:
@@ -219,18 +275,3 @@ class ClosedFormFingertips:
             self.C, self.tips, self.J_q, self.J_theta,
         )  # fmt: skip
         return self.tips, self.J_q, self.J_theta
-
-
-@kernel
-def weighted_jacobian_sum_kernel(J, weights, vector, out):
-    """out = sum_l w_l J_l^T v: J (3 L, n) stacked point Jacobians, weights
-    (L,), v (3,). With w the link masses and v = -g: the gravity
-    compensation -tau_g = -sum_l m_l J_l^T g of the links' centres of mass."""
-    for j in range(J.shape[1]):
-        total = 0.0
-        for link in range(weights.shape[0]):
-            r = 3 * link
-            total += weights[link] * (
-                J[r, j] * vector[0] + J[r + 1, j] * vector[1] + J[r + 2, j] * vector[2]
-            )
-        out[j] = total

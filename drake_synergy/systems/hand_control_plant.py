@@ -18,8 +18,8 @@ from pydrake.multibody.tree import JacobianWrtVariable
 
 from drake_synergy.hands.fingertip_chains import (
     ClosedFormFingertips,
+    gravity_kernel,
     link_chains,
-    weighted_jacobian_sum_kernel,
 )
 from drake_synergy.hands.hand_definitions import MODELS
 from drake_synergy.hands.kinematics import coupling_matrix
@@ -125,13 +125,12 @@ class HandControlPlant:
             chains = link_chains(hand, points)
         except (ValueError, KeyError):
             return None
-        centres = ClosedFormFingertips(
-            hand, self.X_WP, coupling_matrix(hand), chains=chains
-        )
         terms = (
-            centres,
+            chains,
+            np.ascontiguousarray(self.X_WP.GetAsMatrix4()),
             np.asarray(masses, dtype=float),
             -np.asarray(plant.gravity_field().gravity_vector(), dtype=float),
+            np.ascontiguousarray(coupling_matrix(hand)),
         )
         for seed in range(3):
             q = np.random.default_rng(seed).uniform(-0.7, 0.7, self.n_q)
@@ -146,10 +145,13 @@ class HandControlPlant:
         return terms
 
     def _gravity_from(self, terms, q):
-        centres, masses, minus_g = terms
-        _, _, J_theta = centres.update(q[self._q_of_joint])
+        chains, X_WP, masses, minus_g, C = terms
         out = np.empty(self.n_ind)
-        weighted_jacobian_sum_kernel(J_theta, masses, minus_g, out)
+        gravity_kernel(
+            np.ascontiguousarray(q[self._q_of_joint]), X_WP, chains.X_PJ,
+            chains.axes, chains.joints, chains.finger_start, chains.X_LT,
+            masses, minus_g, C, out,
+        )  # fmt: skip
         return out
 
     @property
@@ -169,9 +171,12 @@ class HandControlPlant:
             np.matmul(tau_g, self.C_v, out=self._gravity_ind)
             self._gravity_ind *= -1.0
             return self._gravity_ind
-        centres, masses, minus_g = self._closed_form_gravity
-        _, _, J_theta = centres.update(q[self._q_of_joint])
-        weighted_jacobian_sum_kernel(J_theta, masses, minus_g, self._gravity_ind)
+        chains, X_WP, masses, minus_g, C = self._closed_form_gravity
+        gravity_kernel(
+            np.ascontiguousarray(q[self._q_of_joint]), X_WP, chains.X_PJ,
+            chains.axes, chains.joints, chains.finger_start, chains.X_LT,
+            masses, minus_g, C, self._gravity_ind,
+        )  # fmt: skip
         return self._gravity_ind
 
     def tips_and_independent_jacobian(self, q):
