@@ -275,3 +275,23 @@ class ClosedFormFingertips:
             self.C, self.tips, self.J_q, self.J_theta,
         )  # fmt: skip
         return self.tips, self.J_q, self.J_theta
+
+
+@kernel
+def hand_terms_kernel(
+    q_plant, q_of_joint, X_WP, X_PJ, axes, joints, finger_start, X_LT, C,
+    X_PJ_m, axes_m, joints_m, start_m, X_LC, masses, minus_g,
+    q, tips, J_q, J_theta, gravity,
+):  # fmt: skip
+    """One control tick's hand terms in one call: q = q_plant[q_of_joint]
+    (into q), the fingertips and their Jacobians (fingertip_kinematics_kernel
+    on the first chains) and the gravity compensation -C^T tau_g
+    (gravity_kernel on the centre-of-mass chains, suffix _m)."""
+    for j in range(q_of_joint.shape[0]):
+        q[j] = q_plant[q_of_joint[j]]
+    fingertip_kinematics_kernel(
+        q, X_WP, X_PJ, axes, joints, finger_start, X_LT, C, tips, J_q, J_theta
+    )
+    gravity_kernel(
+        q, X_WP, X_PJ_m, axes_m, joints_m, start_m, X_LC, masses, minus_g, C, gravity
+    )

@@ -19,6 +19,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from drake_synergy.hands.fingertip_chains import (
     ClosedFormFingertips,
     gravity_kernel,
+    hand_terms_kernel,
     link_chains,
 )
 from drake_synergy.hands.hand_definitions import MODELS
@@ -81,6 +82,7 @@ class HandControlPlant:
         self._closed_form = self._closed_form_kinematics(hand)
         self._closed_form_gravity = self._closed_form_gravity_terms(hand)
         self._gravity_ind = np.zeros(self.n_ind)
+        self._q_joint_order = np.zeros(self.n_q)
 
     def _closed_form_kinematics(self, hand):
         """The compiled closed-form fingertip kinematics of a shipped hand,
@@ -178,6 +180,25 @@ class HandControlPlant:
             masses, minus_g, C, self._gravity_ind,
         )  # fmt: skip
         return self._gravity_ind
+
+    def hand_terms(self, q):
+        """(tips (n, 3), J_ind (3n, n_ind), gravity_compensation (n_ind,)) at
+        plant positions q: one compiled call for a shipped hand whose
+        closed forms hold (buffers overwritten by the next call)."""
+        if self._closed_form is None or self._closed_form_gravity is None:
+            tips, J_ind = self.tips_and_independent_jacobian(q)
+            tips, J_ind = tips.copy(), J_ind.copy()
+            return tips, J_ind, self.gravity_compensation(q)
+        f = self._closed_form
+        c = f.chains
+        chains, X_WP, masses, minus_g, C = self._closed_form_gravity
+        hand_terms_kernel(
+            q, self._q_of_joint, X_WP, c.X_PJ, c.axes, c.joints, c.finger_start,
+            c.X_LT, C, chains.X_PJ, chains.axes, chains.joints,
+            chains.finger_start, chains.X_LT, masses, minus_g,
+            self._q_joint_order, f.tips, f.J_q, f.J_theta, self._gravity_ind,
+        )  # fmt: skip
+        return f.tips, f.J_theta, self._gravity_ind
 
     def tips_and_independent_jacobian(self, q):
         """Fingertip positions (n, 3) and J_ind = J C_v (3n, n_ind) at q, by

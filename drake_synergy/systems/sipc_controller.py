@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import LeafSystem
 
 from drake_synergy.hands.models import HandSpec
 from drake_synergy.linalg_kernels import all_finite
@@ -183,23 +183,16 @@ class SipcController(LeafSystem):
         )
         self._rest_lengths_port = self.DeclareVectorInputPort("rest_lengths", n)
 
-        sizes = (n, self._n_q, self._n_v, self._n_ind)
-        self._evaluation = self.DeclareCacheEntry(
-            "s-IPC kinematics, potential and gradient",
-            ValueProducer(
-                allocate=lambda: AbstractValue.Make(_Evaluation(*sizes)),
-                calc=self._calc_evaluation,
-            ),
-            {self.all_input_ports_ticket()},
-        )
-        # The actuation is computed by its output ports (Drake caches them)
-        # from the evaluation and the held D: a few µs of compiled work.
-        from_actuation = {self._evaluation.ticket(), self.xd_ticket()}
-        # Scratch buffers of that computation, outside the Context: every use
-        # writes them whole before copying them into the output.
+        # One Python callback per control tick: ``actuation`` evaluates the
+        # kinematics, the springs and eq. (8) itself, into scratch buffers
+        # outside the Context that every use writes whole first (a cache
+        # entry shared by the outputs would be a second callback each tick).
+        # The other outputs, read at logging rates, evaluate on their own.
+        self._ev = _Evaluation(n, self._n_q, self._n_v, self._n_ind)
+        from_actuation = {self.all_input_ports_ticket(), self.xd_ticket()}
         self._u = np.zeros(n_u)
         self._saturated = np.zeros(n_u)
-        from_evaluation = {self._evaluation.ticket()}
+        from_evaluation = {self.all_input_ports_ticket()}
         self.DeclareVectorOutputPort(
             "actuation", n_u, self._output_actuation, from_actuation
         )
@@ -268,8 +261,10 @@ class SipcController(LeafSystem):
             float(self._params.joint_damping),
         )
 
-    def _calc_evaluation(self, context, value):
-        ev = value.get_mutable_value()
+    def _evaluate(self, context):
+        """The inputs' kinematics, springs and gravity (the _Evaluation
+        scratch, overwritten by the next call)."""
+        ev = self._ev
         state = self._state_port.Eval(context)
         if not all_finite(state):
             check_finite(state, system=self, port="hand_state", context=context)
@@ -278,12 +273,11 @@ class SipcController(LeafSystem):
         n_q = self._n_q
         ev.q[:] = state[:n_q]
         ev.v_ind[:] = state[n_q + self._independent_v]
-
-        # Fingertips and gravity by the compiled closed forms.
-        tips, J_ind = self._control.tips_and_independent_jacobian(ev.q)
+        # Fingertips, their Jacobians and gravity: compiled closed forms.
+        tips, J_ind, gravity_ind = self._control.hand_terms(ev.q)
         ev.tips[:] = tips
         ev.J_ind[:] = J_ind
-        ev.gravity_ind[:] = self._control.gravity_compensation(ev.q)
+        ev.gravity_ind[:] = gravity_ind
 
         R_des = X_des.rotation().matrix()
         singular, V_d = sipc_spring_kernel(
@@ -306,6 +300,7 @@ class SipcController(LeafSystem):
         ev.frame = ObjectFrame(R=ev.R, x=ev.x, singular=singular, W_omega=ev.W_omega)
         ev.R_des = R_des
         ev.potential_energy = V_d
+        return ev
 
     def _current_damping(self, context, ev):
         if self._damping_state is None:
@@ -315,7 +310,7 @@ class SipcController(LeafSystem):
 
     def _compute_actuation(self, context):
         """Eq. (8) saturated on the actuators, into the scratch buffers."""
-        ev = self._evaluation.Eval(context)
+        ev = self._evaluate(context)
         D = self._current_damping(context, ev)
         if not sipc_actuation_kernel(
             ev.spring_ind,
@@ -330,7 +325,7 @@ class SipcController(LeafSystem):
             check_finite(self._u, system=self, port="actuation", context=context)
 
     def _update_damping(self, context, discrete_state):
-        ev = self._evaluation.Eval(context)
+        ev = self._evaluate(context)
         D = self._damping_matrix(ev.q, ev.tips, ev.frame, ev.R_des, ev.J_ind)
         discrete_state.get_mutable_vector(self._damping_state).SetFromVector(
             D.reshape(-1)
@@ -347,20 +342,20 @@ class SipcController(LeafSystem):
         output.SetFromVector(self._saturated)
 
     def _output_X_WO(self, context, output):
-        frame = self._evaluation.Eval(context).frame
+        frame = self._evaluate(context).frame
         output.set_value(RigidTransform(RotationMatrix(frame.R), frame.x))
 
     def _output_object_wrench(self, context, output):
-        output.SetFromVector(self._evaluation.Eval(context).object_wrench)
+        output.SetFromVector(self._evaluate(context).object_wrench)
 
     def _output_connection_forces(self, context, output):
-        output.SetFromVector(self._evaluation.Eval(context).connection_forces)
+        output.SetFromVector(self._evaluate(context).connection_forces)
 
     def _output_potential_energy(self, context, output):
-        output.SetAtIndex(0, self._evaluation.Eval(context).potential_energy)
+        output.SetAtIndex(0, self._evaluate(context).potential_energy)
 
     def _output_singular(self, context, output):
-        frame = self._evaluation.Eval(context).frame
+        frame = self._evaluate(context).frame
         output.SetAtIndex(0, 1.0 if frame.singular else 0.0)
 
     # ------------------------------------------------------------- public API
@@ -415,7 +410,7 @@ class SipcController(LeafSystem):
 
         Rows and columns follow ``hand.independent_joint_names``.
         """
-        return self._current_damping(context, self._evaluation.Eval(context)).copy()
+        return self._current_damping(context, self._evaluate(context)).copy()
 
     def CheckPlantCompatible(self, plant, hand_instance):
         """Raises ValueError unless ``plant``'s instance matches this hand.
