@@ -295,3 +295,19 @@ def hand_terms_kernel(
     gravity_kernel(
         q, X_WP, X_PJ_m, axes_m, joints_m, start_m, X_LC, masses, minus_g, C, gravity
     )
+
+
+@kernel
+def motor_fingertip_kernel(
+    m, S_m, X_WP, X_PJ, axes, joints, finger_start, X_LT, q, tips, J_q, J_theta
+):
+    """fingertip_kinematics_kernel at q = S_m m (into q), with C = S_m: the
+    tips, J_h and the motor Jacobian J_h S_m of an underactuated hand."""
+    for j in range(S_m.shape[0]):
+        total = 0.0
+        for k in range(S_m.shape[1]):
+            total += S_m[j, k] * m[k]
+        q[j] = total
+    fingertip_kinematics_kernel(
+        q, X_WP, X_PJ, axes, joints, finger_start, X_LT, S_m, tips, J_q, J_theta
+    )

@@ -15,7 +15,10 @@ import scipy.stats.qmc
 from pydrake.multibody.plant import MultibodyPlant
 
 from drake_synergy.hands import models
-from drake_synergy.hands.fingertip_chains import ClosedFormFingertips
+from drake_synergy.hands.fingertip_chains import (
+    ClosedFormFingertips,
+    motor_fingertip_kernel,
+)
 from drake_synergy.s5fh import clik_kernels
 from drake_synergy.s5fh.motor_model import motor_range
 
@@ -219,7 +222,11 @@ class S5fhKinematics:
         self._fingertips = ClosedFormFingertips(spec, C=self.S_m)
         self._q = np.zeros(len(spec.joint_names))
         self._m = np.zeros(self.S_m.shape[1])
-        self._fingertips.update(self._q)
+        c, f = self._fingertips.chains, self._fingertips
+        self._chain_arguments = (c.X_PJ, c.axes, c.joints, c.finger_start, c.X_LT)
+        self._outputs = (self._q, f.tips, f.J_q, f.J_theta)
+        self._X_WP = np.eye(4)
+        self.set_motors(self._m)
         self._plant = None
         self._plant_stale = True
 
@@ -230,8 +237,9 @@ class S5fhKinematics:
     def set_motors(self, m) -> None:
         """Poses the calculator at q = S_m m (m (9,), rad)."""
         self._m[:] = m
-        np.matmul(self.S_m, self._m, out=self._q)
-        self._fingertips.update(self._q)
+        motor_fingertip_kernel(
+            self._m, self.S_m, self._X_WP, *self._chain_arguments, *self._outputs
+        )
         self._plant_stale = True
 
     def tips(self) -> np.ndarray:
@@ -248,6 +256,11 @@ class S5fhKinematics:
     def motor_jacobian(self) -> np.ndarray:
         """J_hm = J_h S_m (3 n_f, 9), eq. (2) (a new array)."""
         return self._fingertips.J_theta.copy()
+
+    def motor_jacobian_buffer(self) -> np.ndarray:
+        """J_hm as motor_jacobian, the internal buffer (valid until the next
+        set_motors)."""
+        return self._fingertips.J_theta
 
     # --- the plant, for what the closed form does not cover -----------------
 

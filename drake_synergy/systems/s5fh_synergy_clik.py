@@ -337,13 +337,9 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
         if not math.isfinite(m @ m):
             check_finite(m, system=self, port="motor_positions", context=context)
         c = self._motor_currents.Eval(context)
-        kinematics = self._kinematics
-        kinematics.set_motors(m)
-        # Copies: the quality refresh reuses the calculator.
-        x = kinematics.tips().reshape(-1).copy()
-        J_hm = kinematics.motor_jacobian()
         sigma = state.get_vector(self._sigma).get_value()
         frozen = state.get_vector(self._frozen).get_value().copy()
+        # The quality refresh first: it poses the shared calculator itself.
         use_quality = True
         if self._object_quality is not None:
             gradient = self._refresh_object_quality(
@@ -353,6 +349,10 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
             gradient = self._refresh_quality(state, discrete_state, sigma)
         else:
             gradient, use_quality = self._no_gradient, False
+        kinematics = self._kinematics
+        kinematics.set_motors(m)
+        x = kinematics.tips().reshape(-1)
+        J_hm = kinematics.motor_jacobian_buffer()
         sigma_new, m_d, x_r, dx_q = self._outputs
         clik_kernels.clik_tick_kernel(
             x, J_hm, self._S_s, self._m_bar, self._lower, self._upper, sigma,
