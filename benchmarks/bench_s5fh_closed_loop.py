@@ -32,9 +32,13 @@ def _closed_loop(scenario):
     run = grasp_run.run_grasp(scenario, record_actuation=True)
     times, u = run.logs["actuation"]
     t_object, object_state = run.logs["object_state"]
+    # A run ended by its release rule stops between two object samples:
+    # then there is no final state to compare the replay with (NaN), the
+    # replay's fidelity being tested in tests/test_bench_replay.py.
+    final = object_state[-1].copy()
     if not np.isclose(t_object[-1], run.metrics["simulated_s"]):
-        raise RuntimeError("the object log ends before the run")
-    return run.wall_time_s, times, u.T.copy(), object_state[-1].copy(), run.metrics
+        final = np.full_like(final, np.nan)
+    return run.wall_time_s, times, u.T.copy(), final, run.metrics
 
 
 def replay(scenario, times, u, metrics):
