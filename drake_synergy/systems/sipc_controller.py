@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_synergy.hands.models import HandSpec
 from drake_synergy.linalg_kernels import all_finite
@@ -183,16 +183,25 @@ class SipcController(LeafSystem):
         )
         self._rest_lengths_port = self.DeclareVectorInputPort("rest_lengths", n)
 
-        # One Python callback per control tick: ``actuation`` evaluates the
-        # kinematics, the springs and eq. (8) itself, into scratch buffers
-        # outside the Context that every use writes whole first (a cache
-        # entry shared by the outputs would be a second callback each tick).
-        # The other outputs, read at logging rates, evaluate on their own.
-        self._ev = _Evaluation(n, self._n_q, self._n_v, self._n_ind)
-        from_actuation = {self.all_input_ports_ticket(), self.xd_ticket()}
+        sizes = (n, self._n_q, self._n_v, self._n_ind)
+        # Everything that depends on the inputs, once per input change, for
+        # every output (the telemetry is sampled at every control tick too).
+        self._evaluation = self.DeclareCacheEntry(
+            "s-IPC kinematics, potential and gradient",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(_Evaluation(*sizes)),
+                calc=self._calc_evaluation,
+            ),
+            {self.all_input_ports_ticket()},
+        )
+        # The actuation is computed by its output ports (Drake caches them)
+        # from the evaluation and the held D: a few µs of compiled work.
+        from_actuation = {self._evaluation.ticket(), self.xd_ticket()}
+        # Scratch buffers of that computation, outside the Context: every use
+        # writes them whole before copying them into the output.
         self._u = np.zeros(n_u)
         self._saturated = np.zeros(n_u)
-        from_evaluation = {self.all_input_ports_ticket()}
+        from_evaluation = {self._evaluation.ticket()}
         self.DeclareVectorOutputPort(
             "actuation", n_u, self._output_actuation, from_actuation
         )
@@ -261,10 +270,8 @@ class SipcController(LeafSystem):
             float(self._params.joint_damping),
         )
 
-    def _evaluate(self, context):
-        """The inputs' kinematics, springs and gravity (the _Evaluation
-        scratch, overwritten by the next call)."""
-        ev = self._ev
+    def _calc_evaluation(self, context, value):
+        ev = value.get_mutable_value()
         state = self._state_port.Eval(context)
         if not all_finite(state):
             check_finite(state, system=self, port="hand_state", context=context)
@@ -300,7 +307,6 @@ class SipcController(LeafSystem):
         ev.frame = ObjectFrame(R=ev.R, x=ev.x, singular=singular, W_omega=ev.W_omega)
         ev.R_des = R_des
         ev.potential_energy = V_d
-        return ev
 
     def _current_damping(self, context, ev):
         if self._damping_state is None:
@@ -310,7 +316,7 @@ class SipcController(LeafSystem):
 
     def _compute_actuation(self, context):
         """Eq. (8) saturated on the actuators, into the scratch buffers."""
-        ev = self._evaluate(context)
+        ev = self._evaluation.Eval(context)
         D = self._current_damping(context, ev)
         if not sipc_actuation_kernel(
             ev.spring_ind,
@@ -325,7 +331,7 @@ class SipcController(LeafSystem):
             check_finite(self._u, system=self, port="actuation", context=context)
 
     def _update_damping(self, context, discrete_state):
-        ev = self._evaluate(context)
+        ev = self._evaluation.Eval(context)
         D = self._damping_matrix(ev.q, ev.tips, ev.frame, ev.R_des, ev.J_ind)
         discrete_state.get_mutable_vector(self._damping_state).SetFromVector(
             D.reshape(-1)
@@ -342,20 +348,20 @@ class SipcController(LeafSystem):
         output.SetFromVector(self._saturated)
 
     def _output_X_WO(self, context, output):
-        frame = self._evaluate(context).frame
+        frame = self._evaluation.Eval(context).frame
         output.set_value(RigidTransform(RotationMatrix(frame.R), frame.x))
 
     def _output_object_wrench(self, context, output):
-        output.SetFromVector(self._evaluate(context).object_wrench)
+        output.SetFromVector(self._evaluation.Eval(context).object_wrench)
 
     def _output_connection_forces(self, context, output):
-        output.SetFromVector(self._evaluate(context).connection_forces)
+        output.SetFromVector(self._evaluation.Eval(context).connection_forces)
 
     def _output_potential_energy(self, context, output):
-        output.SetAtIndex(0, self._evaluate(context).potential_energy)
+        output.SetAtIndex(0, self._evaluation.Eval(context).potential_energy)
 
     def _output_singular(self, context, output):
-        frame = self._evaluate(context).frame
+        frame = self._evaluation.Eval(context).frame
         output.SetAtIndex(0, 1.0 if frame.singular else 0.0)
 
     # ------------------------------------------------------------- public API
@@ -410,7 +416,7 @@ class SipcController(LeafSystem):
 
         Rows and columns follow ``hand.independent_joint_names``.
         """
-        return self._current_damping(context, self._evaluate(context)).copy()
+        return self._current_damping(context, self._evaluation.Eval(context)).copy()
 
     def CheckPlantCompatible(self, plant, hand_instance):
         """Raises ValueError unless ``plant``'s instance matches this hand.
