@@ -222,7 +222,17 @@ def jacobi_svd(A, U, s, V):
         for i in range(m):
             total += W[i, j] * W[i, j]
         norms[j] = math.sqrt(total)
-    order = np.argsort(-norms)
+    # Descending order by selection (n <= a dozen; numba's argsort alone
+    # would add a second to the compile time).
+    order = np.empty(n, dtype=np.int64)
+    taken = np.zeros(n, dtype=np.bool_)
+    for jj in range(n):
+        best = -1
+        for j in range(n):
+            if not taken[j] and (best < 0 or norms[j] > norms[best]):
+                best = j
+        taken[best] = True
+        order[jj] = best
     V_copy = V.copy()
     for jj in range(n):
         j = order[jj]
