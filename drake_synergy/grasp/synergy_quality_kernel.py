@@ -94,7 +94,11 @@ def internal_force_basis_kernel(GT, J, S, k_s, k_q, grasp_rtol, basis_rtol):
         for j in range(n_z):
             if s_P[j] > basis_rtol * s_P[0]:
                 h += 1
-    return np.ascontiguousarray(U_P[:, :h]), U_G, s_G, V_G, rank
+    E = np.empty((m, h))
+    for i in range(m):
+        for j in range(h):
+            E[i, j] = U_P[i, j]
+    return E, U_G, s_G, V_G, rank
 
 
 @kernel

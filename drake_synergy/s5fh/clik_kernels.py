@@ -22,29 +22,29 @@ DIRECTION_EPSILON = 1e-12
 
 
 @kernel
-def centroid_correction_kernel(tips, mask, alpha_c, out):
+def centroid_correction_kernel(x, mask, alpha_c, out):
     """Eq. (3): out_f = alpha_c (obj_c - x_f) / |obj_c - x_f| for the fingers
     with mask_f = 1 (obj_c their mean), 0 for the others and where the
-    direction is undefined; tips (n_f, 3), out (3 n_f,)."""
-    n = tips.shape[0]
+    direction is undefined; x and out stacked (3 n_f,)."""
+    n = mask.shape[0]
     count = 0.0
-    centroid = np.zeros(3)
+    c0, c1, c2 = 0.0, 0.0, 0.0
     for f in range(n):
         count += mask[f]
-        for c in range(3):
-            centroid[c] += mask[f] * tips[f, c]
+        c0 += mask[f] * x[3 * f]
+        c1 += mask[f] * x[3 * f + 1]
+        c2 += mask[f] * x[3 * f + 2]
     for i in range(3 * n):
         out[i] = 0.0
     if count == 0.0:
         return
-    for c in range(3):
-        centroid[c] /= count
+    c0, c1, c2 = c0 / count, c1 / count, c2 / count
     for f in range(n):
         if mask[f] == 0.0:
             continue
-        d0 = centroid[0] - tips[f, 0]
-        d1 = centroid[1] - tips[f, 1]
-        d2 = centroid[2] - tips[f, 2]
+        d0 = c0 - x[3 * f]
+        d1 = c1 - x[3 * f + 1]
+        d2 = c2 - x[3 * f + 2]
         length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         if length > DIRECTION_EPSILON:
             scale = alpha_c * mask[f] / length
@@ -132,7 +132,7 @@ def clik_tick_kernel(
     _follow_synergies(J_hm, S_s, follows, J_hms)
     if use_quality:
         quality_correction_kernel(J_hms, gradient, alpha_q, dx_q)
-    centroid_correction_kernel(x.reshape((n_x // 3, 3)), mask, alpha_c, x_r)
+    centroid_correction_kernel(x, mask, alpha_c, x_r)
     for r in range(n_x):
         x_r[r] += x_d[r] + (dx_q[r] if use_quality else 0.0)
     rate = np.empty(n_s)

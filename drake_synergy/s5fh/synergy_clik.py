@@ -61,7 +61,10 @@ def centroid_correction(tips, employed, alpha_c, out=None) -> np.ndarray:
     if out.shape != (tips.size,) or out.dtype != float:
         raise ValueError(f"out must be a float64 array of shape ({tips.size},)")
     clik_kernels.centroid_correction_kernel(
-        np.ascontiguousarray(tips), employed.astype(float), float(alpha_c), out
+        np.ascontiguousarray(tips).reshape(-1),
+        employed.astype(float),
+        float(alpha_c),
+        out,
     )
     return out
 
