@@ -57,13 +57,28 @@ def fingertip_chains(spec) -> FingertipChains:
             f"no closed-form kinematics for {spec.name!r}; shipped hands: "
             f"{sorted(MODELS)}"
         )
+    frames = {frame.name: frame for frame in MODELS[spec.name]()["frames"]}
+    return link_chains(
+        spec, [(frames[tip].link, frames[tip].X_LF) for tip in spec.tip_frames]
+    )
+
+
+def link_chains(spec, points) -> FingertipChains:
+    """Chains ending at given points of a shipped hand's links: ``points``
+    is a list of (link name, X_LT 4 x 4 pose of the point's frame in the
+    link); a link on no joint's child side (the palm) gives an empty chain."""
+    from drake_synergy.hands.hand_definitions import MODELS
+
+    if spec.name not in MODELS:
+        raise ValueError(
+            f"no closed-form kinematics for {spec.name!r}; shipped hands: "
+            f"{sorted(MODELS)}"
+        )
     model = MODELS[spec.name]()
     by_child = {joint.child: joint for joint in model["joints"]}
-    frames = {frame.name: frame for frame in model["frames"]}
     X_PJ, axes, joints, starts, X_LT = [], [], [], [0], []
-    for tip in spec.tip_frames:
-        frame = frames[tip]
-        chain, link = [], frame.link
+    for link, X_L in points:
+        chain = []
         while link in by_child:
             chain.append(by_child[link])
             link = by_child[link].parent
@@ -73,11 +88,11 @@ def fingertip_chains(spec) -> FingertipChains:
             axes.append(axis / np.linalg.norm(axis))
             joints.append(spec.joint_names.index(joint.name))
         starts.append(len(joints))
-        X_LT.append(frame.X_LF)
+        X_LT.append(np.asarray(X_L, dtype=float))
     return FingertipChains(
         joint_names=tuple(spec.joint_names),
-        X_PJ=np.ascontiguousarray(X_PJ, dtype=float),
-        axes=np.ascontiguousarray(axes, dtype=float),
+        X_PJ=np.ascontiguousarray(X_PJ, dtype=float).reshape(-1, 4, 4),
+        axes=np.ascontiguousarray(axes, dtype=float).reshape(-1, 3),
         joints=np.asarray(joints, dtype=np.int64),
         finger_start=np.asarray(starts, dtype=np.int64),
         X_LT=np.ascontiguousarray(X_LT, dtype=float),
@@ -109,6 +124,34 @@ def _turn_into(axis, angle, R):
 
 
 @kernel
+def _chain_kernel(
+    q, X_WP, X_PJ, axes, joints, start, end, X_LT, buffers, origins, world_axes, tip
+):
+    """One chain's forward kinematics: the world origin and axis of each of
+    its joints k in [start, end) (into origins[k], world_axes[k]) and its
+    end point (into tip). ``buffers`` (3, 4, 4): scratch poses whose last
+    rows are [0, 0, 0, 1]."""
+    T, frame, R = buffers[0], buffers[1], buffers[2]
+    for i in range(4):
+        for j in range(4):
+            T[i, j] = X_WP[i, j]
+    for k in range(start, end):
+        _compose_into(T, X_PJ[k], frame)
+        for c in range(3):
+            origins[k, c] = frame[c, 3]
+            world_axes[k, c] = (
+                frame[c, 0] * axes[k, 0]
+                + frame[c, 1] * axes[k, 1]
+                + frame[c, 2] * axes[k, 2]
+            )
+        _turn_into(axes[k], q[joints[k]], R)
+        _compose_into(frame, R, T)
+    _compose_into(T, X_LT, frame)
+    for c in range(3):
+        tip[c] = frame[c, 3]
+
+
+@kernel
 def fingertip_kinematics_kernel(
     q, X_WP, X_PJ, axes, joints, finger_start, X_LT, C, tips, J_q, J_theta
 ):
@@ -118,30 +161,16 @@ def fingertip_kinematics_kernel(
     for r in range(J_q.shape[0]):
         for j in range(J_q.shape[1]):
             J_q[r, j] = 0.0
-    # Two pose buffers used in turn, the joint's frame and its rotation.
-    T, frame, R = np.zeros((4, 4)), np.zeros((4, 4)), np.zeros((4, 4))
-    T[3, 3] = frame[3, 3] = R[3, 3] = 1.0
+    buffers = np.zeros((3, 4, 4))
+    buffers[:, 3, 3] = 1.0
     origins = np.empty((X_PJ.shape[0], 3))
     world_axes = np.empty((X_PJ.shape[0], 3))
     for f in range(n):
         start, end = finger_start[f], finger_start[f + 1]
-        for i in range(4):
-            for j in range(4):
-                T[i, j] = X_WP[i, j]
-        for k in range(start, end):
-            _compose_into(T, X_PJ[k], frame)
-            for c in range(3):
-                origins[k, c] = frame[c, 3]
-                world_axes[k, c] = (
-                    frame[c, 0] * axes[k, 0]
-                    + frame[c, 1] * axes[k, 1]
-                    + frame[c, 2] * axes[k, 2]
-                )
-            _turn_into(axes[k], q[joints[k]], R)
-            _compose_into(frame, R, T)
-        _compose_into(T, X_LT[f], frame)
-        for c in range(3):
-            tips[f, c] = frame[c, 3]
+        _chain_kernel(
+            q, X_WP, X_PJ, axes, joints, start, end, X_LT[f], buffers, origins,
+            world_axes, tips[f],
+        )  # fmt: skip
         for k in range(start, end):
             d0 = tips[f, 0] - origins[k, 0]
             d1 = tips[f, 1] - origins[k, 1]
@@ -159,6 +188,48 @@ def fingertip_kinematics_kernel(
             J_theta[r, i] = total
 
 
+@kernel
+def gravity_kernel(
+    q, X_WP, X_PJ, axes, joints, finger_start, X_LT, masses, minus_g, C, out
+):
+    """Gravity compensation -C^T tau_g (n_theta,) of links whose centres of
+    mass end the chains (link_chains, X_LT the centres in their links):
+    -tau_g,j = sum over the chains' joints k with j(k) = j of
+    m_l ((R_k a_k) x (c_l - o_k)) . (-g), the moment of the link's weight
+    about the joint's axis (dp/dq_j of the module's Jacobian, projected)."""
+    n = finger_start.shape[0] - 1
+    n_q = C.shape[0]
+    tau = np.zeros(n_q)
+    buffers = np.zeros((3, 4, 4))
+    buffers[:, 3, 3] = 1.0
+    origins = np.empty((X_PJ.shape[0], 3))
+    world_axes = np.empty((X_PJ.shape[0], 3))
+    centre = np.empty(3)
+    g0, g1, g2 = minus_g[0], minus_g[1], minus_g[2]
+    for f in range(n):
+        start, end = finger_start[f], finger_start[f + 1]
+        _chain_kernel(
+            q, X_WP, X_PJ, axes, joints, start, end, X_LT[f], buffers, origins,
+            world_axes, centre,
+        )  # fmt: skip
+        m = masses[f]
+        for k in range(start, end):
+            d0 = centre[0] - origins[k, 0]
+            d1 = centre[1] - origins[k, 1]
+            d2 = centre[2] - origins[k, 2]
+            a0, a1, a2 = world_axes[k, 0], world_axes[k, 1], world_axes[k, 2]
+            tau[joints[k]] += m * (
+                (a1 * d2 - a2 * d1) * g0
+                + (a2 * d0 - a0 * d2) * g1
+                + (a0 * d1 - a1 * d0) * g2
+            )
+    for i in range(C.shape[1]):
+        total = 0.0
+        for j in range(n_q):
+            total += tau[j] * C[j, i]
+        out[i] = total
+
+
 class ClosedFormFingertips:
     """Fingertip positions and Jacobians of a shipped hand at X_WP.
 
@@ -168,12 +239,14 @@ class ClosedFormFingertips:
             identity (palm-frame kinematics).
         C: Coupling q = C theta (n_q, n_theta); default
             kinematics.coupling_matrix(spec).
+        chains: Other points than the fingertips (link_chains); default
+            fingertip_chains(spec).
     """
 
-    def __init__(self, spec, X_WP=None, C=None):
+    def __init__(self, spec, X_WP=None, C=None, chains=None):
         from drake_synergy.hands.kinematics import coupling_matrix
 
-        self.chains = fingertip_chains(spec)
+        self.chains = fingertip_chains(spec) if chains is None else chains
         if X_WP is None:
             X_WP = np.eye(4)
         elif hasattr(X_WP, "GetAsMatrix4"):
@@ -183,7 +256,7 @@ class ClosedFormFingertips:
             raise ValueError(f"X_WP must be 4 x 4, got {self._X_WP.shape}")
         C = coupling_matrix(spec) if C is None else C
         self.C = np.ascontiguousarray(C, dtype=float)
-        n_q, n = len(self.chains.joint_names), len(spec.tip_frames)
+        n_q, n = len(self.chains.joint_names), len(self.chains.X_LT)
         if self.C.shape[0] != n_q:
             raise ValueError(f"C must have {n_q} rows, got {self.C.shape}")
         self.tips = np.empty((n, 3))
@@ -202,3 +275,39 @@ class ClosedFormFingertips:
             self.C, self.tips, self.J_q, self.J_theta,
         )  # fmt: skip
         return self.tips, self.J_q, self.J_theta
+
+
+@kernel
+def hand_terms_kernel(
+    q_plant, q_of_joint, X_WP, X_PJ, axes, joints, finger_start, X_LT, C,
+    X_PJ_m, axes_m, joints_m, start_m, X_LC, masses, minus_g,
+    q, tips, J_q, J_theta, gravity,
+):  # fmt: skip
+    """One control tick's hand terms in one call: q = q_plant[q_of_joint]
+    (into q), the fingertips and their Jacobians (fingertip_kinematics_kernel
+    on the first chains) and the gravity compensation -C^T tau_g
+    (gravity_kernel on the centre-of-mass chains, suffix _m)."""
+    for j in range(q_of_joint.shape[0]):
+        q[j] = q_plant[q_of_joint[j]]
+    fingertip_kinematics_kernel(
+        q, X_WP, X_PJ, axes, joints, finger_start, X_LT, C, tips, J_q, J_theta
+    )
+    gravity_kernel(
+        q, X_WP, X_PJ_m, axes_m, joints_m, start_m, X_LC, masses, minus_g, C, gravity
+    )
+
+
+@kernel
+def motor_fingertip_kernel(
+    m, S_m, X_WP, X_PJ, axes, joints, finger_start, X_LT, q, tips, J_q, J_theta
+):
+    """fingertip_kinematics_kernel at q = S_m m (into q), with C = S_m: the
+    tips, J_h and the motor Jacobian J_h S_m of an underactuated hand."""
+    for j in range(S_m.shape[0]):
+        total = 0.0
+        for k in range(S_m.shape[1]):
+            total += S_m[j, k] * m[k]
+        q[j] = total
+    fingertip_kinematics_kernel(
+        q, X_WP, X_PJ, axes, joints, finger_start, X_LT, S_m, tips, J_q, J_theta
+    )

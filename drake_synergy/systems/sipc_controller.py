@@ -184,6 +184,8 @@ class SipcController(LeafSystem):
         self._rest_lengths_port = self.DeclareVectorInputPort("rest_lengths", n)
 
         sizes = (n, self._n_q, self._n_v, self._n_ind)
+        # Everything that depends on the inputs, once per input change, for
+        # every output (the telemetry is sampled at every control tick too).
         self._evaluation = self.DeclareCacheEntry(
             "s-IPC kinematics, potential and gradient",
             ValueProducer(
@@ -278,16 +280,11 @@ class SipcController(LeafSystem):
         n_q = self._n_q
         ev.q[:] = state[:n_q]
         ev.v_ind[:] = state[n_q + self._independent_v]
-
-        plant, plant_context = self._plant, self._plant_context
-        # Fingertips by the compiled closed form; gravity by the plant.
-        tips, J_ind = self._control.tips_and_independent_jacobian(ev.q)
+        # Fingertips, their Jacobians and gravity: compiled closed forms.
+        tips, J_ind, gravity_ind = self._control.hand_terms(ev.q)
         ev.tips[:] = tips
         ev.J_ind[:] = J_ind
-        self._set_positions(ev.q)
-        tau_g = plant.CalcGravityGeneralizedForces(plant_context)
-        np.matmul(tau_g, self._C_v, out=ev.gravity_ind)
-        ev.gravity_ind *= -1.0
+        ev.gravity_ind[:] = gravity_ind
 
         R_des = X_des.rotation().matrix()
         singular, V_d = sipc_spring_kernel(
