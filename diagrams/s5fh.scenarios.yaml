@@ -27,7 +27,7 @@
 #   move the thumb, which is the fingers' only opposition), least squares;
 #   kept 5 mm off the open hand. The thumb sinks too because the stand no
 #   longer yields: with thumb_depth 0 the thumb stopped 0.3-0.8 mm short of
-#   the object and never froze (measured, issue 12);
+#   the object and never froze (measured);
 # * size (a rule, not a scan): the object's size is the size of the object
 #   of the library grasp the scenario's pre-shape comes from, mapped to the
 #   S5FH (PreshapeEntry.size, the centre-to-surface distance: a sphere's or

@@ -1,4 +1,4 @@
-"""A Drake user's first hour (issue 13): own scenario files, the Python entry
+"""A Drake user's first hour: own scenario files, the Python entry
 point, scenes by URL, progress and Ctrl-C, the synergies command's output,
 table2's printed table, the replay's overlay, list and short durations."""
 

@@ -1,4 +1,4 @@
-"""A Drake user's first hour (issue 13), the outputs: the synergies
+"""A Drake user's first hour, the outputs: the synergies
 command's folder and diff, table2's self-explaining table, the replay's
 translucent object and s-IPC overlay on top."""
 

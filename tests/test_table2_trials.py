@@ -10,7 +10,7 @@ from drake_synergy.apps import main as cli
 from drake_synergy.experiments.ficuciello import plots, trials
 from drake_synergy.replay_render import chromium_path
 
-# The JSON contract of issue 12: every row has these keys.
+# The JSON contract of table2: every row has these keys.
 CONTRACT = {
     "grasp": str,
     "law": str,

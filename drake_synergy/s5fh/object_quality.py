@@ -46,7 +46,7 @@ from drake_synergy.s5fh.synergy_clik import S5fhKinematics
 # (two fingertips with normals along their own line) the difference
 # quotient is ~1e-7 |V| / rad or below (round-off of the Newton solve,
 # warm starts, closest points); real slopes on the Table II grasps are
-# >= 1e-3 |V| / rad (measured, FINDINGS of issue 12). The floor sits between.
+# >= 1e-3 |V| / rad (measured on the Table II grasps). The floor sits between.
 GRADIENT_RELATIVE_NOISE = 1e-5
 GRADIENT_ABSOLUTE_NOISE = 1e-9
 
@@ -262,7 +262,7 @@ def grasp_quality(
 
 
 class ObjectQualityModel:
-    """The CLIK's V(sigma) on the known object (issue 12 item 1).
+    """The CLIK's V(sigma) on the known object (Ficuciello et al. §IV-B).
 
     Args:
         kinematics: The hand calculator (shared with the CLIK).

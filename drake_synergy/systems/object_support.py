@@ -86,7 +86,7 @@ class ObjectSupport(LeafSystem):
                 p_WO = plant.GetDefaultFloatingBaseBodyPose(body).translation()
             self._p_hold = np.asarray(p_WO, dtype=float)
             self._state = self.DeclareVectorInputPort("object_state", 13)
-        # Issue 12: release once every group (the motors of one employed
+        # Release once every group (the motors of one employed
         # finger) has a frozen motor, or at release_time if some never do.
         # The latched release time is discrete state, so it is reported.
         self._release_groups = None

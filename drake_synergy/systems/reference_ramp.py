@@ -31,7 +31,7 @@ class ReferenceRamp(LeafSystem):
         rate = np.asarray(rate, dtype=float)
         if not (np.all(rate > 0) and period > 0):
             raise ValueError(f"rate and period must be > 0, got {rate}, {period}")
-        # A scalar, or one rate per motor (issue 12: scaled to each motor's
+        # A scalar, or one rate per motor (scaled to each motor's
         # travel so that every finger arrives together).
         self._max_step = rate * period
         self._set_points = self.DeclareDiscreteState(np.asarray(m0, dtype=float))
