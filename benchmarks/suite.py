@@ -8,13 +8,18 @@ import os
 import platform
 import subprocess
 
+# The targets: per-step costs (µs; the s-IPC's with its damping redesign
+# amortised), closed-loop overhead over the physics alone, real-time factor
+# of every experiment, V* solve (ms).
 TARGETS_US = {
-    "VirtualSphereMapper": 100.0,
-    "SipcController": 150.0,
-    "S5fhSynergyClik": 150.0,
-    "S5fhSynergyClik (quality tick)": 400.0,
-    "S5fhSynergyClik (quality centre tick)": 400.0,
+    "VirtualSphereMapper": 30.0,
+    "SipcController": 40.0,
+    "S5fhSynergyClik": 20.0,
+    "S5fhSynergyClik (quality centre tick)": 120.0,
 }
+TARGET_OVERHEAD = 1.3
+TARGET_REAL_TIME_FACTOR = 3.0
+TARGET_VSTAR_MS = 0.15
 
 
 def machine() -> dict:
@@ -146,16 +151,20 @@ def format_table(results: dict) -> str:
         low, high = results["overhead_ratio_min_max"][name]
         label = "overhead ratio " + name
         lines.append(
-            f"{label:{width}s} {value:9.2f} {1.3:8.1f}  ({low:.2f}-{high:.2f})"
+            f"{label:{width}s} {value:9.2f} {TARGET_OVERHEAD:8.1f}  "
+            f"({low:.2f}-{high:.2f})"
         )
     for name, value in results["real_time_factor"].items():
         low, high = results["real_time_factor_min_max"][name]
         label = "real-time factor " + name
         lines.append(
-            f"{label:{width}s} {value:9.2f} {2.0:8.1f}  ({low:.2f}-{high:.2f})"
+            f"{label:{width}s} {value:9.2f} {TARGET_REAL_TIME_FACTOR:8.1f}  "
+            f"({low:.2f}-{high:.2f})"
         )
     label = "V* solve (ms), 5 contacts, 4 synergies"
-    lines.append(f"{label:{width}s} {results['vstar_solve_ms']:9.2f} {2.0:8.1f}")
+    lines.append(
+        f"{label:{width}s} {results['vstar_solve_ms']:9.2f} {TARGET_VSTAR_MS:8.2f}"
+    )
     lines.append(
         f"medians of {results['repeats']} alternating closed-loop / replay "
         "pairs, (min-max)"
