@@ -61,14 +61,19 @@ def chromium_path() -> str | None:
     return shutil.which("chromium") or shutil.which("chromium-browser")
 
 
-def _chromium(args, folder: Path, timeout: float, attempts: int) -> str:
+def run_chromium(
+    args, folder: Path, timeout: float = 30, attempts: int = 4
+) -> subprocess.CompletedProcess:
+    """Runs headless Chromium (FLAGS, a fresh profile in ``folder``) in its
+    own process group, output to files (a hung renderer cannot block pipes);
+    a run that hangs is killed with its whole group and retried."""
     executable = chromium_path()
     if executable is None:
         raise RuntimeError("headless Chromium not found (apt-get install chromium)")
     for attempt in range(attempts):
         run_dir = Path(tempfile.mkdtemp(prefix="chromium", dir=folder))
-        out = run_dir / "stdout"
-        with open(out, "w") as stdout, open(run_dir / "stderr", "w") as stderr:
+        out, err = run_dir / "stdout", run_dir / "stderr"
+        with open(out, "w") as stdout, open(err, "w") as stderr:
             process = subprocess.Popen(
                 [executable, *FLAGS, f"--user-data-dir={run_dir / 'profile'}", *args],
                 stdout=stdout,
@@ -83,7 +88,9 @@ def _chromium(args, folder: Path, timeout: float, attempts: int) -> str:
                 if attempt == attempts - 1:
                     raise
                 continue
-        return out.read_text()
+        return subprocess.CompletedProcess(
+            process.args, process.returncode, out.read_text(), err.read_text()
+        )
     raise RuntimeError("unreachable")
 
 
@@ -111,12 +118,12 @@ def render_replay(
     with tempfile.TemporaryDirectory(prefix="replay_render") as folder:
         page = Path(folder) / "page.html"
         page.write_text(text)
-        dom = _chromium(
+        dom = run_chromium(
             ["--virtual-time-budget=8000", "--dump-dom", page.as_uri()],
             Path(folder),
             timeout,
             attempts,
-        )
+        ).stdout
     match = re.search(r'<pre id="probe">(.*?)</pre>', dom, re.DOTALL)
     if match is None:
         raise RuntimeError("the replay page did not finish loading in Chromium")

@@ -4,27 +4,12 @@ from __future__ import annotations
 
 import html
 import json
-import os
 import re
-import shutil
-import signal
-import subprocess
 from pathlib import Path
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--enable-unsafe-swiftshader",
-    "--use-angle=swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--disable-quic",
-    "--no-first-run",
-    "--window-size=800,600",
-]
+from drake_synergy.replay_render import chromium_path, run_chromium
+
+CHROMIUM = chromium_path()
 _PROBE_HEAD = """<script>
 window.__errors = [];
 window.addEventListener("error", e => window.__errors.push(String(e.message)));
@@ -47,31 +32,8 @@ setTimeout(() => {
 
 
 def _run(args, tmp_path: Path, timeout=30, attempts=4):
-    """Runs headless Chromium in its own process group, output to files (a
-    hung renderer cannot block pipes); a run that hangs is killed with its
-    whole group and retried."""
-    for attempt in range(attempts):
-        run_dir = tmp_path / f"chromium{len(list(tmp_path.glob('chromium*')))}"
-        run_dir.mkdir()
-        out, err = run_dir / "stdout", run_dir / "stderr"
-        with open(out, "w") as stdout, open(err, "w") as stderr:
-            process = subprocess.Popen(
-                [CHROMIUM, *FLAGS, f"--user-data-dir={run_dir / 'profile'}", *args],
-                stdout=stdout,
-                stderr=stderr,
-                start_new_session=True,
-            )
-            try:
-                process.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                os.killpg(process.pid, signal.SIGKILL)
-                process.wait()
-                if attempt == attempts - 1:
-                    raise
-                continue
-        return subprocess.CompletedProcess(
-            process.args, process.returncode, out.read_text(), err.read_text()
-        )
+    """Headless Chromium, as the package's replay renderer runs it."""
+    return run_chromium(args, tmp_path, timeout, attempts)
 
 
 def probe(page: Path, tmp_path: Path) -> dict:
