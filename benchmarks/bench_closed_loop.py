@@ -17,12 +17,12 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from drake_synergy.benchmarks.alternating import alternate
 from drake_synergy.experiments.salvietti import scenarios
 from drake_synergy.experiments.salvietti.diagram import make_diagram
 from drake_synergy.experiments.salvietti.physics import add_scenario_physics
@@ -97,24 +97,18 @@ def overhead(
         scenarios.apply_override(scenario, assignment)
     if duration is not None:
         scenario.duration = duration
-    closed, replayed, errors = [], [], []
-    for _ in range(repeats):
-        wall, times, u, x_closed = closed_loop(scenario)
-        closed.append(wall)
-        wall_replay, x_replay = replay(scenario, times, u)
-        replayed.append(wall_replay)
-        errors.append(float(np.abs(x_closed - x_replay).max()))
-    ratios = np.array(closed) / np.array(replayed)
-    rtfs = scenario.duration / np.array(closed)
-    if details is not None:
-        details.update(
-            closed_s=closed,
-            replay_s=replayed,
-            ratio_min_max=[float(ratios.min()), float(ratios.max())],
-            rtf_min_max=[float(rtfs.min()), float(rtfs.max())],
-            state_error=max(errors),
-        )
-    return float(np.median(ratios)), float(np.median(rtfs))
+
+    def closed():
+        wall, times, u, x = closed_loop(scenario)
+        return wall, (times, u), x
+
+    return alternate(
+        closed,
+        lambda record: replay(scenario, *record),
+        scenario.duration,
+        repeats,
+        details,
+    )
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from drake_synergy.benchmarks.alternating import alternate
 from drake_synergy.experiments.ficuciello import grasp_run, scenarios
 
 
@@ -99,24 +100,19 @@ def overhead(
         scenario.duration = duration
         if scenario.support_release_time >= duration:
             scenario.support_release_time = 0.5 * duration
-    closed, replayed, errors = [], [], []
-    for _ in range(repeats):
-        wall, times, u, x_closed, metrics = _closed_loop(scenario)
-        closed.append(wall)
-        wall_replay, x_replay = replay(scenario, times, u, metrics)
-        replayed.append(wall_replay)
-        errors.append(float(np.abs(x_closed - x_replay).max()))
-    ratios = np.array(closed) / np.array(replayed)
-    rtfs = scenario.duration / np.array(closed)
-    if details is not None:
-        details.update(
-            closed_s=closed,
-            replay_s=replayed,
-            ratio_min_max=[float(ratios.min()), float(ratios.max())],
-            rtf_min_max=[float(rtfs.min()), float(rtfs.max())],
-            object_state_error=max(errors),
-        )
-    return float(np.median(ratios)), float(np.median(rtfs))
+
+    def closed():
+        wall, times, u, x, metrics = _closed_loop(scenario)
+        return wall, (times, u, metrics), x
+
+    return alternate(
+        closed,
+        lambda record: replay(scenario, *record),
+        scenario.duration,
+        repeats,
+        details,
+        error_name="object_state_error",
+    )
 
 
 def main() -> None:
