@@ -255,3 +255,29 @@ def test_closing_moves_the_supported_object_less_than_1mm():
     run = grasp_run.run_grasp(scenario)
     assert run.metrics["closing_displacement_mm"] < 1.0
     assert run.metrics["release_rule"] == "fixed"
+
+
+def _approach_sigma(feedback):
+    scenario = scenarios.load_grasp_scenario("cylinder_five_finger", "centroid")
+    scenario.ramp_feedback = feedback
+    scenario.support_release = "fixed"
+    scenario.support_release_time = 0.6
+    scenario.duration = 0.65
+    run = grasp_run.run_grasp(scenario)
+    times, sigma = run.logs["sigma"]
+    preshape = placement.preshape_for(scenario).sigma
+    return sigma[times <= 0.6], np.asarray(preshape)
+
+
+def test_back_calculation_keeps_the_approach_from_winding_sigma_up():
+    """While the ramp's set points crawl from the open hand, the measured
+    motors lag the references: read alone, that lag drives sigma_1 far past
+    the pre-shape's (the index's mcp and the thumb's opposition end clamped
+    at 0); counted as travel still to come, sigma stays short of it."""
+    measured, preshape = _approach_sigma("measured")
+    back, _ = _approach_sigma("back_calculation")
+    assert measured[:, 0].max() > preshape[0] + 1.0
+    assert back[:, 0].max() < preshape[0]
+    assert np.linalg.norm(back[-1] - preshape) < 0.5 * np.linalg.norm(
+        measured[-1] - preshape
+    )

@@ -376,6 +376,10 @@ def test_invalid_scenario_fields_are_named():
     scenario.support_release_time = scenario.duration
     with pytest.raises(ValueError, match="support_release_time must be in"):
         scenarios.validate(scenario)
+    scenario = scenarios.load_grasp_scenario("bipodal")
+    scenario.ramp_feedback = "model"
+    with pytest.raises(ValueError, match="ramp_feedback must be one of"):
+        scenarios.validate(scenario)
 
 
 def test_object_inside_the_start_posture_is_rejected():

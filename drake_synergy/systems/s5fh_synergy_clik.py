@@ -35,6 +35,7 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
         input_ports:
         - motor_positions
         - motor_currents
+        - motor_set_points (with set_point_feedback)
         output_ports:
         - motor_references
         - sigma
@@ -141,6 +142,22 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
         exclude_saturated: A motor clipped at its range does not follow.
         gradient_deadband: The object model's noise floor (default
             object_quality.GradientDeadband()).
+        set_point_feedback: Declare the input ``motor_set_points``, the set
+            points a rate-limited trajectory generator between this system
+            and the servos applies (systems.ReferenceRamp). The update then
+            reads the motors as m + (m_d - s) for every motor not frozen:
+            the measured position plus the travel the generator has still
+            to apply towards the last reference m_d (anti-windup by
+            back-calculation). A generator's lag is no error of the hand's:
+            without this, while the set points crawl towards m_d the CLIK
+            integrates the open hand's whole distance from x_r and sigma
+            winds up far past the pre-shape (measured on the cylinder
+            grasp: sigma_1 5.7 against the pre-shape's 2.7, clamping the
+            index's mcp and the thumb's opposition at 0). Where the set
+            point has caught up (s = m_d) the reading is the measured m, so
+            a finger blocked by the object still drives sigma through its
+            position error, as §IV-C describes. Default False: the
+            measured motors, for servos fed by the references directly.
     """
 
     def __init__(
@@ -167,6 +184,7 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
         freeze_aware: bool = True,
         exclude_saturated: bool = True,
         gradient_deadband: object_quality.GradientDeadband | None = None,
+        set_point_feedback: bool = False,
     ):
         super().__init__()
         hand = hand if hand is not None else models.hand_spec("schunk_s5fh")
@@ -285,6 +303,11 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
 
         self._motor_positions = self.DeclareVectorInputPort("motor_positions", n_m)
         self._motor_currents = self.DeclareVectorInputPort("motor_currents", n_m)
+        self._set_points = (
+            self.DeclareVectorInputPort("motor_set_points", n_m)
+            if set_point_feedback
+            else None
+        )
         for name, index in (
             ("motor_references", self._m_d),
             ("sigma", self._sigma),
@@ -339,6 +362,13 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
         c = self._motor_currents.Eval(context)
         sigma = state.get_vector(self._sigma).get_value()
         frozen = state.get_vector(self._frozen).get_value().copy()
+        if self._set_points is not None:
+            # Back-calculation: the travel still to be applied counts as
+            # done (see set_point_feedback); a frozen motor's is void.
+            pending = state.get_vector(self._m_d).get_value() - self._set_points.Eval(
+                context
+            )
+            m = m + np.where(frozen > 0.5, 0.0, pending)
         # The quality refresh first: it poses the shared calculator itself.
         use_quality = True
         if self._object_quality is not None:

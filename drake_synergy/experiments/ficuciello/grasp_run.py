@@ -353,6 +353,7 @@ def run_grasp(
         builder=builder, plant=plant, instance=hand
     )
     gains = scenario.clik
+    ramped = scenario.reference_rate > 0
     weight_P = X_WP.rotation().inverse() @ (
         body.default_mass() * plant.gravity_field().gravity_vector()
     )
@@ -375,6 +376,7 @@ def run_grasp(
             if scenario.quality_model == "object"
             else None,
             freeze_aware=scenario.freeze_aware,
+            set_point_feedback=ramped and scenario.ramp_feedback == "back_calculation",
         ),
     )
     if scenario.support_release == "frozen":
@@ -394,6 +396,8 @@ def run_grasp(
         builder.Connect(references, ramp.GetInputPort("motor_references"))
         builder.Connect(clik.GetOutputPort("frozen"), ramp.GetInputPort("frozen"))
         references = ramp.get_output_port()
+        if scenario.ramp_feedback == "back_calculation":
+            builder.Connect(references, clik.GetInputPort("motor_set_points"))
     builder.Connect(references, servo.GetInputPort("motor_references"))
     set_points = references
 

@@ -33,6 +33,7 @@ QUALITY_MODELS = ("object", "fingertips")
 RATE_SCALINGS = ("travel", "uniform")
 SUPPORT_RELEASES = ("frozen", "fixed")
 SUPPORT_KINDS = ("lock", "weld", "spring")
+RAMP_FEEDBACKS = ("back_calculation", "measured")
 # Friction coefficients a trial may draw (0: the object model's own).
 FRICTION_RANGE = (0.0, 2.0)
 # Radius of the S5FH's fingertip spheres (m, urdf/schunk_s5fh), centred at
@@ -134,6 +135,13 @@ class S5fhGraspScenario:
     quality_model: str = "object"
     # J_hms = J_h S_m diag(free) S_s (True) or J_h S_m S_s (False).
     freeze_aware: bool = True
+    # What the CLIK reads as the motors behind the set-point ramp: the
+    # measured motors alone ("measured", §IV: position measurements), or
+    # plus the travel the ramp has still to apply ("back_calculation",
+    # anti-windup: the ramp's lag then does not drive sigma past the
+    # pre-shape during the approach; benchmarks/ficuciello_table2_results.md,
+    # "The approach").
+    ramp_feedback: str = "measured"
     # The ramp rate of each motor: scaled to its travel from the start to
     # the pre-shape, the largest travel at reference_rate ("travel"), or
     # reference_rate for all ("uniform").
@@ -259,6 +267,7 @@ def validate(scenario: S5fhGraspScenario) -> None:
         ("reference_rate_scaling", RATE_SCALINGS),
         ("support_release", SUPPORT_RELEASES),
         ("support_kind", SUPPORT_KINDS),
+        ("ramp_feedback", RAMP_FEEDBACKS),
     ):
         if getattr(scenario, field) not in allowed:
             fail(field, f"one of {list(allowed)}", getattr(scenario, field))
