@@ -1,13 +1,20 @@
 """Closed-form fingertip kinematics against the MultibodyPlant of the same
-models (positions, Jacobians, the DLR's <mimic> and the S5FH's S_m)."""
+models (positions, Jacobians, the DLR's <mimic> and the S5FH's S_m; every
+link's pose and the Jacobians of points fixed on the links)."""
 
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable
 
 from drake_synergy.hands import kinematics, models
-from drake_synergy.hands.fingertip_chains import ClosedFormFingertips
+from drake_synergy.hands.fingertip_chains import (
+    ClosedFormFingertips,
+    link_chains,
+    link_frames_kernel,
+    point_jacobian_kernel,
+)
 
 HANDS = ["paradigmatic_hand", "dlr_hand_ii", "schunk_s5fh"]
 X_WP = RigidTransform(RollPitchYaw(0.3, -0.5, 1.1), [0.1, -0.2, 0.3])
@@ -93,3 +100,56 @@ def test_closed_form_gravity_is_the_plants(name):
         np.testing.assert_allclose(
             control.gravity_compensation(q), -tau_g @ control.C_v, rtol=0, atol=1e-12
         )
+
+
+@pytest.mark.parametrize("name", HANDS)
+def test_link_frames_and_point_jacobians_equal_the_plants(name):
+    """Every finger link's pose (chains ending at the links' own frames)
+    and the translational Jacobian of random points fixed on the links,
+    w.r.t. the joints in spec order: at random q, and for the S5FH at
+    q = S_m m for random motor vectors m."""
+    spec = models.hand_spec(name)
+    plant = MultibodyPlant(0.0)
+    instance = models.add_hand(plant, name, X_WP)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    joints = [plant.GetJointByName(n, instance) for n in spec.joint_names]
+    bodies = [joint.child_body() for joint in joints]
+    chains = link_chains(spec, [(body.name(), np.eye(4)) for body in bodies])
+    columns = [joint.velocity_start() for joint in joints]
+    n, k = len(bodies), len(chains.joints)
+    frames, origins, world_axes = (
+        np.empty((n, 4, 4)),
+        np.empty((k, 3)),
+        np.empty((k, 3)),
+    )
+    world = plant.world_frame()
+    rng = np.random.default_rng(3)
+    postures = [rng.uniform(-1.5, 1.5, len(joints)) for _ in range(10)]
+    if name == "schunk_s5fh":
+        from drake_synergy.s5fh.motor_model import motor_range
+
+        lower, upper = motor_range(spec)
+        postures += [spec.S_m @ rng.uniform(lower, upper) for _ in range(10)]
+    for q in postures:
+        for joint, value in zip(joints, q, strict=True):
+            joint.set_angle(context, value)
+        link_frames_kernel(
+            q, X_WP.GetAsMatrix4(), chains.X_PJ, chains.axes, chains.joints,
+            chains.finger_start, chains.X_LT, np.ones(n, dtype=np.int64), frames,
+            origins, world_axes,
+        )  # fmt: skip
+        for i, body in enumerate(bodies):
+            X_plant = plant.EvalBodyPoseInWorld(context, body).GetAsMatrix4()
+            np.testing.assert_allclose(frames[i], X_plant, rtol=0, atol=1e-12)
+            p_L = rng.normal(scale=0.03, size=3)
+            p_W = frames[i, :3, :3] @ p_L + frames[i, :3, 3]
+            J = np.zeros((3, len(joints)))
+            start, end = chains.finger_start[i], chains.finger_start[i + 1]
+            point_jacobian_kernel(
+                origins, world_axes, chains.joints, start, end, p_W, 0, J
+            )
+            J_plant = plant.CalcJacobianTranslationalVelocity(
+                context, JacobianWrtVariable.kV, body.body_frame(), p_L, world, world
+            )[:, columns]
+            np.testing.assert_allclose(J, J_plant, rtol=0, atol=1e-12)

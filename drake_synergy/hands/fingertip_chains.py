@@ -10,7 +10,11 @@ sits at X_LT in the last link. With T_k the world pose of joint k's frame,
     dp_tip/dq_j = sum over the finger's joints k with j(k) = j of
                   (R_k a_k) x (p_tip - o_k),
 
-R_k, o_k the rotation and origin of joint k's frame in world. A joint shared
+R_k, o_k the rotation and origin of joint k's frame in world; the same sum
+is the Jacobian of any point fixed on a chain's last link
+(point_jacobian_kernel), and with X_LT the identity a chain's end frame is
+that link's body frame (link_frames_kernel: every link pose of the
+fingers, for points on the links' geometry). A joint shared
 by two chains (the S5FH's palm joint) enters both; coupled joints (URDF
 ``<mimic>``, the S5FH's S_m) enter through the coupling matrix C (q = C
 theta): J_theta = J_q C. This is what the MultibodyPlant computes for the
@@ -130,7 +134,8 @@ def _chain_kernel(
     """One chain's forward kinematics: the world origin and axis of each of
     its joints k in [start, end) (into origins[k], world_axes[k]) and its
     end point (into tip). ``buffers`` (3, 4, 4): scratch poses whose last
-    rows are [0, 0, 0, 1]."""
+    rows are [0, 0, 0, 1]; on return buffers[1] is the end frame's world
+    pose (T_1 Rot(a_1, q_1) ... T_m Rot(a_m, q_m) X_LT)."""
     T, frame, R = buffers[0], buffers[1], buffers[2]
     for i in range(4):
         for j in range(4):
@@ -149,6 +154,50 @@ def _chain_kernel(
     _compose_into(T, X_LT, frame)
     for c in range(3):
         tip[c] = frame[c, 3]
+
+
+@kernel
+def point_jacobian_kernel(origins, world_axes, joints, start, end, p, row, J):
+    """Adds the Jacobian dp/dq of a world point p fixed on the end link of
+    the chain [start, end) into rows row .. row + 2 of J (3 m, n_q):
+    (R_k a_k) x (p - o_k) into column j(k) for each of its joints k
+    (origins and world_axes as _chain_kernel or link_frames_kernel left
+    them)."""
+    for k in range(start, end):
+        d0 = p[0] - origins[k, 0]
+        d1 = p[1] - origins[k, 1]
+        d2 = p[2] - origins[k, 2]
+        a0, a1, a2 = world_axes[k, 0], world_axes[k, 1], world_axes[k, 2]
+        j = joints[k]
+        J[row, j] += a1 * d2 - a2 * d1
+        J[row + 1, j] += a2 * d0 - a0 * d2
+        J[row + 2, j] += a0 * d1 - a1 * d0
+
+
+@kernel
+def link_frames_kernel(
+    q, X_WP, X_PJ, axes, joints, finger_start, X_LT, active, frames, origins,
+    world_axes,
+):  # fmt: skip
+    """The end frame in world of each chain f with active[f] (into frames[f]
+    (n, 4, 4)) and the world origin and axis of its joints (into origins,
+    world_axes (k, 3): point_jacobian_kernel's data) for q (n_q,) in the
+    chains' order; the other chains' entries are left as they are. With
+    X_LT the identity (link_chains at a link's own frame), the end frames
+    are the links' body frames."""
+    buffers = np.zeros((3, 4, 4))
+    buffers[:, 3, 3] = 1.0
+    end_point = np.empty(3)
+    for f in range(finger_start.shape[0] - 1):
+        if not active[f]:
+            continue
+        _chain_kernel(
+            q, X_WP, X_PJ, axes, joints, finger_start[f], finger_start[f + 1],
+            X_LT[f], buffers, origins, world_axes, end_point,
+        )  # fmt: skip
+        for i in range(4):
+            for j in range(4):
+                frames[f, i, j] = buffers[1, i, j]
 
 
 @kernel
@@ -171,15 +220,9 @@ def fingertip_kinematics_kernel(
             q, X_WP, X_PJ, axes, joints, start, end, X_LT[f], buffers, origins,
             world_axes, tips[f],
         )  # fmt: skip
-        for k in range(start, end):
-            d0 = tips[f, 0] - origins[k, 0]
-            d1 = tips[f, 1] - origins[k, 1]
-            d2 = tips[f, 2] - origins[k, 2]
-            a0, a1, a2 = world_axes[k, 0], world_axes[k, 1], world_axes[k, 2]
-            j = joints[k]
-            J_q[3 * f, j] += a1 * d2 - a2 * d1
-            J_q[3 * f + 1, j] += a2 * d0 - a0 * d2
-            J_q[3 * f + 2, j] += a0 * d1 - a1 * d0
+        point_jacobian_kernel(
+            origins, world_axes, joints, start, end, tips[f], 3 * f, J_q
+        )
     for r in range(J_q.shape[0]):
         for i in range(C.shape[1]):
             total = 0.0
