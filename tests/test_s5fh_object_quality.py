@@ -101,6 +101,35 @@ def test_segment_closest_parameter_matches_brute_force(obj):
         assert d_t <= d_grid.min() + 1e-9
 
 
+@pytest.mark.parametrize(
+    "obj",
+    [
+        object_geometry.ObjectModel("cylinder", (0.02, 0.06), np.eye(3), P0),
+        object_geometry.ObjectModel("box", (0.02, 0.04, 0.06), np.eye(3), P0),
+    ],
+)
+def test_segments_parallel_to_the_object_axes(obj):
+    """Segments along the object frame's axes (direction components of 0:
+    no crossing of those face planes) and of zero length, against the
+    4001-point search."""
+    rng = np.random.default_rng(4)
+    a = P0 + 0.04 * rng.normal(size=(60, 3))
+    b = a.copy()
+    b[np.arange(60), np.arange(60) % 3] += 0.05 * rng.normal(size=60)
+    b[::10] = a[::10]
+    t = object_geometry.segment_closest_parameters(obj, a, b)
+    np.testing.assert_array_equal(t[::10], 0.0)
+    grid = np.linspace(0.0, 1.0, 4001)
+    for i in range(len(a)):
+        d_grid = object_geometry.object_signed_distances(
+            obj, a[i] + grid[:, None] * (b[i] - a[i])
+        )
+        d_t = object_geometry.object_signed_distances(
+            obj, [a[i] + t[i] * (b[i] - a[i])]
+        )
+        assert d_t[0] <= d_grid.min() + 1e-9
+
+
 @pytest.fixture(scope="module")
 def kinematics():
     return S5fhKinematics()

@@ -20,6 +20,10 @@ The objects of Table II are recognised and placed at a known pose (seed 001
   segment closest to a cylinder's rim), a golden-section search on the
   convex function decides, for those segments only.
 
+Both are compiled kernels (closest_point_kernel, segment_parameter_kernel:
+one point or segment, callable from other kernels); the functions here
+check their arguments and run them on arrays.
+
 Everything is in the palm frame and SI units.
 """
 
@@ -29,6 +33,8 @@ import dataclasses
 import math
 
 import numpy as np
+
+from drake_synergy.jit import kernel
 
 SHAPES = ("sphere", "cylinder", "box")
 # Golden-section iterations of the fallback search (0.618^50 ~ 3e-11 of the
@@ -72,6 +78,22 @@ class ObjectModel:
         object.__setattr__(self, "size", tuple(float(s) for s in size))
         object.__setattr__(self, "R_PO", R)
         object.__setattr__(self, "p_PO", p)
+        # The kernels' (shape, dims, R_PO, p_PO): dims (3,) = (R, 0, 0),
+        # (R, h, 0) with h the half length, or the half edges.
+        dims = np.zeros(3)
+        if self.shape == "box":
+            dims[:] = size / 2
+        else:
+            dims[0] = size[0]
+            if self.shape == "cylinder":
+                dims[1] = size[1] / 2
+        arguments = (
+            SHAPES.index(self.shape),
+            dims,
+            np.ascontiguousarray(R),
+            np.ascontiguousarray(p),
+        )
+        object.__setattr__(self, "kernel_arguments", arguments)
 
     def moved(self, p_PO) -> ObjectModel:
         """The same object with its centre at p_PO."""
@@ -91,7 +113,7 @@ def object_closest_points(obj: ObjectModel, points):
       the nearest face.
 
     Outside, n = (p - c) / |p - c| (a face normal, or the direction from an
-    edge); inside, the normal of the face projected on.
+    edge); inside, the normal of the face projected on (closest_point_kernel).
 
     Args:
         obj: The object.
@@ -100,15 +122,12 @@ def object_closest_points(obj: ObjectModel, points):
     Returns:
         (c (n, 3), n_out (n, 3), d (n,)): palm frame, d < 0 inside.
     """
-    p = np.atleast_2d(np.asarray(points, dtype=float))
-    q = (p - obj.p_PO) @ obj.R_PO
-    if obj.shape == "sphere":
-        c, n, d = _sphere_points(obj.size[0], q)
-    elif obj.shape == "cylinder":
-        c, n, d = _cylinder_points(obj.size[0], obj.size[1] / 2, q)
-    else:
-        c, n, d = _box_points(np.asarray(obj.size) / 2, q)
-    return c @ obj.R_PO.T + obj.p_PO, n @ obj.R_PO.T, d
+    p = np.ascontiguousarray(np.atleast_2d(np.asarray(points, dtype=float)))
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"points must have shape (n, 3), got {p.shape}")
+    c, n, d = np.empty_like(p), np.empty_like(p), np.empty(len(p))
+    closest_points_kernel(*obj.kernel_arguments, p, c, n, d)
+    return c, n, d
 
 
 def object_signed_distances(obj: ObjectModel, points) -> np.ndarray:
@@ -116,52 +135,96 @@ def object_signed_distances(obj: ObjectModel, points) -> np.ndarray:
     return object_closest_points(obj, points)[2]
 
 
-def _unit_rows(v):
-    norm = np.linalg.norm(v, axis=1)
-    return np.where(norm[:, None] > 0, v / np.where(norm > 0, norm, 1.0)[:, None], 0.0)
+@kernel
+def closest_point_kernel(shape, dims, R, o, p0, p1, p2, out):
+    """``object_closest_points`` of the palm-frame point (p0, p1, p2): the
+    closest surface point into out[0:3], the outward normal into out[3:6]
+    (palm frame); returns the signed distance. shape: the index in SHAPES;
+    dims: (R, 0, 0), (R, h, 0) or the half edges e; R, o: R_PO, p_PO."""
+    # q = R_PO^T (p - p_PO)
+    x0, x1, x2 = p0 - o[0], p1 - o[1], p2 - o[2]
+    q0 = x0 * R[0, 0] + x1 * R[1, 0] + x2 * R[2, 0]
+    q1 = x0 * R[0, 1] + x1 * R[1, 1] + x2 * R[2, 1]
+    q2 = x0 * R[0, 2] + x1 * R[1, 2] + x2 * R[2, 2]
+    if shape == 0:
+        radius = dims[0]
+        rho = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
+        if rho > 0:
+            n0, n1, n2 = q0 / rho, q1 / rho, q2 / rho
+        else:
+            n0, n1, n2 = 0.0, 0.0, 1.0
+        c0, c1, c2 = radius * n0, radius * n1, radius * n2
+        d = rho - radius
+    elif shape == 1:
+        radius, half = dims[0], dims[1]
+        rho = math.sqrt(q0 * q0 + q1 * q1)
+        if rho > 0:
+            r0, r1 = q0 / rho, q1 / rho
+        else:
+            r0, r1 = 1.0, 0.0
+        d_side, d_end = rho - radius, abs(q2) - half
+        sign_z = 1.0 if q2 >= 0 else -1.0
+        if d_side <= 0 and d_end <= 0:
+            d = max(d_side, d_end)
+            if d_side >= d_end:  # onto the side
+                c0, c1, c2 = r0 * radius, r1 * radius, q2
+                n0, n1, n2 = r0, r1, 0.0
+            else:  # onto the end face
+                c0, c1, c2 = r0 * rho, r1 * rho, sign_z * half
+                n0, n1, n2 = 0.0, 0.0, sign_z
+        else:
+            reach = min(rho, radius)
+            c0, c1, c2 = r0 * reach, r1 * reach, _clip(q2, -half, half)
+            d, n0, n1, n2 = _unit(q0 - c0, q1 - c1, q2 - c2)
+    else:
+        e0, e1, e2 = dims[0], dims[1], dims[2]
+        x0, x1, x2 = abs(q0) - e0, abs(q1) - e1, abs(q2) - e2
+        c0, c1, c2 = _clip(q0, -e0, e0), _clip(q1, -e1, e1), _clip(q2, -e2, e2)
+        if x0 <= 0 and x1 <= 0 and x2 <= 0:
+            # Onto the face of the largest excess (the first of equal ones).
+            n0 = n1 = n2 = 0.0
+            if x0 >= x1 and x0 >= x2:
+                d = x0
+                n0 = 1.0 if q0 >= 0 else -1.0
+                c0 = n0 * e0
+            elif x1 >= x2:
+                d = x1
+                n1 = 1.0 if q1 >= 0 else -1.0
+                c1 = n1 * e1
+            else:
+                d = x2
+                n2 = 1.0 if q2 >= 0 else -1.0
+                c2 = n2 * e2
+        else:
+            d, n0, n1, n2 = _unit(q0 - c0, q1 - c1, q2 - c2)
+    # Back to the palm frame: c R_PO^T + p_PO, n R_PO^T.
+    for i in range(3):
+        out[i] = c0 * R[i, 0] + c1 * R[i, 1] + c2 * R[i, 2] + o[i]
+        out[3 + i] = n0 * R[i, 0] + n1 * R[i, 1] + n2 * R[i, 2]
+    return d
 
 
-def _sphere_points(radius, q):
-    rho = np.linalg.norm(q, axis=1)
-    n = np.where(rho[:, None] > 0, _unit_rows(q), [0.0, 0.0, 1.0])
-    return radius * n, n, rho - radius
+@kernel
+def _unit(v0, v1, v2):
+    """(|v|, v / |v|), the zero vector for v = 0."""
+    norm = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    if norm > 0:
+        return norm, v0 / norm, v1 / norm, v2 / norm
+    return norm, 0.0, 0.0, 0.0
 
 
-def _cylinder_points(radius, half, q):
-    rho = np.linalg.norm(q[:, :2], axis=1)
-    radial = np.where(rho[:, None] > 0, _unit_rows(q[:, :2]), [1.0, 0.0])
-    d_side, d_end = rho - radius, np.abs(q[:, 2]) - half
-    sign_z = np.where(q[:, 2] >= 0, 1.0, -1.0)
-    inside = (d_side <= 0) & (d_end <= 0)
-    c = np.column_stack(
-        [radial * np.minimum(rho, radius)[:, None], np.clip(q[:, 2], -half, half)]
-    )
-    to_side = inside & (d_side >= d_end)
-    to_end = inside & ~to_side
-    c[to_side, :2] = radial[to_side] * radius
-    c[to_end, 2] = sign_z[to_end] * half
-    offset = q - c
-    dist = np.linalg.norm(offset, axis=1)
-    n = _unit_rows(offset)
-    n[to_side] = np.column_stack([radial[to_side], np.zeros(to_side.sum())])
-    n[to_end] = np.column_stack([np.zeros((to_end.sum(), 2)), sign_z[to_end]])
-    return c, n, np.where(inside, np.maximum(d_side, d_end), dist)
-
-
-def _box_points(half, q):
-    excess = np.abs(q) - half
-    inside = np.all(excess <= 0, axis=1)
-    c = np.clip(q, -half, half)
-    offset = q - c
-    dist = np.linalg.norm(offset, axis=1)
-    n = _unit_rows(offset)
-    face = np.argmax(excess, axis=1)
-    rows = np.flatnonzero(inside)
-    sign = np.where(q[rows, face[rows]] >= 0, 1.0, -1.0)
-    c[rows, face[rows]] = sign * half[face[rows]]
-    n[rows] = 0.0
-    n[rows, face[rows]] = sign
-    return c, n, np.where(inside, excess.max(axis=1), dist)
+@kernel
+def closest_points_kernel(shape, dims, R, o, points, c, n, d):
+    """closest_point_kernel of each row of points (k, 3) into c, n (k, 3)
+    and d (k,)."""
+    out = np.empty(6)
+    for i in range(points.shape[0]):
+        d[i] = closest_point_kernel(
+            shape, dims, R, o, points[i, 0], points[i, 1], points[i, 2], out
+        )
+        for j in range(3):
+            c[i, j] = out[j]
+            n[i, j] = out[3 + j]
 
 
 # --- segments -----------------------------------------------------------------
@@ -170,157 +233,200 @@ def _box_points(half, q):
 def segment_closest_parameters(obj: ObjectModel, a, b) -> np.ndarray:
     """t in [0, 1] of the point a + t (b - a) of each segment of least
     signed distance to the object, shapes (n, 3) -> (n,) (closed forms, see
-    the module docstring; t = 0 for a zero-length segment)."""
-    a = np.atleast_2d(np.asarray(a, dtype=float))
-    b = np.atleast_2d(np.asarray(b, dtype=float))
-    ab = b - a
-    length2 = np.einsum("ij,ij->i", ab, ab)
-    positive = length2 > 0
-    if obj.shape == "sphere":
-        t = np.einsum("ij,ij->i", obj.p_PO - a, ab) / np.where(positive, length2, 1.0)
-        return np.clip(np.where(positive, t, 0.0), 0.0, 1.0)
+    the module docstring and segment_parameter_kernel; t = 0 for a
+    zero-length segment)."""
+    a = np.ascontiguousarray(np.atleast_2d(np.asarray(a, dtype=float)))
+    b = np.ascontiguousarray(np.atleast_2d(np.asarray(b, dtype=float)))
+    if a.ndim != 2 or a.shape[1] != 3 or b.shape != a.shape:
+        raise ValueError(f"a and b must have shape (n, 3), got {a.shape}, {b.shape}")
+    t = np.empty(len(a))
+    segment_parameters_kernel(*obj.kernel_arguments, a, b, t)
+    return t
+
+
+# The work space of segment_parameter_kernel: the candidates (a box's 8
+# breakpoints, 7 interval stationary points and 15 crossings; a cylinder's
+# ends, axis point and 2 plane crossings), a closest point (6), qa and qd.
+_CANDIDATES = 30
+SEGMENT_SCRATCH = _CANDIDATES + 12
+
+
+@kernel
+def segment_parameters_kernel(shape, dims, R, o, a, b, t):
+    """segment_parameter_kernel of each segment (a[i], b[i]) into t[i]."""
+    scratch = np.empty(SEGMENT_SCRATCH)
+    for i in range(a.shape[0]):
+        t[i] = segment_parameter_kernel(shape, dims, R, o, a[i], b[i], scratch)
+
+
+@kernel
+def segment_parameter_kernel(shape, dims, R, o, a, b, scratch):
+    """t in [0, 1] of the point a + t (b - a) of the segment (a, b) (3,) of
+    least signed distance to the object (arguments as closest_point_kernel;
+    scratch: (SEGMENT_SCRATCH,) work space). The module docstring's candidates;
+    where the best of them is no local minimum, _golden_section."""
+    d0, d1, d2 = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    length2 = d0 * d0 + d1 * d1 + d2 * d2
+    if not length2 > 0:
+        return 0.0
+    if shape == 0:
+        t = ((o[0] - a[0]) * d0 + (o[1] - a[1]) * d1 + (o[2] - a[2]) * d2) / length2
+        return _clip(t, 0.0, 1.0)
     # The object frame: q(t) = qa + t qd.
-    qa = (a - obj.p_PO) @ obj.R_PO
-    qd = ab @ obj.R_PO
-    if obj.shape == "box":
-        candidates = _box_candidates(np.asarray(obj.size) / 2, qa, qd)
+    candidates = scratch[:_CANDIDATES]
+    point = scratch[_CANDIDATES : _CANDIDATES + 6]
+    qa = scratch[_CANDIDATES + 6 : _CANDIDATES + 9]
+    qd = scratch[_CANDIDATES + 9 : _CANDIDATES + 12]
+    for j in range(3):
+        qa[j] = (
+            (a[0] - o[0]) * R[0, j] + (a[1] - o[1]) * R[1, j] + (a[2] - o[2]) * R[2, j]
+        )
+        qd[j] = d0 * R[0, j] + d1 * R[1, j] + d2 * R[2, j]
+    if shape == 2:
+        count = _box_candidates(dims, qa, qd, candidates)
     else:
-        candidates = _cylinder_candidates(obj.size[0], obj.size[1] / 2, qa, qd)
-    candidates = np.clip(candidates, 0.0, 1.0)
-    n, k = candidates.shape
-    points = a[:, None, :] + candidates[:, :, None] * ab[:, None, :]
-    values = object_signed_distances(obj, points.reshape(-1, 3)).reshape(n, k)
-    best = values.argmin(axis=1)
-    t = candidates[np.arange(n), best]
-    f = values[np.arange(n), best]
+        count = _cylinder_candidates(dims[0], dims[1], qa, qd, candidates)
+    t, f = 0.0, math.inf
+    for k in range(count):
+        s = _clip(candidates[k], 0.0, 1.0)
+        value = _distance_along(shape, dims, R, o, a, d0, d1, d2, s, point)
+        if value < f or k == 0:
+            t, f = s, value
     # A local minimum of a convex function is its minimum; check it.
-    neighbours = np.stack(
-        [np.clip(t - _LOCAL_STEP, 0, 1), np.clip(t + _LOCAL_STEP, 0, 1)], axis=1
+    below = _distance_along(
+        shape, dims, R, o, a, d0, d1, d2, _clip(t - _LOCAL_STEP, 0.0, 1.0), point
     )
-    near = a[:, None, :] + neighbours[:, :, None] * ab[:, None, :]
-    f_near = object_signed_distances(obj, near.reshape(-1, 3)).reshape(n, 2)
-    failed = positive & (f_near.min(axis=1) < f - _LOCAL_TOLERANCE)
-    if failed.any():
-        if obj.shape == "cylinder":
-            for i in np.flatnonzero(failed):
-                t[i] = _cylinder_golden_section(obj, qa[i], qd[i])
-        else:
-            t[failed] = _golden_section(obj, a[failed], ab[failed])
-    return np.where(positive, t, 0.0)
+    above = _distance_along(
+        shape, dims, R, o, a, d0, d1, d2, _clip(t + _LOCAL_STEP, 0.0, 1.0), point
+    )
+    if min(below, above) < f - _LOCAL_TOLERANCE:
+        t = _golden_section(shape, dims, R, o, a, d0, d1, d2, point)
+    return t
 
 
-def _box_candidates(half, qa, qd):
-    """Every interval's stationary point of the outside squared distance,
-    the face-plane crossings, the crossings of two face excesses and the
-    zeros of each coordinate (the kinks of the inside distance), the ends."""
-    n = len(qa)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        safe = np.where(qd != 0, qd, np.nan)
-        # q_k(t) = +-e_k.
-        planes = np.concatenate([(half - qa) / safe, (-half - qa) / safe], axis=1)
-        # q_k(t) = 0: the kinks of |q_k|.
-        zeros = -qa / safe
-        # Inside: |q_i| - e_i = |q_j| - e_j, with each sign of q_i and q_j.
-        crossings = []
-        for i, j in ((0, 1), (0, 2), (1, 2)):
-            for si in (1.0, -1.0):
-                for sj in (1.0, -1.0):
-                    # si (qa_i + t qd_i) - e_i = sj (qa_j + t qd_j) - e_j
-                    den = si * qd[:, i] - sj * qd[:, j]
-                    num = sj * qa[:, j] - half[j] - si * qa[:, i] + half[i]
-                    crossings.append(num / np.where(den != 0, den, np.nan))
-        crossings = np.column_stack(crossings)
-    breaks = np.sort(
-        np.concatenate([np.zeros((n, 1)), np.ones((n, 1)), np.clip(planes, 0, 1)], 1),
-        axis=1,
+@kernel
+def _distance_along(shape, dims, R, o, a, d0, d1, d2, t, out):
+    """The signed distance of the palm-frame point a + t d."""
+    return closest_point_kernel(
+        shape, dims, R, o, a[0] + t * d0, a[1] + t * d1, a[2] + t * d2, out
     )
-    breaks = np.where(np.isnan(breaks), 0.0, breaks)
+
+
+@kernel
+def _sort_nan_last(values, count):
+    """Sorts values[:count] in place, ascending, NaNs last (as np.sort)."""
+    for i in range(1, count):
+        v = values[i]
+        j = i - 1
+        while j >= 0 and (math.isnan(values[j]) and not math.isnan(v) or values[j] > v):
+            values[j + 1] = values[j]
+            j -= 1
+        values[j + 1] = v
+
+
+@kernel
+def _clip(x, lo, hi):
+    """min(max(x, lo), hi) as np.clip: hi when lo > hi, NaN stays NaN."""
+    x = lo if x < lo else x
+    return hi if x > hi else x
+
+
+@kernel
+def _ratio(num, den):
+    """num / den, NaN for den = 0."""
+    return num / den if den != 0 else math.nan
+
+
+@kernel
+def _box_candidates(half, qa, qd, out):
+    """Into out (30,): the 8 sorted breakpoints (the ends, the face-plane
+    crossings), every interval's stationary point of the outside squared
+    distance, the crossings of two face excesses and the zeros of each
+    coordinate (the kinks of the inside distance); returns 30."""
+    # The ends and q_k(t) = +-e_k (clipped to [0, 1]), sorted; NaN -> 0.
+    out[0], out[1] = 0.0, 1.0
+    for k in range(3):
+        out[2 + k] = _clip(_ratio(half[k] - qa[k], qd[k]), 0.0, 1.0)
+        out[5 + k] = _clip(_ratio(-half[k] - qa[k], qd[k]), 0.0, 1.0)
+    _sort_nan_last(out, 8)
+    for k in range(8):
+        if math.isnan(out[k]):
+            out[k] = 0.0
     # The stationary point of the squared distance in each interval: there,
     # the excess of coordinate k is s_k (qa_k + t qd_k) - e_k for the
-    # coordinates outside their slab (s_k its sign), 0 for the others.
-    middle = 0.5 * (breaks[:, 1:] + breaks[:, :-1])
-    q_mid = qa[:, None, :] + middle[:, :, None] * qd[:, None, :]
-    outside = np.abs(q_mid) > half
-    s = np.sign(q_mid) * outside
-    # d²(t) = sum_k (s_k qa_k - e_k |s_k| + t s_k qd_k)^2
-    alpha = s * qd[:, None, :]
-    beta = s * qa[:, None, :] - np.abs(s) * half
-    den = np.einsum("nik,nik->ni", alpha, alpha)
-    stationary = -np.einsum("nik,nik->ni", alpha, beta) / np.where(den > 0, den, 1.0)
-    stationary = np.where(den > 0, stationary, middle)
-    stationary = np.clip(stationary, breaks[:, :-1], breaks[:, 1:])
-    crossings = np.concatenate([crossings, zeros], axis=1)
-    crossings = np.where(np.isfinite(crossings), crossings, 0.0)
-    return np.concatenate([breaks, stationary, crossings], axis=1)
+    # coordinates outside their slab (s_k its sign), 0 for the others:
+    # d²(t) = sum_k (s_k qa_k - e_k |s_k| + t s_k qd_k)^2.
+    for i in range(7):
+        lo, hi = out[i], out[i + 1]
+        middle = 0.5 * (hi + lo)
+        den = 0.0
+        num = 0.0
+        for k in range(3):
+            q_mid = qa[k] + middle * qd[k]
+            s = (1.0 if q_mid > 0 else -1.0) if abs(q_mid) > half[k] else 0.0
+            alpha = s * qd[k]
+            beta = s * qa[k] - abs(s) * half[k]
+            den += alpha * alpha
+            num += alpha * beta
+        stationary = -num / den if den > 0 else middle
+        out[8 + i] = _clip(stationary, lo, hi)
+    # Inside: |q_i| - e_i = |q_j| - e_j, with each sign of q_i and q_j, then
+    # q_k(t) = 0 (the kinks of |q_k|); non-finite -> 0.
+    r = 15
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        for si in (1.0, -1.0):
+            for sj in (1.0, -1.0):
+                # si (qa_i + t qd_i) - e_i = sj (qa_j + t qd_j) - e_j
+                den = si * qd[i] - sj * qd[j]
+                num = sj * qa[j] - half[j] - si * qa[i] + half[i]
+                out[r] = _ratio(num, den)
+                r += 1
+    for k in range(3):
+        out[r + k] = _ratio(-qa[k], qd[k])
+    for k in range(15, 30):
+        if not math.isfinite(out[k]):
+            out[k] = 0.0
+    return 30
 
 
-def _cylinder_candidates(radius, half, qa, qd):
-    """The closest point to the axis line (the side), the end-plane
-    crossings and the ends."""
-    n = len(qa)
-    radial2 = np.einsum("ij,ij->i", qd[:, :2], qd[:, :2])
-    t_axis = -np.einsum("ij,ij->i", qa[:, :2], qd[:, :2]) / np.where(
-        radial2 > 0, radial2, 1.0
-    )
-    t_axis = np.where(radial2 > 0, t_axis, 0.5)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        safe = np.where(qd[:, 2] != 0, qd[:, 2], np.nan)
-        planes = np.column_stack([(half - qa[:, 2]) / safe, (-half - qa[:, 2]) / safe])
-    planes = np.where(np.isnan(planes), 0.0, planes)
-    return np.column_stack([np.zeros(n), np.ones(n), t_axis, planes])
+@kernel
+def _cylinder_candidates(radius, half, qa, qd, out):
+    """Into out: the ends, the closest point to the axis line (the side)
+    and the end-plane crossings; returns 5."""
+    radial2 = qd[0] * qd[0] + qd[1] * qd[1]
+    out[0], out[1] = 0.0, 1.0
+    out[2] = -(qa[0] * qd[0] + qa[1] * qd[1]) / radial2 if radial2 > 0 else 0.5
+    out[3] = _ratio(half - qa[2], qd[2])
+    out[4] = _ratio(-half - qa[2], qd[2])
+    for k in (3, 4):
+        if math.isnan(out[k]):
+            out[k] = 0.0
+    return 5
 
 
-def _golden_section(obj, a, ab):
-    """The minimiser over [0, 1] of the convex signed distance along each
-    segment, by golden-section search (the closed forms' fallback)."""
-    lo, hi = np.zeros(len(a)), np.ones(len(a))
-
-    def f(t):
-        return object_signed_distances(obj, a + t[:, None] * ab)
-
+@kernel
+def _golden_section(shape, dims, R, o, a, d0, d1, d2, out):
+    """The minimiser over [0, 1] of the convex signed distance along the
+    segment a + t d, by golden-section search (the closed forms' fallback:
+    a segment closest to a cylinder's rim)."""
+    lo, hi = 0.0, 1.0
     x1 = hi - _INV_PHI * (hi - lo)
     x2 = lo + _INV_PHI * (hi - lo)
-    f1, f2 = f(x1), f(x2)
+    f1 = _distance_along(shape, dims, R, o, a, d0, d1, d2, x1, out)
+    f2 = _distance_along(shape, dims, R, o, a, d0, d1, d2, x2, out)
     for _ in range(_GOLDEN_ITERATIONS):
-        left = f1 <= f2  # the minimum lies in [lo, x2]
-        hi = np.where(left, x2, hi)
-        lo = np.where(left, lo, x1)
-        point = np.where(left, hi - _INV_PHI * (hi - lo), lo + _INV_PHI * (hi - lo))
-        value = f(point)
-        x1, x2 = np.where(left, point, x2), np.where(left, x1, point)
-        f1, f2 = np.where(left, value, f2), np.where(left, f1, value)
-    t = 0.5 * (lo + hi)
-    ends = np.stack([t, np.zeros_like(t), np.ones_like(t)], axis=1)
-    values = np.stack([f(ends[:, k]) for k in range(3)], axis=1)
-    return ends[np.arange(len(t)), values.argmin(axis=1)]
-
-
-def _cylinder_golden_section(obj, qa, qd):
-    """_golden_section for one segment and a cylinder, in Python floats (the
-    rim case, a segment or two per call: cheaper than array calls)."""
-    radius, half = obj.size[0], obj.size[1] / 2
-    ax, ay, az = (float(v) for v in qa)
-    dx, dy, dz = (float(v) for v in qd)
-
-    def f(t):
-        x, y, z = ax + t * dx, ay + t * dy, az + t * dz
-        d_side = math.hypot(x, y) - radius
-        d_end = abs(z) - half
-        if d_side <= 0 and d_end <= 0:
-            return max(d_side, d_end)
-        return math.hypot(max(d_side, 0.0), max(d_end, 0.0))
-
-    lo, hi = 0.0, 1.0
-    x1, x2 = hi - _INV_PHI, _INV_PHI
-    f1, f2 = f(x1), f(x2)
-    for _ in range(_GOLDEN_ITERATIONS):
-        if f1 <= f2:
+        if f1 <= f2:  # the minimum lies in [lo, x2]
             hi, x2, f2 = x2, x1, f1
             x1 = hi - _INV_PHI * (hi - lo)
-            f1 = f(x1)
+            f1 = _distance_along(shape, dims, R, o, a, d0, d1, d2, x1, out)
         else:
             lo, x1, f1 = x1, x2, f2
             x2 = lo + _INV_PHI * (hi - lo)
-            f2 = f(x2)
+            f2 = _distance_along(shape, dims, R, o, a, d0, d1, d2, x2, out)
     t = 0.5 * (lo + hi)
-    return min((t, 0.0, 1.0), key=f)
+    best, f = t, _distance_along(shape, dims, R, o, a, d0, d1, d2, t, out)
+    for end in (0.0, 1.0):
+        value = _distance_along(shape, dims, R, o, a, d0, d1, d2, end, out)
+        if value < f:
+            best, f = end, value
+    return best
