@@ -5,6 +5,8 @@ near-rigid stand."""
 
 import numpy as np
 import pytest
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable
 from scipy.spatial.transform import Rotation
 
 from drake_synergy.experiments.ficuciello import (
@@ -157,6 +159,83 @@ def test_finger_contact_is_on_the_link_geometry(kinematics):
         np.linalg.norm(contact.hand_point - contact.object_point), abs=1e-9
     )
     assert contact.jacobian.shape == (3, 20)
+
+
+def _plant_contacts(kinematics, m, obj, fingers):
+    """ObjectContactModel.contacts on the MultibodyPlant: the primitives'
+    link poses from EvalBodyPoseInWorld, the hand points' Jacobians from
+    CalcJacobianTranslationalVelocity (in spec.joint_names order)."""
+    spec = kinematics.spec
+    plant = MultibodyPlant(0.0)
+    models.add_hand(plant, spec.name)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    joints = [plant.GetJointByName(n) for n in spec.joint_names]
+    for joint, value in zip(joints, spec.S_m @ m, strict=True):
+        joint.set_angle(context, value)
+    columns = [joint.velocity_start() for joint in joints]
+    world = plant.world_frame()
+    primitives = object_quality.finger_primitives(spec)
+    result = []
+    for f in fingers:
+        best = None
+        for p in primitives:
+            if p.finger != f:
+                continue
+            X = plant.EvalBodyPoseInWorld(context, plant.GetBodyByName(p.body))
+            a, b = X @ p.p0, X @ p.p1
+            t = object_geometry.segment_closest_parameters(obj, [a], [b])[0]
+            axis = a + t * (b - a)
+            c, n_out, d = object_geometry.object_closest_points(obj, [axis])
+            gap = d[0] - p.radius
+            if best is None or gap < best[0]:
+                best = (gap, p, X, c[0], n_out[0], axis - p.radius * n_out[0])
+        gap, p, X, c, n_out, hand = best
+        J = plant.CalcJacobianTranslationalVelocity(
+            context,
+            JacobianWrtVariable.kV,
+            plant.GetBodyByName(p.body).body_frame(),
+            X.inverse() @ hand,
+            world,
+            world,
+        )[:, columns]
+        result.append(object_quality.FingerContact(f, p.body, c, hand, -n_out, gap, J))
+    return result
+
+
+@pytest.mark.parametrize(
+    "shape, size",
+    [("sphere", (0.02,)), ("box", (0.03, 0.05, 0.004)), ("cylinder", (0.02, 0.08))],
+)
+def test_contacts_equal_the_plants(kinematics, shape, size):
+    """The compiled contacts (closed-form link poses and Jacobians) equal
+    those on the MultibodyPlant at random motor vectors, for objects in
+    front of the fingertips. A segment whose closest point is on a
+    cylinder's rim has a flat minimum (the golden-section fallback): its
+    parameter, hence the points, are determined to ~1e-8 only, its gap to
+    round-off."""
+    model = object_quality.ObjectContactModel(kinematics)
+    rng = np.random.default_rng(5)
+    lower, upper = kinematics.lower, kinematics.upper
+    rim = shape == "cylinder"
+    for trial in range(12):
+        m = rng.uniform(lower, lower + 0.6 * (upper - lower))
+        kinematics.set_motors(m)
+        centre = kinematics.tips()[:3].mean(axis=0) + rng.normal(scale=0.005, size=3)
+        R = Rotation.from_rotvec(rng.normal(size=3)).as_matrix()
+        obj = object_geometry.ObjectModel(shape, size, R, centre)
+        fingers = [0, 1, 2, 3, 4] if trial % 2 else [0, 2]
+        expected = _plant_contacts(kinematics, m, obj, fingers)
+        for got, want in zip(model.contacts(m, obj, fingers), expected, strict=True):
+            assert (got.finger, got.body) == (want.finger, want.body)
+            assert got.distance == pytest.approx(want.distance, rel=0, abs=1e-14)
+            atol = 1e-7 if rim else 1e-14  # m (the fingers' size ~0.1 m)
+            for key in ("object_point", "hand_point"):
+                np.testing.assert_allclose(
+                    getattr(got, key), getattr(want, key), atol=atol
+                )
+            np.testing.assert_allclose(got.normal, want.normal, atol=1e3 * atol)
+            np.testing.assert_allclose(got.jacobian, want.jacobian, atol=atol)
 
 
 def test_freeze_aware_synergies_drop_frozen_motor_columns():

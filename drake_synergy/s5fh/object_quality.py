@@ -29,15 +29,21 @@ from typing import NamedTuple
 import numpy as np
 from pydrake.geometry import Capsule, Sphere
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_synergy.hands import models
+from drake_synergy.hands.fingertip_chains import (
+    link_chains,
+    link_frames_kernel,
+    point_jacobian_kernel,
+)
+from drake_synergy.jit import kernel
+from drake_synergy.s5fh import object_geometry
 from drake_synergy.s5fh.grasp_quality import GraspQualityModel, evaluate_quality
 from drake_synergy.s5fh.object_geometry import (
     ObjectModel,
-    object_closest_points,
-    segment_closest_parameters,
+    closest_point_kernel,
+    segment_parameter_kernel,
 )
 from drake_synergy.s5fh.synergy_clik import S5fhKinematics
 
@@ -126,72 +132,169 @@ class FingerContact(NamedTuple):
 class ObjectContactModel:
     """Per-finger closest contacts of the S5FH with an object model.
 
-    Uses S5fhKinematics' private plant (palm = world) as a calculator, the
-    finger primitives of the hand's collision geometry. ``contacts(m,
-    fingers)`` poses the hand at q = S_m m.
+    The finger primitives of the hand's collision geometry on the
+    closed-form link chains of the hand's definition (hands.fingertip_chains,
+    palm = world, equal to the MultibodyPlant's to 1e-12): ``contacts(m,
+    obj, fingers)`` poses the links at q = S_m m and finds every finger's
+    contact in one compiled call (finger_contacts_kernel).
     """
 
     def __init__(self, kinematics: S5fhKinematics):
         self.kinematics = kinematics
         spec = kinematics.spec
-        plant = kinematics.plant
         self.primitives = finger_primitives(spec)
-        self._frames = [
-            plant.GetBodyByName(p.body, kinematics.instance).body_frame()
-            for p in self.primitives
-        ]
-        self._finger = np.array([p.finger for p in self.primitives])
-        self._radius = np.array([p.radius for p in self.primitives])
-        self._p0 = np.array([p.p0 for p in self.primitives])
-        self._p1 = np.array([p.p1 for p in self.primitives])
-        self._columns = np.array(
-            [plant.GetJointByName(n).velocity_start() for n in spec.joint_names]
+        n = len(self.primitives)
+        # One chain per primitive, ending at its link's body frame.
+        self.chains = link_chains(spec, [(p.body, np.eye(4)) for p in self.primitives])
+        self._finger = np.array([p.finger for p in self.primitives], dtype=np.int64)
+        self._radius = np.array([p.radius for p in self.primitives], dtype=float)
+        self._p0 = np.ascontiguousarray([p.p0 for p in self.primitives], dtype=float)
+        self._p1 = np.ascontiguousarray([p.p1 for p in self.primitives], dtype=float)
+        c = self.chains
+        self._chain_arguments = (
+            np.eye(4), c.X_PJ, c.axes, c.joints, c.finger_start, c.X_LT,
+            self._p0, self._p1, self._radius, self._finger,
+        )  # fmt: skip
+        n_q, n_f = len(spec.joint_names), int(self._finger.max()) + 1
+        self._work = (
+            np.empty(n_q),
+            np.empty((n, 4, 4)),
+            np.empty((len(c.joints), 3)),
+            np.empty((len(c.joints), 3)),
+            np.empty(n, dtype=np.int64),
+            np.empty(object_geometry.SEGMENT_SCRATCH),
         )
+        self._outputs = {
+            k: (
+                np.empty(k, dtype=np.int64),
+                np.empty((k, 3)),
+                np.empty((k, 3)),
+                np.empty((k, 3)),
+                np.empty(k),
+                np.empty((3 * k, n_q)),
+            )
+            for k in range(1, n_f + 1)
+        }
+
+    def contact_arrays(self, m, obj: ObjectModel, fingers):
+        """The contacts of ``contacts`` as arrays (internal buffers, valid
+        until the next call with as many fingers): (primitive index (k,),
+        object points (k, 3), hand points (k, 3), inward normals (k, 3),
+        gaps (k,), Jacobians (3 k, 20))."""
+        fingers = np.ascontiguousarray(fingers, dtype=np.int64)
+        m = np.ascontiguousarray(m, dtype=float)
+        n_f = len(self._outputs)
+        if not (
+            fingers.ndim == 1
+            and 0 < len(fingers) <= n_f
+            and all(0 <= f < n_f for f in fingers.tolist())
+            and m.shape == (self.kinematics.S_m.shape[1],)
+        ):
+            raise ValueError(
+                f"fingers must be 1 to {n_f} finger indices and m of shape "
+                f"({self.kinematics.S_m.shape[1]},), got {fingers} and {m.shape}"
+            )
+        outputs = self._outputs[len(fingers)]
+        finger_contacts_kernel(
+            m, self.kinematics.S_m,
+            *self._chain_arguments, fingers, *obj.kernel_arguments,
+            *self._work, *outputs,
+        )  # fmt: skip
+        return outputs
 
     def contacts(self, m, obj: ObjectModel, fingers) -> list[FingerContact]:
         """Closest contact of each finger index in ``fingers`` at motors m."""
-        kin = self.kinematics
-        kin.set_motors(m)
-        plant, context = kin.plant, kin.context
-        wanted = np.isin(self._finger, list(fingers))
-        rows = np.flatnonzero(wanted)
-        poses = [
-            plant.EvalBodyPoseInWorld(context, self._frames[i].body()) for i in rows
+        return self.finger_contacts(fingers, self.contact_arrays(m, obj, fingers))
+
+    def finger_contacts(self, fingers, arrays) -> list[FingerContact]:
+        """The FingerContacts of contact_arrays' ``arrays`` (copied)."""
+        chosen, points, hand, normals, gaps, J = arrays
+        rows = zip(
+            np.asarray(fingers).tolist(),
+            chosen.tolist(),
+            points.copy(),
+            hand.copy(),
+            normals.copy(),
+            gaps.tolist(),
+            J.reshape(len(chosen), 3, -1).copy(),
+            strict=True,
+        )
+        return [
+            FingerContact(f, self.primitives[i].body, p, h, n, d, J_k)
+            for f, i, p, h, n, d, J_k in rows
         ]
-        a = np.array([X @ self._p0[i] for X, i in zip(poses, rows, strict=True)])
-        b = np.array([X @ self._p1[i] for X, i in zip(poses, rows, strict=True)])
-        t = segment_closest_parameters(obj, a, b)
-        axis = a + t[:, None] * (b - a)
-        c, n_out, d = object_closest_points(obj, axis)
-        gap = d - self._radius[rows]
-        result = []
+
+
+@kernel
+def finger_contacts_kernel(
+    m, S_m, X_WP, X_PJ, axes, joints, chain_start, X_LT, p0, p1, radius,
+    finger_of, fingers, shape, dims, R_PO, p_PO,
+    q, frames, origins, world_axes, active, scratch,
+    chosen, object_points, hand_points, normals, gaps, J,
+):  # fmt: skip
+    """Every finger's closest contact with the object at q = S_m m.
+
+    Primitive i (a capsule of axis p0[i]-p1[i] and radius[i] in its link's
+    frame, a sphere for p0 = p1) is on finger finger_of[i] and the link
+    that ends chain i (link_chains at the links' own frames). For each
+    finger fingers[k]: per primitive, the axis point of least signed
+    distance to the object (segment_parameter_kernel), its closest object
+    point and outward normal n (closest_point_kernel) and the gap d - r;
+    the primitive of least gap (the first of equal ones) gives chosen[k],
+    the object point, the hand point (axis point - r n), the inward normal
+    -n, the gap and rows 3k .. 3k + 2 of J = d(hand point)/dq
+    (point_jacobian_kernel, the point fixed on the link). q, frames,
+    origins, world_axes, active, scratch: work space."""
+    for j in range(S_m.shape[0]):
+        total = 0.0
+        for i in range(S_m.shape[1]):
+            total += S_m[j, i] * m[i]
+        q[j] = total
+    for i in range(finger_of.shape[0]):
+        active[i] = 0
         for f in fingers:
-            mine = np.flatnonzero(self._finger[rows] == f)
-            j = mine[np.argmin(gap[mine])]
-            i = rows[j]
-            hand_point = axis[j] - self._radius[i] * n_out[j]
-            X = poses[j]
-            p_B = X.inverse() @ hand_point
-            J = plant.CalcJacobianTranslationalVelocity(
-                context,
-                JacobianWrtVariable.kV,
-                self._frames[i],
-                p_B,
-                plant.world_frame(),
-                plant.world_frame(),
-            )[:, self._columns]
-            result.append(
-                FingerContact(
-                    int(f),
-                    self.primitives[i].body,
-                    c[j].copy(),
-                    hand_point,
-                    -n_out[j].copy(),
-                    float(gap[j]),
-                    J,
-                )
-            )
-        return result
+            if finger_of[i] == f:
+                active[i] = 1
+    link_frames_kernel(
+        q, X_WP, X_PJ, axes, joints, chain_start, X_LT, active, frames, origins,
+        world_axes,
+    )  # fmt: skip
+    a, b = np.empty(3), np.empty(3)
+    out = np.empty(6)
+    for r in range(J.shape[0]):
+        for c in range(J.shape[1]):
+            J[r, c] = 0.0
+    for k in range(fingers.shape[0]):
+        best = -1
+        for i in range(finger_of.shape[0]):
+            if finger_of[i] != fingers[k]:
+                continue
+            X = frames[i]
+            for c in range(3):
+                a[c] = X[c, 0] * p0[i, 0] + X[c, 1] * p0[i, 1] + X[c, 2] * p0[i, 2]
+                a[c] += X[c, 3]
+                b[c] = X[c, 0] * p1[i, 0] + X[c, 1] * p1[i, 1] + X[c, 2] * p1[i, 2]
+                b[c] += X[c, 3]
+            t = segment_parameter_kernel(shape, dims, R_PO, p_PO, a, b, scratch)
+            x0 = a[0] + t * (b[0] - a[0])
+            x1 = a[1] + t * (b[1] - a[1])
+            x2 = a[2] + t * (b[2] - a[2])
+            gap = closest_point_kernel(shape, dims, R_PO, p_PO, x0, x1, x2, out)
+            gap -= radius[i]
+            if best < 0 or gap < gaps[k]:
+                best = i
+                gaps[k] = gap
+                for c in range(3):
+                    object_points[k, c] = out[c]
+                    normals[k, c] = -out[3 + c]
+                hand_points[k, 0] = x0 - radius[i] * out[3]
+                hand_points[k, 1] = x1 - radius[i] * out[4]
+                hand_points[k, 2] = x2 - radius[i] * out[5]
+        chosen[k] = best
+        point_jacobian_kernel(
+            origins, world_axes, joints, chain_start[best], chain_start[best + 1],
+            hand_points[k], 3 * k, J,
+        )  # fmt: skip
 
 
 # --- the quality of the grasp of the object -----------------------------------
@@ -251,6 +354,16 @@ def grasp_quality(
     points = np.array([c.object_point for c in contacts])
     normals = np.array([c.normal for c in contacts])
     J = np.vstack([c.jacobian for c in contacts])
+    return _grasp_quality(
+        contacts, points, normals, J, center, S, wrench, model, y0_forces, max_iter
+    )
+
+
+def _grasp_quality(
+    contacts, points, normals, J, center, S, wrench, model, y0_forces, max_iter
+) -> ObjectGraspQuality:
+    """grasp_quality on the contacts' stacked object points, normals and
+    Jacobians."""
     v, internal, feasible, forces, terms = evaluate_quality(
         points, np.asarray(center, dtype=float), normals, J,
         np.ascontiguousarray(S, dtype=float), model, np.asarray(wrench, dtype=float),
@@ -284,14 +397,24 @@ class ObjectQualityModel:
         self.wrench = self.model.wrench()
         self.deadband = deadband if deadband is not None else GradientDeadband()
         self.contact_model = ObjectContactModel(kinematics)
+        # freeze_aware_synergies of the last free mask (it changes only when
+        # a motor freezes).
+        self._free_key, self._S = None, None
 
     def quality(self, m, free, y0_forces=None, max_iter=50) -> ObjectGraspQuality:
         """V* at motors m with the free motors' synergy freedom."""
-        contacts = self.contact_model.contacts(m, self.obj, self.fingers)
-        S = freeze_aware_synergies(self.kinematics.S_m, self.S_s, free)
-        return grasp_quality(
-            contacts, self.obj.p_PO, S, self.wrench, self.model, y0_forces, max_iter
-        )
+        contact_model = self.contact_model
+        arrays = contact_model.contact_arrays(m, self.obj, self.fingers)
+        contacts = contact_model.finger_contacts(self.fingers, arrays)
+        key = np.asarray(free, dtype=bool).tobytes()
+        if key != self._free_key:
+            self._S = freeze_aware_synergies(self.kinematics.S_m, self.S_s, free)
+            self._free_key = key
+        _, points, _, normals, _, J = arrays
+        return _grasp_quality(
+            contacts, points, normals, J, self.obj.p_PO, self._S, self.wrench,
+            self.model, y0_forces, max_iter,
+        )  # fmt: skip
 
     def gradient(self, m, free, h=1e-3, perturbed_newton_steps=None):
         """(∇_sigma V with the deadband, raw ∇V, the quality at m).
