@@ -2,6 +2,7 @@
 against its MultibodyPlant, one whole tick against the update's rules."""
 
 import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from drake_synergy.hands import models
@@ -10,13 +11,18 @@ from drake_synergy.s5fh import clik_kernels, synergy_clik
 
 def test_s5fh_kinematics_is_the_plants():
     kinematics = synergy_clik.S5fhKinematics(models.hand_spec("schunk_s5fh"))
-    plant = kinematics.plant
+    plant = MultibodyPlant(0.0)
+    models.add_hand(plant, "schunk_s5fh")
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
     world = plant.world_frame()
     rng = np.random.default_rng(1)
     for _ in range(3):
         m = rng.uniform(kinematics.lower, kinematics.upper)
         kinematics.set_motors(m)
-        context = kinematics.context
+        q = kinematics.S_m @ m
+        for name, value in zip(kinematics.spec.joint_names, q, strict=True):
+            plant.GetJointByName(name).set_angle(context, value)
         columns = [
             plant.GetJointByName(n).velocity_start()
             for n in kinematics.spec.joint_names

@@ -12,7 +12,6 @@ import math
 
 import numpy as np
 import scipy.stats.qmc
-from pydrake.multibody.plant import MultibodyPlant
 
 from drake_synergy.hands import models
 from drake_synergy.hands.fingertip_chains import (
@@ -209,10 +208,6 @@ class S5fhKinematics:
     call, the tips x, J_h = dx/dq and the motor Jacobian J_hm = J_h S_m of
     eq. (2); tips() and the Jacobians then read that pose.
 
-    ``plant``/``context``: a private MultibodyPlant of the hand at the same
-    pose, built on first use (for callers needing more than the tips: the
-    object model's contact points on the finger links).
-
     Args:
         spec: The S5FH HandSpec.
     """
@@ -230,8 +225,6 @@ class S5fhKinematics:
         self._outputs = (self._q, f.tips, f.J_q, f.J_theta)
         self._X_WP = np.eye(4)
         self.set_motors(self._m)
-        self._plant = None
-        self._plant_stale = True
 
     @property
     def n_fingers(self) -> int:
@@ -243,7 +236,6 @@ class S5fhKinematics:
         motor_fingertip_kernel(
             self._m, self.S_m, self._X_WP, *self._chain_arguments, *self._outputs
         )
-        self._plant_stale = True
 
     def tips(self) -> np.ndarray:
         """Fingertip positions (n_f, 3) in the palm frame (a view of an
@@ -264,39 +256,6 @@ class S5fhKinematics:
         """J_hm as motor_jacobian, the internal buffer (valid until the next
         set_motors)."""
         return self._fingertips.J_theta
-
-    # --- the plant, for what the closed form does not cover -----------------
-
-    def _build_plant(self):
-        plant = MultibodyPlant(time_step=0.0)
-        self._instance = models.add_hand(plant, self.spec.name)
-        plant.Finalize()
-        self._plant = plant
-        self._context = plant.CreateDefaultContext()
-        # q = S_q m in the plant's position order (revolute joints only).
-        self._S_q = np.zeros((plant.num_positions(), self.S_m.shape[1]))
-        for j, name in enumerate(self.spec.joint_names):
-            self._S_q[plant.GetJointByName(name).position_start()] = self.S_m[j]
-
-    @property
-    def plant(self) -> MultibodyPlant:
-        if self._plant is None:
-            self._build_plant()
-        return self._plant
-
-    @property
-    def instance(self):
-        self.plant  # noqa: B018 (built on first use)
-        return self._instance
-
-    @property
-    def context(self):
-        """The plant's context at the last set_motors' pose."""
-        plant = self.plant
-        if self._plant_stale:
-            plant.SetPositions(self._context, self._S_q @ self._m)
-            self._plant_stale = False
-        return self._context
 
 
 def synergy_jacobian_norm_bound(

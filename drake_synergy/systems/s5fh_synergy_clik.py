@@ -46,7 +46,7 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
     Every ``period`` T the update (§IV):
 
     * x = the fingertips (15, palm frame) at the measured motors, q = S_m m
-      (a private calculator plant), J_hms = J_h S_m diag(f) S_s with f the
+      (the closed-form S5fhKinematics), J_hms = J_h S_m diag(f) S_s with f the
       motors that follow sigma (``freeze_aware``; all of them otherwise):
       not frozen, and (``exclude_saturated``) with a synergy reference
       S_s sigma + m̄ inside the motor range, or on a bound while sigma
@@ -207,8 +207,8 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
         self._n_evaluations = 2 * n_s + 1
         self._quality_ticks = self._check_quality_period(quality_period)
 
-        # A private plant used only as a kinematics calculator: it is posed
-        # afresh from the inputs on every use and holds no state.
+        # The closed-form kinematics calculator: it is posed afresh from the
+        # inputs on every use and holds no state.
         self._kinematics = synergy_clik.S5fhKinematics(hand)
         self._lower = self._kinematics.lower
         self._upper = self._kinematics.upper
