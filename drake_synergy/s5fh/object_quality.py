@@ -156,6 +156,7 @@ class ObjectContactModel:
             self._p0, self._p1, self._radius, self._finger,
         )  # fmt: skip
         n_q, n_f = len(spec.joint_names), int(self._finger.max()) + 1
+        self._m = np.zeros(kinematics.S_m.shape[1])
         self._work = (
             np.empty(n_q),
             np.empty((n, 4, 4)),
@@ -182,21 +183,21 @@ class ObjectContactModel:
         object points (k, 3), hand points (k, 3), inward normals (k, 3),
         gaps (k,), Jacobians (3 k, 20))."""
         fingers = np.ascontiguousarray(fingers, dtype=np.int64)
-        m = np.ascontiguousarray(m, dtype=float)
         n_f = len(self._outputs)
         if not (
             fingers.ndim == 1
             and 0 < len(fingers) <= n_f
             and all(0 <= f < n_f for f in fingers.tolist())
-            and m.shape == (self.kinematics.S_m.shape[1],)
+            and np.shape(m) == self._m.shape
         ):
             raise ValueError(
                 f"fingers must be 1 to {n_f} finger indices and m of shape "
-                f"({self.kinematics.S_m.shape[1]},), got {fingers} and {m.shape}"
+                f"{self._m.shape}, got {fingers} and {np.shape(m)}"
             )
+        self._m[:] = m  # (a writeable copy: one kernel signature)
         outputs = self._outputs[len(fingers)]
         finger_contacts_kernel(
-            m, self.kinematics.S_m,
+            self._m, self.kinematics.S_m,
             *self._chain_arguments, fingers, *obj.kernel_arguments,
             *self._work, *outputs,
         )  # fmt: skip

@@ -66,20 +66,22 @@ class QualityRefreshes:
         """Advances the object model's ∇V refresh by one evaluation (at the
         measured motors and free mask of the refresh's first tick); returns
         the gradient to use this tick."""
-        tick, evaluation = state.get_vector(self._ticks).get_value()
+        # Read-only views of the state (DiscreteValues.value); the idle ticks
+        # between refreshes read only the counters and the gradient.
+        tick, evaluation = state.value(self._ticks).tolist()
         tick, evaluation = int(tick), int(evaluation)
-        gradient = state.get_vector(self._gradient).get_value()
+        gradient = state.value(self._gradient)
         if tick % self._quality_ticks == 0:
             evaluation = 0
             discrete_state.set_value(self._m_q, m)
             discrete_state.set_value(self._free_q, free.astype(float))
             m_q, free_q = m, free
-        else:
-            m_q = state.get_vector(self._m_q).get_value()
-            free_q = state.get_vector(self._free_q).get_value() > 0.5
+        elif evaluation < self._n_evaluations:
+            m_q = state.value(self._m_q)
+            free_q = state.value(self._free_q) > 0.5
         if evaluation < self._n_evaluations:
             model = self._object_quality
-            warm = state.get_vector(self._warm).get_value()
+            warm = state.value(self._warm)
             if evaluation == 0:
                 # The centre, solved from the last centre's internal forces.
                 result = model.quality(m_q, free_q, warm if warm.any() else None)
@@ -94,7 +96,7 @@ class QualityRefreshes:
                 result = model.quality(
                     point, free_q, warm, grasp_quality.PERTURBED_NEWTON_STEPS
                 )
-            values = discrete_state.get_mutable_vector(self._values).get_mutable_value()
+            values = discrete_state.get_mutable_value(self._values)
             values[evaluation] = result.v_star
             evaluation += 1
             if evaluation == self._n_evaluations:
@@ -104,5 +106,7 @@ class QualityRefreshes:
                 gradient = model.deadband.apply(raw, values[0])
                 discrete_state.set_value(self._gradient, gradient)
                 discrete_state.set_value(self._quality, values[:1])
-        discrete_state.set_value(self._ticks, [tick + 1, evaluation])
+        counters = self._tick_counters
+        counters[0], counters[1] = tick + 1, evaluation
+        discrete_state.set_value(self._ticks, counters)
         return gradient

@@ -307,6 +307,7 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
             np.zeros(3 * n_f),
         )
         self._no_gradient = np.zeros(n_s)
+        self._tick_counters = np.zeros(2)  # set_value buffer of _ticks
         self._employed_mask = self._employed.astype(float)
 
     def _check_quality_period(self, quality_period):
