@@ -11,7 +11,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from drake_synergy.hands import kinematics, models
 from drake_synergy.hands.fingertip_chains import (
     ClosedFormFingertips,
-    link_chains,
+    fingertip_chains,
     link_frames_kernel,
     point_jacobian_kernel,
 )
@@ -104,25 +104,28 @@ def test_closed_form_gravity_is_the_plants(name):
 
 @pytest.mark.parametrize("name", HANDS)
 def test_link_frames_and_point_jacobians_equal_the_plants(name):
-    """Every finger link's pose (chains ending at the links' own frames)
-    and the translational Jacobian of random points fixed on the links,
-    w.r.t. the joints in spec order: at random q, and for the S5FH at
-    q = S_m m for random motor vectors m."""
+    """The pose of every link of the fingertip chains and the translational
+    Jacobian of random points fixed on them, w.r.t. the joints in spec
+    order: at random q, and for the S5FH at q = S_m m for random motor
+    vectors m."""
     spec = models.hand_spec(name)
     plant = MultibodyPlant(0.0)
     instance = models.add_hand(plant, name, X_WP)
     plant.Finalize()
     context = plant.CreateDefaultContext()
     joints = [plant.GetJointByName(n, instance) for n in spec.joint_names]
-    bodies = [joint.child_body() for joint in joints]
-    chains = link_chains(spec, [(body.name(), np.eye(4)) for body in bodies])
     columns = [joint.velocity_start() for joint in joints]
-    n, k = len(bodies), len(chains.joints)
+    chains = fingertip_chains(spec)
+    k = len(chains.joints)
+    assert len(chains.links) == k
+    # Every link a finger joint moves is on a chain.
+    assert {joint.child_body().name() for joint in joints} == set(chains.links)
     frames, origins, world_axes = (
-        np.empty((n, 4, 4)),
+        np.empty((k, 4, 4)),
         np.empty((k, 3)),
         np.empty((k, 3)),
     )
+    starts = np.repeat(chains.finger_start[:-1], np.diff(chains.finger_start))
     world = plant.world_frame()
     rng = np.random.default_rng(3)
     postures = [rng.uniform(-1.5, 1.5, len(joints)) for _ in range(10)]
@@ -136,18 +139,18 @@ def test_link_frames_and_point_jacobians_equal_the_plants(name):
             joint.set_angle(context, value)
         link_frames_kernel(
             q, X_WP.GetAsMatrix4(), chains.X_PJ, chains.axes, chains.joints,
-            chains.finger_start, chains.X_LT, np.ones(n, dtype=np.int64), frames,
-            origins, world_axes,
+            chains.finger_start, chains.X_LT,
+            np.ones(len(chains.X_LT), dtype=np.int64), frames, origins, world_axes,
         )  # fmt: skip
-        for i, body in enumerate(bodies):
+        for i, link in enumerate(chains.links):
+            body = plant.GetBodyByName(link, instance)
             X_plant = plant.EvalBodyPoseInWorld(context, body).GetAsMatrix4()
             np.testing.assert_allclose(frames[i], X_plant, rtol=0, atol=1e-12)
             p_L = rng.normal(scale=0.03, size=3)
             p_W = frames[i, :3, :3] @ p_L + frames[i, :3, 3]
             J = np.zeros((3, len(joints)))
-            start, end = chains.finger_start[i], chains.finger_start[i + 1]
             point_jacobian_kernel(
-                origins, world_axes, chains.joints, start, end, p_W, 0, J
+                origins, world_axes, chains.joints, starts[i], i + 1, p_W, 0, J
             )
             J_plant = plant.CalcJacobianTranslationalVelocity(
                 context, JacobianWrtVariable.kV, body.body_frame(), p_L, world, world

@@ -10,11 +10,11 @@ sits at X_LT in the last link. With T_k the world pose of joint k's frame,
     dp_tip/dq_j = sum over the finger's joints k with j(k) = j of
                   (R_k a_k) x (p_tip - o_k),
 
-R_k, o_k the rotation and origin of joint k's frame in world; the same sum
-is the Jacobian of any point fixed on a chain's last link
-(point_jacobian_kernel), and with X_LT the identity a chain's end frame is
-that link's body frame (link_frames_kernel: every link pose of the
-fingers, for points on the links' geometry). A joint shared
+R_k, o_k the rotation and origin of joint k's frame in world. The pose of
+the link after joint k is X_WP T_1 Rot(a_1, q_1) ... T_k Rot(a_k, q_k)
+(link_frames_kernel: every link of the fingers, for points on the links'
+geometry), and the same sum over the chain's joints 1 .. k is the Jacobian
+of any point fixed on that link (point_jacobian_kernel). A joint shared
 by two chains (the S5FH's palm joint) enters both; coupled joints (URDF
 ``<mimic>``, the S5FH's S_m) enter through the coupling matrix C (q = C
 theta): J_theta = J_q C. This is what the MultibodyPlant computes for the
@@ -42,6 +42,8 @@ class FingertipChains:
         joints: (k,) index of each chain joint in ``joint_names``.
         finger_start: (n + 1,) finger f's joints are [start[f], start[f+1]).
         X_LT: (n, 4, 4) each tip frame in its finger's last link.
+        links: (k,) the child link of each chain joint (link_frames_kernel's
+            poses).
     """
 
     joint_names: tuple[str, ...]
@@ -50,6 +52,7 @@ class FingertipChains:
     joints: np.ndarray
     finger_start: np.ndarray
     X_LT: np.ndarray
+    links: tuple[str, ...] = ()
 
 
 def fingertip_chains(spec) -> FingertipChains:
@@ -80,7 +83,7 @@ def link_chains(spec, points) -> FingertipChains:
         )
     model = MODELS[spec.name]()
     by_child = {joint.child: joint for joint in model["joints"]}
-    X_PJ, axes, joints, starts, X_LT = [], [], [], [0], []
+    X_PJ, axes, joints, starts, X_LT, links = [], [], [], [0], [], []
     for link, X_L in points:
         chain = []
         while link in by_child:
@@ -91,6 +94,7 @@ def link_chains(spec, points) -> FingertipChains:
             axis = np.asarray(joint.axis, dtype=float)
             axes.append(axis / np.linalg.norm(axis))
             joints.append(spec.joint_names.index(joint.name))
+            links.append(joint.child)
         starts.append(len(joints))
         X_LT.append(np.asarray(X_L, dtype=float))
     return FingertipChains(
@@ -100,6 +104,7 @@ def link_chains(spec, points) -> FingertipChains:
         joints=np.asarray(joints, dtype=np.int64),
         finger_start=np.asarray(starts, dtype=np.int64),
         X_LT=np.ascontiguousarray(X_LT, dtype=float),
+        links=tuple(links),
     )
 
 
@@ -129,13 +134,16 @@ def _turn_into(axis, angle, R):
 
 @kernel
 def _chain_kernel(
-    q, X_WP, X_PJ, axes, joints, start, end, X_LT, buffers, origins, world_axes, tip
-):
+    q, X_WP, X_PJ, axes, joints, start, end, X_LT, buffers, origins, world_axes,
+    tip, link_frames,
+):  # fmt: skip
     """One chain's forward kinematics: the world origin and axis of each of
     its joints k in [start, end) (into origins[k], world_axes[k]) and its
     end point (into tip). ``buffers`` (3, 4, 4): scratch poses whose last
-    rows are [0, 0, 0, 1]; on return buffers[1] is the end frame's world
-    pose (T_1 Rot(a_1, q_1) ... T_m Rot(a_m, q_m) X_LT)."""
+    rows are [0, 0, 0, 1]. When link_frames (k, 4, 4) has rows, the world
+    pose of joint k's child link, T_1 Rot(a_1, q_1) ... T_k Rot(a_k, q_k),
+    goes into link_frames[k] (pass an empty array otherwise)."""
+    record = link_frames.shape[0] > 0
     T, frame, R = buffers[0], buffers[1], buffers[2]
     for i in range(4):
         for j in range(4):
@@ -151,6 +159,10 @@ def _chain_kernel(
             )
         _turn_into(axes[k], q[joints[k]], R)
         _compose_into(frame, R, T)
+        if record:
+            for i in range(4):
+                for j in range(4):
+                    link_frames[k, i, j] = T[i, j]
     _compose_into(T, X_LT, frame)
     for c in range(3):
         tip[c] = frame[c, 3]
@@ -158,8 +170,9 @@ def _chain_kernel(
 
 @kernel
 def point_jacobian_kernel(origins, world_axes, joints, start, end, p, row, J):
-    """Adds the Jacobian dp/dq of a world point p fixed on the end link of
-    the chain [start, end) into rows row .. row + 2 of J (3 m, n_q):
+    """Adds the Jacobian dp/dq of a world point p fixed on the child link of
+    chain joint end - 1 (a chain's joints [start, end)) into rows row ..
+    row + 2 of J (3 m, n_q):
     (R_k a_k) x (p - o_k) into column j(k) for each of its joints k
     (origins and world_axes as _chain_kernel or link_frames_kernel left
     them)."""
@@ -179,25 +192,21 @@ def link_frames_kernel(
     q, X_WP, X_PJ, axes, joints, finger_start, X_LT, active, frames, origins,
     world_axes,
 ):  # fmt: skip
-    """The end frame in world of each chain f with active[f] (into frames[f]
-    (n, 4, 4)) and the world origin and axis of its joints (into origins,
-    world_axes (k, 3): point_jacobian_kernel's data) for q (n_q,) in the
-    chains' order; the other chains' entries are left as they are. With
-    X_LT the identity (link_chains at a link's own frame), the end frames
-    are the links' body frames."""
+    """The world pose of every link of each chain f with active[f] (into
+    frames (k, 4, 4): frames[k] that of chain joint k's child link,
+    FingertipChains.links[k]) and the world origin and axis of its joints
+    (into origins, world_axes (k, 3): point_jacobian_kernel's data, a point
+    on link k taking the chain's joints [start[f], k + 1)) for q (n_q,) in
+    the chains' order; the other chains' rows are left as they are."""
     buffers = np.zeros((3, 4, 4))
     buffers[:, 3, 3] = 1.0
     end_point = np.empty(3)
     for f in range(finger_start.shape[0] - 1):
-        if not active[f]:
-            continue
-        _chain_kernel(
-            q, X_WP, X_PJ, axes, joints, finger_start[f], finger_start[f + 1],
-            X_LT[f], buffers, origins, world_axes, end_point,
-        )  # fmt: skip
-        for i in range(4):
-            for j in range(4):
-                frames[f, i, j] = buffers[1, i, j]
+        if active[f]:
+            _chain_kernel(
+                q, X_WP, X_PJ, axes, joints, finger_start[f], finger_start[f + 1],
+                X_LT[f], buffers, origins, world_axes, end_point, frames,
+            )  # fmt: skip
 
 
 @kernel
@@ -214,11 +223,12 @@ def fingertip_kinematics_kernel(
     buffers[:, 3, 3] = 1.0
     origins = np.empty((X_PJ.shape[0], 3))
     world_axes = np.empty((X_PJ.shape[0], 3))
+    no_frames = np.empty((0, 4, 4))
     for f in range(n):
         start, end = finger_start[f], finger_start[f + 1]
         _chain_kernel(
             q, X_WP, X_PJ, axes, joints, start, end, X_LT[f], buffers, origins,
-            world_axes, tips[f],
+            world_axes, tips[f], no_frames,
         )  # fmt: skip
         point_jacobian_kernel(
             origins, world_axes, joints, start, end, tips[f], 3 * f, J_q
@@ -247,13 +257,14 @@ def gravity_kernel(
     buffers[:, 3, 3] = 1.0
     origins = np.empty((X_PJ.shape[0], 3))
     world_axes = np.empty((X_PJ.shape[0], 3))
+    no_frames = np.empty((0, 4, 4))
     centre = np.empty(3)
     g0, g1, g2 = minus_g[0], minus_g[1], minus_g[2]
     for f in range(n):
         start, end = finger_start[f], finger_start[f + 1]
         _chain_kernel(
             q, X_WP, X_PJ, axes, joints, start, end, X_LT[f], buffers, origins,
-            world_axes, centre,
+            world_axes, centre, no_frames,
         )  # fmt: skip
         m = masses[f]
         for k in range(start, end):

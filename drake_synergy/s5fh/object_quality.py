@@ -33,7 +33,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_synergy.hands import models
 from drake_synergy.hands.fingertip_chains import (
-    link_chains,
+    fingertip_chains,
     link_frames_kernel,
     point_jacobian_kernel,
 )
@@ -143,26 +143,34 @@ class ObjectContactModel:
         self.kinematics = kinematics
         spec = kinematics.spec
         self.primitives = finger_primitives(spec)
-        n = len(self.primitives)
-        # One chain per primitive, ending at its link's body frame.
-        self.chains = link_chains(spec, [(p.body, np.eye(4)) for p in self.primitives])
+        # Finger f's chain (the fingertip chains, palm = world) and, per
+        # primitive, the chain joint whose child link carries it.
+        self.chains = c = fingertip_chains(spec)
+        start = c.finger_start
         self._finger = np.array([p.finger for p in self.primitives], dtype=np.int64)
+        self._link = np.array(
+            [
+                start[p.finger]
+                + c.links[start[p.finger] : start[p.finger + 1]].index(p.body)
+                for p in self.primitives
+            ],
+            dtype=np.int64,
+        )
         self._radius = np.array([p.radius for p in self.primitives], dtype=float)
         self._p0 = np.ascontiguousarray([p.p0 for p in self.primitives], dtype=float)
         self._p1 = np.ascontiguousarray([p.p1 for p in self.primitives], dtype=float)
-        c = self.chains
         self._chain_arguments = (
-            np.eye(4), c.X_PJ, c.axes, c.joints, c.finger_start, c.X_LT,
-            self._p0, self._p1, self._radius, self._finger,
+            np.eye(4), c.X_PJ, c.axes, c.joints, start, c.X_LT,
+            self._p0, self._p1, self._radius, self._finger, self._link,
         )  # fmt: skip
-        n_q, n_f = len(spec.joint_names), int(self._finger.max()) + 1
+        n_q, n_f, k = len(spec.joint_names), len(start) - 1, len(c.joints)
         self._m = np.zeros(kinematics.S_m.shape[1])
         self._work = (
             np.empty(n_q),
-            np.empty((n, 4, 4)),
-            np.empty((len(c.joints), 3)),
-            np.empty((len(c.joints), 3)),
-            np.empty(n, dtype=np.int64),
+            np.empty((k, 4, 4)),
+            np.empty((k, 3)),
+            np.empty((k, 3)),
+            np.empty(n_f, dtype=np.int64),
             np.empty(object_geometry.SEGMENT_SCRATCH),
         )
         self._outputs = {
@@ -228,16 +236,16 @@ class ObjectContactModel:
 
 @kernel
 def finger_contacts_kernel(
-    m, S_m, X_WP, X_PJ, axes, joints, chain_start, X_LT, p0, p1, radius,
-    finger_of, fingers, shape, dims, R_PO, p_PO,
+    m, S_m, X_WP, X_PJ, axes, joints, finger_start, X_LT, p0, p1, radius,
+    finger_of, link_of, fingers, shape, dims, R_PO, p_PO,
     q, frames, origins, world_axes, active, scratch,
     chosen, object_points, hand_points, normals, gaps, J,
 ):  # fmt: skip
     """Every finger's closest contact with the object at q = S_m m.
 
     Primitive i (a capsule of axis p0[i]-p1[i] and radius[i] in its link's
-    frame, a sphere for p0 = p1) is on finger finger_of[i] and the link
-    that ends chain i (link_chains at the links' own frames). For each
+    frame, a sphere for p0 = p1) is on finger finger_of[i], the child link
+    of joint link_of[i] of that finger's chain (link_frames_kernel). For each
     finger fingers[k]: per primitive, the axis point of least signed
     distance to the object (segment_parameter_kernel), its closest object
     point and outward normal n (closest_point_kernel) and the gap d - r;
@@ -251,13 +259,11 @@ def finger_contacts_kernel(
         for i in range(S_m.shape[1]):
             total += S_m[j, i] * m[i]
         q[j] = total
-    for i in range(finger_of.shape[0]):
-        active[i] = 0
-        for f in fingers:
-            if finger_of[i] == f:
-                active[i] = 1
+    active[:] = 0
+    for f in fingers:
+        active[f] = 1
     link_frames_kernel(
-        q, X_WP, X_PJ, axes, joints, chain_start, X_LT, active, frames, origins,
+        q, X_WP, X_PJ, axes, joints, finger_start, X_LT, active, frames, origins,
         world_axes,
     )  # fmt: skip
     a, b = np.empty(3), np.empty(3)
@@ -270,7 +276,7 @@ def finger_contacts_kernel(
         for i in range(finger_of.shape[0]):
             if finger_of[i] != fingers[k]:
                 continue
-            X = frames[i]
+            X = frames[link_of[i]]
             for c in range(3):
                 a[c] = X[c, 0] * p0[i, 0] + X[c, 1] * p0[i, 1] + X[c, 2] * p0[i, 2]
                 a[c] += X[c, 3]
@@ -293,7 +299,7 @@ def finger_contacts_kernel(
                 hand_points[k, 2] = x2 - radius[i] * out[5]
         chosen[k] = best
         point_jacobian_kernel(
-            origins, world_axes, joints, chain_start[best], chain_start[best + 1],
+            origins, world_axes, joints, finger_start[fingers[k]], link_of[best] + 1,
             hand_points[k], 3 * k, J,
         )  # fmt: skip
 
