@@ -296,6 +296,11 @@ def test_gradient_steps_lower_the_model_quality(kinematics):
     free = np.ones(9, dtype=bool)
     free[1] = False  # thumb flexion frozen
     v = [model.quality(m, free).v_star]
+    # value() is quality() without its contacts.
+    centre = model.quality(m, free)
+    v_star, internal = model.value(m, free)
+    assert v_star == centre.v_star
+    np.testing.assert_array_equal(internal, centre.internal_forces)
     for _ in range(5):
         gradient, _, _ = model.gradient(m, free, 1e-3)
         assert np.any(gradient)

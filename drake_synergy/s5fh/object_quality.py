@@ -361,16 +361,6 @@ def grasp_quality(
     points = np.array([c.object_point for c in contacts])
     normals = np.array([c.normal for c in contacts])
     J = np.vstack([c.jacobian for c in contacts])
-    return _grasp_quality(
-        contacts, points, normals, J, center, S, wrench, model, y0_forces, max_iter
-    )
-
-
-def _grasp_quality(
-    contacts, points, normals, J, center, S, wrench, model, y0_forces, max_iter
-) -> ObjectGraspQuality:
-    """grasp_quality on the contacts' stacked object points, normals and
-    Jacobians."""
     v, internal, feasible, forces, terms = evaluate_quality(
         points, np.asarray(center, dtype=float), normals, J,
         np.ascontiguousarray(S, dtype=float), model, np.asarray(wrench, dtype=float),
@@ -401,7 +391,7 @@ class ObjectQualityModel:
             raise ValueError("the quality model needs at least two employed fingers")
         self.obj = obj
         self.model = model if model is not None else GraspQualityModel()
-        self.wrench = self.model.wrench()
+        self.wrench = np.asarray(self.model.wrench(), dtype=float)
         self.deadband = deadband if deadband is not None else GradientDeadband()
         self.contact_model = ObjectContactModel(kinematics)
         # freeze_aware_synergies of the last free mask (it changes only when
@@ -410,17 +400,31 @@ class ObjectQualityModel:
 
     def quality(self, m, free, y0_forces=None, max_iter=50) -> ObjectGraspQuality:
         """V* at motors m with the free motors' synergy freedom."""
-        contact_model = self.contact_model
-        arrays = contact_model.contact_arrays(m, self.obj, self.fingers)
-        contacts = contact_model.finger_contacts(self.fingers, arrays)
+        arrays, (v, internal, feasible, forces, terms) = self._evaluate(
+            m, free, y0_forces, max_iter
+        )
+        contacts = self.contact_model.finger_contacts(self.fingers, arrays)
+        return ObjectGraspQuality(
+            float(v), internal, bool(feasible), contacts, forces, terms
+        )
+
+    def value(self, m, free, y0_forces=None, max_iter=50) -> tuple[float, np.ndarray]:
+        """(V*, internal forces) of ``quality`` alone, without building its
+        contacts (the CLIK's per-tick evaluations)."""
+        _, (v, internal, *_) = self._evaluate(m, free, y0_forces, max_iter)
+        return float(v), internal
+
+    def _evaluate(self, m, free, y0_forces, max_iter):
+        """(the contact arrays at m, evaluate_quality's results on them)."""
+        arrays = self.contact_model.contact_arrays(m, self.obj, self.fingers)
         key = np.asarray(free, dtype=bool).tobytes()
         if key != self._free_key:
             self._S = freeze_aware_synergies(self.kinematics.S_m, self.S_s, free)
             self._free_key = key
         _, points, _, normals, _, J = arrays
-        return _grasp_quality(
-            contacts, points, normals, J, self.obj.p_PO, self._S, self.wrench,
-            self.model, y0_forces, max_iter,
+        return arrays, evaluate_quality(
+            points, self.obj.p_PO, normals, J, self._S, self.model, self.wrench,
+            y0_forces, max_iter,
         )  # fmt: skip
 
     def gradient(self, m, free, h=1e-3, perturbed_newton_steps=None):

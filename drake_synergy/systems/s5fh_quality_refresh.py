@@ -84,8 +84,8 @@ class QualityRefreshes:
             warm = state.value(self._warm)
             if evaluation == 0:
                 # The centre, solved from the last centre's internal forces.
-                result = model.quality(m_q, free_q, warm if warm.any() else None)
-                discrete_state.set_value(self._warm, result.internal_forces)
+                v, internal = model.value(m_q, free_q, warm if warm.any() else None)
+                discrete_state.set_value(self._warm, internal)
             else:
                 # The perturbed postures at the centre's internal forces
                 # (the envelope theorem, grasp_quality.quality_gradient).
@@ -93,11 +93,11 @@ class QualityRefreshes:
                 step = self._h if sign == 0 else -self._h
                 point = m_q + step * np.where(free_q, self._S_s[:, coordinate], 0.0)
                 np.clip(point, self._lower, self._upper, out=point)
-                result = model.quality(
+                v, _ = model.value(
                     point, free_q, warm, grasp_quality.PERTURBED_NEWTON_STEPS
                 )
             values = discrete_state.get_mutable_value(self._values)
-            values[evaluation] = result.v_star
+            values[evaluation] = v
             evaluation += 1
             if evaluation == self._n_evaluations:
                 raw = (values[1::2] - values[2::2]) / (2.0 * self._h)
