@@ -91,8 +91,13 @@ class QualityRefreshes:
                 # (the envelope theorem, grasp_quality.quality_gradient).
                 coordinate, sign = divmod(evaluation - 1, 2)
                 step = self._h if sign == 0 else -self._h
-                point = m_q + step * np.where(free_q, self._S_s[:, coordinate], 0.0)
-                np.clip(point, self._lower, self._upper, out=point)
+                # m_q + step diag(free) S_s e_i inside the motor range (the
+                # ufuncs of np.clip; free * column is np.where(free, column, 0)).
+                point = free_q * self._synergy_columns[coordinate]
+                point *= step
+                point += m_q
+                np.maximum(point, self._lower, out=point)
+                np.minimum(point, self._upper, out=point)
                 v, _ = model.value(
                     point, free_q, warm, grasp_quality.PERTURBED_NEWTON_STEPS
                 )

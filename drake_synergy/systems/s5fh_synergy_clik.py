@@ -308,6 +308,7 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
         )
         self._no_gradient = np.zeros(n_s)
         self._tick_counters = np.zeros(2)  # set_value buffer of _ticks
+        self._synergy_columns = np.ascontiguousarray(self._S_s.T)
         self._employed_mask = self._employed.astype(float)
 
     def _check_quality_period(self, quality_period):
