@@ -146,6 +146,7 @@ def closest_point_kernel(shape, dims, R, o, p0, p1, p2, out):
     q0 = x0 * R[0, 0] + x1 * R[1, 0] + x2 * R[2, 0]
     q1 = x0 * R[0, 1] + x1 * R[1, 1] + x2 * R[2, 1]
     q2 = x0 * R[0, 2] + x1 * R[1, 2] + x2 * R[2, 2]
+    outside = False
     if shape == 0:
         radius = dims[0]
         rho = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
@@ -175,7 +176,7 @@ def closest_point_kernel(shape, dims, R, o, p0, p1, p2, out):
         else:
             reach = min(rho, radius)
             c0, c1, c2 = r0 * reach, r1 * reach, _clip(q2, -half, half)
-            d, n0, n1, n2 = _unit(q0 - c0, q1 - c1, q2 - c2)
+            outside = True
     else:
         e0, e1, e2 = dims[0], dims[1], dims[2]
         x0, x1, x2 = abs(q0) - e0, abs(q1) - e1, abs(q2) - e2
@@ -196,21 +197,18 @@ def closest_point_kernel(shape, dims, R, o, p0, p1, p2, out):
                 n2 = 1.0 if q2 >= 0 else -1.0
                 c2 = n2 * e2
         else:
-            d, n0, n1, n2 = _unit(q0 - c0, q1 - c1, q2 - c2)
+            outside = True
+    if outside:  # n = (q - c) / |q - c|, 0 for q = c
+        v0, v1, v2 = q0 - c0, q1 - c1, q2 - c2
+        d = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        n0 = n1 = n2 = 0.0
+        if d > 0:
+            n0, n1, n2 = v0 / d, v1 / d, v2 / d
     # Back to the palm frame: c R_PO^T + p_PO, n R_PO^T.
     for i in range(3):
         out[i] = c0 * R[i, 0] + c1 * R[i, 1] + c2 * R[i, 2] + o[i]
         out[3 + i] = n0 * R[i, 0] + n1 * R[i, 1] + n2 * R[i, 2]
     return d
-
-
-@kernel
-def _unit(v0, v1, v2):
-    """(|v|, v / |v|), the zero vector for v = 0."""
-    norm = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
-    if norm > 0:
-        return norm, v0 / norm, v1 / norm, v2 / norm
-    return norm, 0.0, 0.0, 0.0
 
 
 @kernel
@@ -332,12 +330,6 @@ def _clip(x, lo, hi):
 
 
 @kernel
-def _ratio(num, den):
-    """num / den, NaN for den = 0."""
-    return num / den if den != 0 else math.nan
-
-
-@kernel
 def _box_candidates(half, qa, qd, out):
     """Into out (30,): the 8 sorted breakpoints (the ends, the face-plane
     crossings), every interval's stationary point of the outside squared
@@ -346,8 +338,12 @@ def _box_candidates(half, qa, qd, out):
     # The ends and q_k(t) = +-e_k (clipped to [0, 1]), sorted; NaN -> 0.
     out[0], out[1] = 0.0, 1.0
     for k in range(3):
-        out[2 + k] = _clip(_ratio(half[k] - qa[k], qd[k]), 0.0, 1.0)
-        out[5 + k] = _clip(_ratio(-half[k] - qa[k], qd[k]), 0.0, 1.0)
+        out[2 + k] = _clip(
+            (half[k] - qa[k]) / qd[k] if qd[k] != 0 else math.nan, 0.0, 1.0
+        )
+        out[5 + k] = _clip(
+            (-half[k] - qa[k]) / qd[k] if qd[k] != 0 else math.nan, 0.0, 1.0
+        )
     _sort_nan_last(out, 8)
     for k in range(8):
         if math.isnan(out[k]):
@@ -379,10 +375,10 @@ def _box_candidates(half, qa, qd, out):
                 # si (qa_i + t qd_i) - e_i = sj (qa_j + t qd_j) - e_j
                 den = si * qd[i] - sj * qd[j]
                 num = sj * qa[j] - half[j] - si * qa[i] + half[i]
-                out[r] = _ratio(num, den)
+                out[r] = num / den if den != 0 else math.nan
                 r += 1
     for k in range(3):
-        out[r + k] = _ratio(-qa[k], qd[k])
+        out[r + k] = -qa[k] / qd[k] if qd[k] != 0 else math.nan
     for k in range(15, 30):
         if not math.isfinite(out[k]):
             out[k] = 0.0
@@ -396,8 +392,8 @@ def _cylinder_candidates(radius, half, qa, qd, out):
     radial2 = qd[0] * qd[0] + qd[1] * qd[1]
     out[0], out[1] = 0.0, 1.0
     out[2] = -(qa[0] * qd[0] + qa[1] * qd[1]) / radial2 if radial2 > 0 else 0.5
-    out[3] = _ratio(half - qa[2], qd[2])
-    out[4] = _ratio(-half - qa[2], qd[2])
+    out[3] = (half - qa[2]) / qd[2] if qd[2] != 0 else math.nan
+    out[4] = (-half - qa[2]) / qd[2] if qd[2] != 0 else math.nan
     for k in (3, 4):
         if math.isnan(out[k]):
             out[k] = 0.0
