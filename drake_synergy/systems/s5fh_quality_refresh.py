@@ -66,36 +66,43 @@ class QualityRefreshes:
         """Advances the object model's ∇V refresh by one evaluation (at the
         measured motors and free mask of the refresh's first tick); returns
         the gradient to use this tick."""
-        tick, evaluation = state.get_vector(self._ticks).get_value()
+        # Read-only views of the state (DiscreteValues.value); the idle ticks
+        # between refreshes read only the counters and the gradient.
+        tick, evaluation = state.value(self._ticks).tolist()
         tick, evaluation = int(tick), int(evaluation)
-        gradient = state.get_vector(self._gradient).get_value()
+        gradient = state.value(self._gradient)
         if tick % self._quality_ticks == 0:
             evaluation = 0
             discrete_state.set_value(self._m_q, m)
             discrete_state.set_value(self._free_q, free.astype(float))
             m_q, free_q = m, free
-        else:
-            m_q = state.get_vector(self._m_q).get_value()
-            free_q = state.get_vector(self._free_q).get_value() > 0.5
+        elif evaluation < self._n_evaluations:
+            m_q = state.value(self._m_q)
+            free_q = state.value(self._free_q) > 0.5
         if evaluation < self._n_evaluations:
             model = self._object_quality
-            warm = state.get_vector(self._warm).get_value()
+            warm = state.value(self._warm)
             if evaluation == 0:
                 # The centre, solved from the last centre's internal forces.
-                result = model.quality(m_q, free_q, warm if warm.any() else None)
-                discrete_state.set_value(self._warm, result.internal_forces)
+                v, internal = model.value(m_q, free_q, warm if warm.any() else None)
+                discrete_state.set_value(self._warm, internal)
             else:
                 # The perturbed postures at the centre's internal forces
                 # (the envelope theorem, grasp_quality.quality_gradient).
                 coordinate, sign = divmod(evaluation - 1, 2)
                 step = self._h if sign == 0 else -self._h
-                point = m_q + step * np.where(free_q, self._S_s[:, coordinate], 0.0)
-                np.clip(point, self._lower, self._upper, out=point)
-                result = model.quality(
+                # m_q + step diag(free) S_s e_i inside the motor range (the
+                # ufuncs of np.clip; free * column is np.where(free, column, 0)).
+                point = free_q * self._synergy_columns[coordinate]
+                point *= step
+                point += m_q
+                np.maximum(point, self._lower, out=point)
+                np.minimum(point, self._upper, out=point)
+                v, _ = model.value(
                     point, free_q, warm, grasp_quality.PERTURBED_NEWTON_STEPS
                 )
-            values = discrete_state.get_mutable_vector(self._values).get_mutable_value()
-            values[evaluation] = result.v_star
+            values = discrete_state.get_mutable_value(self._values)
+            values[evaluation] = v
             evaluation += 1
             if evaluation == self._n_evaluations:
                 raw = (values[1::2] - values[2::2]) / (2.0 * self._h)
@@ -104,5 +111,7 @@ class QualityRefreshes:
                 gradient = model.deadband.apply(raw, values[0])
                 discrete_state.set_value(self._gradient, gradient)
                 discrete_state.set_value(self._quality, values[:1])
-        discrete_state.set_value(self._ticks, [tick + 1, evaluation])
+        counters = self._tick_counters
+        counters[0], counters[1] = tick + 1, evaluation
+        discrete_state.set_value(self._ticks, counters)
         return gradient
