@@ -42,6 +42,7 @@ from drake_synergy.object_mapping.sipc_potentials import (
     spatial_spring_potential,
 )
 from drake_synergy.systems.actuation_cut import ActuationCut
+from drake_synergy.systems.recorder import pose_to_vector
 from drake_synergy.systems.sipc_controller import SipcController
 
 DLR = models.hand_spec("dlr_hand_ii")
@@ -211,6 +212,21 @@ def test_monitoring_outputs_match_the_plant_fingertips():
         rtol=1e-12,
     )
     assert dut.GetOutputPort("singular").Eval(context)[0] == 0.0
+
+    # The stacked telemetry: the same values, the pose as pose_to_vector.
+    telemetry = dut.GetOutputPort("telemetry").Eval(context)
+    layout = dut.telemetry_layout()
+    assert [name for name, _ in layout] == [
+        "X_WO",
+        "object_wrench",
+        "connection_forces",
+        "potential_energy",
+    ]
+    assert telemetry.shape == (sum(size for _, size in layout),)
+    pieces = np.split(telemetry, np.cumsum([size for _, size in layout])[:-1])
+    np.testing.assert_allclose(pieces[0], pose_to_vector(X_out), rtol=0, atol=1e-12)
+    for (name, _), piece in zip(layout[1:], pieces[1:], strict=True):
+        np.testing.assert_array_equal(piece, dut.GetOutputPort(name).Eval(context))
 
 
 def test_singular_frame_is_reported_without_nan():

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 import scipy.linalg
-from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.common.eigen_geometry import AngleAxis, Quaternion
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.math import RigidTransform, RotationMatrix
 
@@ -20,6 +20,7 @@ from drake_synergy.object_mapping.sipc_damping import (
 from drake_synergy.object_mapping.sipc_frame import (
     frame_pairs,
     object_frame,
+    pose_vector,
     virtual_object_frame,
 )
 from drake_synergy.object_mapping.sipc_params import SipcParams
@@ -29,6 +30,7 @@ from drake_synergy.object_mapping.sipc_potentials import (
     sipc_potential_and_gradient,
     spatial_spring_potential,
 )
+from drake_synergy.systems.recorder import pose_to_vector
 
 
 def skew(v):
@@ -179,6 +181,32 @@ def test_frame_orthonormal_and_equivariant(n):
         moved = object_frame(tips @ Q.T + t)
         np.testing.assert_allclose(moved.R, Q @ dut.R, atol=1e-12)
         np.testing.assert_allclose(moved.x, Q @ dut.x + t, atol=1e-14)
+
+
+def _rotations_of_every_quaternion_branch():
+    """Random rotations and half turns about each axis (and near them), so
+    that the trace and each diagonal entry is the largest."""
+    rng = np.random.default_rng(7)
+    rotations = [np.eye(3)]
+    for _ in range(2000):
+        q = rng.normal(size=4)
+        rotations.append(RotationMatrix(Quaternion(q / np.linalg.norm(q))).matrix())
+    for axis in np.eye(3):
+        for angle in (np.pi, np.pi - 1e-9, np.pi - 0.3, -np.pi + 1e-6):
+            rotations.append(RotationMatrix(AngleAxis(angle, axis)).matrix())
+    return rotations
+
+
+def test_pose_vector_is_drakes_pose_to_vector():
+    rng = np.random.default_rng(8)
+    for R in _rotations_of_every_quaternion_branch():
+        x = rng.normal(size=3)
+        X = RigidTransform(RotationMatrix(R), x)
+        ours = pose_vector(R, x)
+        np.testing.assert_allclose(ours, pose_to_vector(X), rtol=0, atol=1e-12)
+        assert ours[3] >= 0.0  # Drake's sign: w >= 0
+    with pytest.raises(ValueError, match="shape"):
+        pose_vector(np.eye(3), np.zeros(4))
 
 
 def test_virtual_object_frame_is_a_rigid_transform():

@@ -256,6 +256,57 @@ def _object_frame_kernel(tips, first, second, R, x, W_omega):
     return False
 
 
+@kernel
+def pose_vector_kernel(R, x, out):
+    """The frame (R, x) as [x, y, z, qw, qx, qy, qz] into out[:7].
+
+    The quaternion follows Drake's RotationMatrix.ToQuaternion: built from
+    the largest of the trace and the diagonal entries (the best conditioned
+    of the four formulas), w >= 0, unit norm; it equals Drake's to rounding
+    (the order in which its compiled code sums the norm). A log then reads
+    the numbers of a RigidTransform without one being built at every tick.
+    """
+    trace = R[0, 0] + R[1, 1] + R[2, 2]
+    if trace >= R[0, 0] and trace >= R[1, 1] and trace >= R[2, 2]:
+        w = 1.0 + trace
+        qx = R[2, 1] - R[1, 2]
+        qy = R[0, 2] - R[2, 0]
+        qz = R[1, 0] - R[0, 1]
+    elif R[0, 0] >= R[1, 1] and R[0, 0] >= R[2, 2]:
+        w = R[2, 1] - R[1, 2]
+        qx = 1.0 - (trace - 2 * R[0, 0])
+        qy = R[0, 1] + R[1, 0]
+        qz = R[0, 2] + R[2, 0]
+    elif R[1, 1] >= R[2, 2]:
+        w = R[0, 2] - R[2, 0]
+        qx = R[0, 1] + R[1, 0]
+        qy = 1.0 - (trace - 2 * R[1, 1])
+        qz = R[1, 2] + R[2, 1]
+    else:
+        w = R[1, 0] - R[0, 1]
+        qx = R[0, 2] + R[2, 0]
+        qy = R[1, 2] + R[2, 1]
+        qz = 1.0 - (trace - 2 * R[2, 2])
+    norm = math.sqrt((qx * qx + qz * qz) + (qy * qy + w * w))
+    scale = (-1.0 if w < 0 else 1.0) / norm
+    out[0], out[1], out[2] = x[0], x[1], x[2]
+    out[3], out[4], out[5], out[6] = w * scale, qx * scale, qy * scale, qz * scale
+
+
+def pose_vector(R, x):
+    """A frame's rotation R (3, 3) and origin x (3,) as the vector
+    [x, y, z, qw, qx, qy, qz] (recorder.pose_to_vector's layout)."""
+    R = np.ascontiguousarray(R, dtype=float)
+    x = np.ascontiguousarray(x, dtype=float)
+    if R.shape != (3, 3) or x.shape != (3,):
+        raise ValueError(
+            f"R must have shape (3, 3) and x shape (3,), got {R.shape}, {x.shape}"
+        )
+    out = np.empty(7)
+    pose_vector_kernel(R, x, out)
+    return out
+
+
 def object_frame(tips):
     """Virtual object frame of the fingertips, eqs. (6)-(7), with derivatives.
 

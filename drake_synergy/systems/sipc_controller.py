@@ -28,6 +28,7 @@ from drake_synergy.object_mapping.sipc_frame import (
     ObjectFrame,
     frame_pair_indices,
     object_frame,
+    pose_vector_kernel,
 )
 from drake_synergy.object_mapping.sipc_params import SipcParams
 from drake_synergy.object_mapping.sipc_potentials import (
@@ -60,6 +61,7 @@ class SipcController(LeafSystem):
         - connection_forces
         - potential_energy
         - singular
+        - telemetry
 
     The control law, eq. (8), acts on the independent joints theta = q_ind
     (the joints that are no ``<mimic>`` follower, q = C theta):
@@ -94,6 +96,10 @@ class SipcController(LeafSystem):
         potential_energy: V_d = V_s + V_hc, J.
         singular: 1.0 when the frame rule is singular at the current tips
             (the rotational spring then exerts no torque), else 0.0.
+        telemetry: X_WO as [x, y, z, qw, qx, qy, qz], object_wrench,
+            connection_forces and potential_energy stacked in one vector
+            (``telemetry_layout``): one port for a diagram to hold and log
+            at its control ticks instead of four, and no RigidTransform.
 
     The damping matrix D (n_ind x n_ind, double diagonalisation on the task
     coordinates of eqs. (9)-(10)) is Context state: a discrete state set by an
@@ -225,6 +231,15 @@ class SipcController(LeafSystem):
         )
         self.DeclareVectorOutputPort(
             "singular", 1, self._output_singular, from_evaluation
+        )
+        self._telemetry_layout = (
+            ("X_WO", 7),
+            ("object_wrench", 6),
+            ("connection_forces", n),
+            ("potential_energy", 1),
+        )
+        self.DeclareVectorOutputPort(
+            "telemetry", 14 + n, self._output_telemetry, from_evaluation
         )
 
     def _declare_damping(self):
@@ -364,6 +379,14 @@ class SipcController(LeafSystem):
         frame = self._evaluation.Eval(context).frame
         output.SetAtIndex(0, 1.0 if frame.singular else 0.0)
 
+    def _output_telemetry(self, context, output):
+        ev = self._evaluation.Eval(context)
+        out = output.get_mutable_value()
+        pose_vector_kernel(ev.R, ev.x, out)
+        out[7:13] = ev.object_wrench
+        out[13:-1] = ev.connection_forces
+        out[-1] = ev.potential_energy
+
     # ------------------------------------------------------------- public API
 
     @property
@@ -380,6 +403,13 @@ class SipcController(LeafSystem):
     def actuator_joint_names(self):
         """The joint of each entry of ``actuation``, in port order."""
         return self._actuator_joint_names
+
+    def telemetry_layout(self):
+        """((name, size), ...) of the ``telemetry`` port's entries in order:
+        X_WO (7, [x, y, z, qw, qx, qy, qz]), object_wrench (6),
+        connection_forces (n) and potential_energy (1), each as its own
+        port gives it."""
+        return self._telemetry_layout
 
     @property
     def effort_limits(self):

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import DiagramBuilder, PortDataType
-from pydrake.systems.primitives import VectorLogSink, ZeroOrderHold
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Demultiplexer, VectorLogSink, ZeroOrderHold
 
 from drake_synergy.experiments.salvietti.diagram_parts import (
     DiagramParts,
@@ -38,7 +38,7 @@ from drake_synergy.systems.joint_impedance import (
     JointReferenceIntegrator,
 )
 from drake_synergy.systems.joint_noise import JointSensorNoise
-from drake_synergy.systems.monitors import FingerForces, PoseToVector
+from drake_synergy.systems.monitors import FingerForces
 from drake_synergy.systems.recorder import SignalRecorder
 from drake_synergy.systems.sipc_controller import SipcController
 from drake_synergy.systems.sphere_to_sipc_reference import SphereToSipcReference
@@ -98,28 +98,35 @@ def load_basis(scenario: Scenario) -> synergies.SynergyBasis:
     return synergies.load_synergies(path, n=scenario.num_synergies)
 
 
-def _sampled_by_control_loop(builder, scenario, controller, name):
-    """The controller's output ``name`` as its control loop samples it.
+def _record_telemetry(builder, scenario, controller, recorder) -> None:
+    """Logs the s-IPC's X_WO, object_wrench, connection_forces and
+    potential_energy as its control loop samples them.
 
-    With a control period, the value held since the last control tick (what
-    the controller's telemetry reports): a log then reads the held sample
-    instead of making the controller compute once more at its own times.
-    A pose is held as [x, y, z, qw, qx, qy, qz]: Drake holds abstract values
-    by an unrestricted update, which runs before the plant's step is
-    applied, so it would sample a different state than the actuation hold.
+    With a control period, the values held since the last control tick
+    (what the controller's telemetry reports): a log then reads the held
+    sample instead of making the controller compute once more at its own
+    times. One hold of the stacked ``telemetry`` vector (the pose as
+    [x, y, z, qw, qx, qy, qz]) serves all four: a hold is a discrete update
+    and a Python output call at every tick, and a pose held as a
+    RigidTransform would need an unrestricted update, which runs before the
+    plant's step is applied and so samples a different state than the
+    actuation hold. A C++ demultiplexer splits the held vector for the
+    recorder, which reads it only at its own samples.
     """
-    port = controller.GetOutputPort(name)
-    if scenario.control_period <= 0:
-        return port
-    if port.get_data_type() != PortDataType.kVectorValued:
-        converter = builder.AddNamedSystem(f"{name}_to_vector", PoseToVector())
-        builder.Connect(port, converter.get_input_port())
-        port = converter.get_output_port()
-    hold = builder.AddNamedSystem(
-        f"{name}_hold", ZeroOrderHold(scenario.control_period, port.size())
+    port = controller.GetOutputPort("telemetry")
+    if scenario.control_period > 0:
+        hold = builder.AddNamedSystem(
+            "telemetry_hold", ZeroOrderHold(scenario.control_period, port.size())
+        )
+        builder.Connect(port, hold.get_input_port())
+        port = hold.get_output_port()
+    layout = controller.telemetry_layout()
+    split = builder.AddNamedSystem(
+        "telemetry_split", Demultiplexer([size for _, size in layout])
     )
-    builder.Connect(port, hold.get_input_port())
-    return hold.get_output_port()
+    builder.Connect(port, split.get_input_port())
+    for k, (name, _) in enumerate(layout):
+        recorder.record(builder, split.get_output_port(k), name)
 
 
 def make_diagram(
@@ -295,10 +302,7 @@ def _add_sipc(builder, parts: DiagramParts) -> None:
         controller.GetInputPort("rest_lengths"),
     )
     recorder = parts.recorder
-    for name in ("X_WO", "connection_forces", "object_wrench", "potential_energy"):
-        recorder.record(
-            builder, _sampled_by_control_loop(builder, scenario, controller, name), name
-        )
+    _record_telemetry(builder, scenario, controller, recorder)
     for name in ("X_WO_desired", "rest_lengths", "sphere_integrals"):
         recorder.record(builder, reference.GetOutputPort(name), name)
     parts.controller, parts.reference = controller, reference
