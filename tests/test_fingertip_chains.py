@@ -93,3 +93,20 @@ def test_closed_form_gravity_is_the_plants(name):
         np.testing.assert_allclose(
             control.gravity_compensation(q), -tau_g @ control.C_v, rtol=0, atol=1e-12
         )
+
+
+@pytest.mark.parametrize("name", HANDS)
+def test_hand_terms_into_given_buffers_read_only_the_positions(name):
+    from drake_synergy.systems.hand_control_plant import HandControlPlant
+
+    control = HandControlPlant(models.hand_spec(name), RigidTransform([0, 0, 0.3]))
+    rng = np.random.default_rng(3)
+    q = rng.uniform(-1.0, 1.0, control.n_q)
+    expected = [term.copy() for term in control.hand_terms(q)]
+    out = tuple(np.full_like(term, np.nan) for term in expected)
+    # [q; v]: the velocities are not read.
+    state = np.concatenate((q, rng.normal(size=control.n_v)))
+    returned = control.hand_terms(state, out)
+    for buffer, result, value in zip(out, returned, expected, strict=True):
+        assert result is buffer
+        np.testing.assert_array_equal(buffer, value)

@@ -181,24 +181,39 @@ class HandControlPlant:
         )  # fmt: skip
         return self._gravity_ind
 
-    def hand_terms(self, q):
+    def hand_terms(self, q, out=None):
         """(tips (n, 3), J_ind (3n, n_ind), gravity_compensation (n_ind,)) at
         plant positions q: one compiled call for a shipped hand whose
-        closed forms hold (buffers overwritten by the next call)."""
+        closed forms hold.
+
+        ``q`` may be longer than n_q (e.g. the hand's [q; v]): only its
+        first n_q entries are read. Written into ``out`` = (tips, J_ind,
+        gravity) (contiguous float arrays of those shapes) when given, else
+        into buffers the next call overwrites.
+        """
         if self._closed_form is None or self._closed_form_gravity is None:
+            q = q[: self.n_q]
             tips, J_ind = self.tips_and_independent_jacobian(q)
-            tips, J_ind = tips.copy(), J_ind.copy()
-            return tips, J_ind, self.gravity_compensation(q)
+            terms = tips.copy(), J_ind.copy(), self.gravity_compensation(q)
+            if out is None:
+                return terms
+            for buffer, value in zip(out, terms, strict=True):
+                buffer[...] = value
+            return out
         f = self._closed_form
+        if out is None:
+            out = (f.tips, f.J_theta, self._gravity_ind)
+        tips, J_ind, gravity = out
         c = f.chains
         chains, X_WP, masses, minus_g, C = self._closed_form_gravity
+        # The kernel reads q through q_of_joint (indices < n_q) only.
         hand_terms_kernel(
             q, self._q_of_joint, X_WP, c.X_PJ, c.axes, c.joints, c.finger_start,
             c.X_LT, C, chains.X_PJ, chains.axes, chains.joints,
             chains.finger_start, chains.X_LT, masses, minus_g,
-            self._q_joint_order, f.tips, f.J_q, f.J_theta, self._gravity_ind,
+            self._q_joint_order, tips, f.J_q, J_ind, gravity,
         )  # fmt: skip
-        return f.tips, f.J_theta, self._gravity_ind
+        return tips, J_ind, gravity
 
     def tips_and_independent_jacobian(self, q):
         """Fingertip positions (n, 3) and J_ind = J C_v (3n, n_ind) at q, by

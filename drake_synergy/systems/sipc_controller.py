@@ -190,6 +190,17 @@ class SipcController(LeafSystem):
         self._rest_lengths_port = self.DeclareVectorInputPort("rest_lengths", n)
 
         sizes = (n, self._n_q, self._n_v, self._n_ind)
+        self._v_ind_of_state = self._n_q + self._independent_v
+        # X_WO_desired as (R_des, p_des) arrays, converted once per change of
+        # the reference (a few times slower than the control ticks).
+        self._desired = self.DeclareCacheEntry(
+            "X_WO_desired as arrays",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make((np.eye(3), np.zeros(3))),
+                calc=self._calc_desired,
+            ),
+            {self.input_port_ticket(self._X_des_port.get_index())},
+        )
         # Everything that depends on the inputs, once per input change, for
         # every output (the telemetry is sampled at every control tick too).
         self._evaluation = self.DeclareCacheEntry(
@@ -285,29 +296,30 @@ class SipcController(LeafSystem):
             float(self._params.joint_damping),
         )
 
+    def _calc_desired(self, context, value):
+        X_des = self._X_des_port.Eval(context)
+        # New arrays (not written in place): an evaluation keeps R_des.
+        value.set_value((X_des.rotation().matrix(), X_des.translation()))
+
     def _calc_evaluation(self, context, value):
         ev = value.get_mutable_value()
         state = self._state_port.Eval(context)
         if not all_finite(state):
             check_finite(state, system=self, port="hand_state", context=context)
-        X_des = self._X_des_port.Eval(context)
+        R_des, p_des = self._desired.Eval(context)
         rest_lengths = self._rest_lengths_port.Eval(context)
-        n_q = self._n_q
-        ev.q[:] = state[:n_q]
-        ev.v_ind[:] = state[n_q + self._independent_v]
-        # Fingertips, their Jacobians and gravity: compiled closed forms.
-        tips, J_ind, gravity_ind = self._control.hand_terms(ev.q)
-        ev.tips[:] = tips
-        ev.J_ind[:] = J_ind
-        ev.gravity_ind[:] = gravity_ind
+        ev.q[:] = state[: self._n_q]
+        np.take(state, self._v_ind_of_state, out=ev.v_ind)
+        # Fingertips, their Jacobians and gravity: compiled closed forms,
+        # written into the evaluation.
+        self._control.hand_terms(state, (ev.tips, ev.J_ind, ev.gravity_ind))
 
-        R_des = X_des.rotation().matrix()
         singular, V_d = sipc_spring_kernel(
             ev.tips,
             *self._pairs,
             ev.J_ind,
             R_des,
-            X_des.translation(),
+            p_des,
             rest_lengths,
             self._K_t,
             self._K_r,
