@@ -9,6 +9,8 @@ Shared: ActuationCut, JointSensorNoise, ObjectSupport, SignalRecorder,
 PoseToVector, ReplayOverlay.
 """
 
+from pydrake.systems.framework import LeafSystem
+
 from drake_synergy.systems.actuation_cut import ActuationCut
 from drake_synergy.systems.joint_impedance import (
     JointImpedanceController,
@@ -51,3 +53,27 @@ __all__ = [
     "SynergySource",
     "VirtualSphereMapper",
 ]
+
+
+def _skip_python_witness_lookup(system_class) -> None:
+    """Lets Drake's (empty) witness functions of a Python system run without
+    a Python lookup.
+
+    After every unrestricted update (each step of a discrete plant) the
+    Simulator asks every system for its witness functions; pydrake's
+    LeafSystem looks for a Python override ``DoGetWitnessFunctions`` on the
+    object, and since pydrake binds no such method that pybind11 could
+    remember as "not overridden", the lookup fails anew every time (about
+    1 µs per Python system per step). A C function under that name is what
+    pybind11 remembers as not overridden: Drake's own implementation (no
+    witness functions) then runs at once. A subclass that declares witness
+    functions by defining ``DoGetWitnessFunctions`` is unaffected.
+    """
+    if "DoGetWitnessFunctions" not in vars(system_class):
+        system_class.DoGetWitnessFunctions = len
+
+
+for _name in __all__:
+    _class = globals()[_name]
+    if isinstance(_class, type) and issubclass(_class, LeafSystem):
+        _skip_python_witness_lookup(_class)
