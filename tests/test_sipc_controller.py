@@ -227,6 +227,11 @@ def test_monitoring_outputs_match_the_plant_fingertips():
     np.testing.assert_allclose(pieces[0], pose_to_vector(X_out), rtol=0, atol=1e-12)
     for (name, _), piece in zip(layout[1:], pieces[1:], strict=True):
         np.testing.assert_array_equal(piece, dut.GetOutputPort(name).Eval(context))
+    # The actuation and the telemetry in one vector, for one hold.
+    np.testing.assert_array_equal(
+        dut.GetOutputPort("actuation_and_telemetry").Eval(context),
+        np.concatenate((dut.GetOutputPort("actuation").Eval(context), telemetry)),
+    )
 
 
 def test_singular_frame_is_reported_without_nan():

@@ -62,6 +62,7 @@ class SipcController(LeafSystem):
         - potential_energy
         - singular
         - telemetry
+        - actuation_and_telemetry
 
     The control law, eq. (8), acts on the independent joints theta = q_ind
     (the joints that are no ``<mimic>`` follower, q = C theta):
@@ -100,6 +101,9 @@ class SipcController(LeafSystem):
             connection_forces and potential_energy stacked in one vector
             (``telemetry_layout``): one port for a diagram to hold and log
             at its control ticks instead of four, and no RigidTransform.
+        actuation_and_telemetry: [actuation; telemetry]: what a sampled
+            control loop holds at each tick, in one output evaluation (a
+            Python call) instead of two.
 
     The damping matrix D (n_ind x n_ind, double diagonalisation on the task
     coordinates of eqs. (9)-(10)) is Context state: a discrete state set by an
@@ -252,6 +256,12 @@ class SipcController(LeafSystem):
         self.DeclareVectorOutputPort(
             "telemetry", 14 + n, self._output_telemetry, from_evaluation
         )
+        self.DeclareVectorOutputPort(
+            "actuation_and_telemetry",
+            n_u + 14 + n,
+            self._output_actuation_and_telemetry,
+            from_actuation,
+        )
 
     def _declare_damping(self):
         period = self._params.damping_period
@@ -342,7 +352,8 @@ class SipcController(LeafSystem):
         return flat.reshape(self._n_ind, self._n_ind)
 
     def _compute_actuation(self, context):
-        """Eq. (8) saturated on the actuators, into the scratch buffers."""
+        """Eq. (8) saturated on the actuators, into the scratch buffers;
+        returns the evaluation it used."""
         ev = self._evaluation.Eval(context)
         D = self._current_damping(context, ev)
         if not sipc_actuation_kernel(
@@ -356,6 +367,7 @@ class SipcController(LeafSystem):
             self._saturated,
         ):
             check_finite(self._u, system=self, port="actuation", context=context)
+        return ev
 
     def _update_damping(self, context, discrete_state):
         ev = self._evaluation.Eval(context)
@@ -392,12 +404,21 @@ class SipcController(LeafSystem):
         output.SetAtIndex(0, 1.0 if frame.singular else 0.0)
 
     def _output_telemetry(self, context, output):
-        ev = self._evaluation.Eval(context)
-        out = output.get_mutable_value()
+        self._write_telemetry(
+            self._evaluation.Eval(context), output.get_mutable_value()
+        )
+
+    def _write_telemetry(self, ev, out):
         pose_vector_kernel(ev.R, ev.x, out)
         out[7:13] = ev.object_wrench
         out[13:-1] = ev.connection_forces
         out[-1] = ev.potential_energy
+
+    def _output_actuation_and_telemetry(self, context, output):
+        ev = self._compute_actuation(context)
+        out = output.get_mutable_value()
+        out[: self._n_u] = self._u
+        self._write_telemetry(ev, out[self._n_u :])
 
     # ------------------------------------------------------------- public API
 

@@ -98,35 +98,42 @@ def load_basis(scenario: Scenario) -> synergies.SynergyBasis:
     return synergies.load_synergies(path, n=scenario.num_synergies)
 
 
-def _record_telemetry(builder, scenario, controller, recorder) -> None:
+def _record_telemetry(builder, parts: DiagramParts, controller) -> None:
     """Logs the s-IPC's X_WO, object_wrench, connection_forces and
     potential_energy as its control loop samples them.
 
     With a control period, the values held since the last control tick
     (what the controller's telemetry reports): a log then reads the held
     sample instead of making the controller compute once more at its own
-    times. One hold of the stacked ``telemetry`` vector (the pose as
-    [x, y, z, qw, qx, qy, qz]) serves all four: a hold is a discrete update
-    and a Python output call at every tick, and a pose held as a
-    RigidTransform would need an unrestricted update, which runs before the
-    plant's step is applied and so samples a different state than the
-    actuation hold. A C++ demultiplexer splits the held vector for the
-    recorder, which reads it only at its own samples.
+    times. One hold serves the actuation and the four signals: the
+    controller's ``actuation_and_telemetry`` vector (the pose as
+    [x, y, z, qw, qx, qy, qz]), so each tick costs one discrete update and
+    one Python output call. (A pose held as a RigidTransform would need an
+    unrestricted update, which runs before the plant's step is applied and
+    so samples a different state than the actuation hold.) A C++
+    demultiplexer splits the held vector: the actuation for the plant
+    (parts.held_actuation) and the signals for the recorder, which reads
+    them only at its own samples.
     """
-    port = controller.GetOutputPort("telemetry")
-    if scenario.control_period > 0:
+    layout = controller.telemetry_layout()
+    sizes = [size for _, size in layout]
+    if parts.scenario.control_period > 0:
+        port = controller.GetOutputPort("actuation_and_telemetry")
+        sizes = [controller.GetOutputPort("actuation").size()] + sizes
         hold = builder.AddNamedSystem(
-            "telemetry_hold", ZeroOrderHold(scenario.control_period, port.size())
+            "control_hold", ZeroOrderHold(parts.scenario.control_period, port.size())
         )
         builder.Connect(port, hold.get_input_port())
         port = hold.get_output_port()
-    layout = controller.telemetry_layout()
-    split = builder.AddNamedSystem(
-        "telemetry_split", Demultiplexer([size for _, size in layout])
-    )
+    else:
+        port = controller.GetOutputPort("telemetry")
+    split = builder.AddNamedSystem("control_split", Demultiplexer(sizes))
     builder.Connect(port, split.get_input_port())
+    first = len(sizes) - len(layout)
+    if first:
+        parts.held_actuation = split.get_output_port(0)
     for k, (name, _) in enumerate(layout):
-        recorder.record(builder, split.get_output_port(k), name)
+        parts.recorder.record(builder, split.get_output_port(first + k), name)
 
 
 def make_diagram(
@@ -302,7 +309,7 @@ def _add_sipc(builder, parts: DiagramParts) -> None:
         controller.GetInputPort("rest_lengths"),
     )
     recorder = parts.recorder
-    _record_telemetry(builder, scenario, controller, recorder)
+    _record_telemetry(builder, parts, controller)
     for name in ("X_WO_desired", "rest_lengths", "sphere_integrals"):
         recorder.record(builder, reference.GetOutputPort(name), name)
     parts.controller, parts.reference = controller, reference
@@ -347,7 +354,9 @@ def _add_actuation_path(builder, parts: DiagramParts, record_actuation: bool):
     time) before it reaches the plant."""
     scenario, physics = parts.scenario, parts.physics
     actuation = parts.controller.GetOutputPort("actuation")
-    if scenario.control_period > 0:
+    if parts.held_actuation is not None:
+        actuation = parts.held_actuation
+    elif scenario.control_period > 0:
         # The controller is evaluated once per control period, not at every
         # plant step.
         hold = builder.AddNamedSystem(

@@ -41,6 +41,10 @@ class DiagramParts:
     recorder: SignalRecorder | None = None
     controller: object | None = None
     reference: object | None = None
+    # The controller's actuation as held by the control loop, when the
+    # controller's step added that hold (the s-IPC holds it together with
+    # its telemetry).
+    held_actuation: object | None = None
 
 
 def add_human_hand(builder, parts: DiagramParts, meshcat) -> None:
