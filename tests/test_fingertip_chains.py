@@ -110,3 +110,56 @@ def test_hand_terms_into_given_buffers_read_only_the_positions(name):
     for buffer, result, value in zip(out, returned, expected, strict=True):
         assert result is buffer
         np.testing.assert_array_equal(buffer, value)
+
+
+@pytest.mark.parametrize("name", HANDS)
+def test_shared_chain_hand_terms_are_the_two_kernels_bit_for_bit(name):
+    from drake_synergy.hands.fingertip_chains import hand_terms_kernel
+    from drake_synergy.systems.hand_control_plant import HandControlPlant
+
+    X_WP = RigidTransform(RollPitchYaw(0.3, -0.2, 0.5), [0.1, -0.05, 0.2])
+    control = HandControlPlant(models.hand_spec(name), X_WP)
+    assert control._prefixes is not None  # the shipped hands share their chains
+    f, (chains, X_WP4, masses, minus_g, C) = (
+        control._closed_form,
+        control._closed_form_gravity,
+    )
+    c = f.chains
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        q = rng.uniform(-1.5, 1.5, control.n_q)
+        shared = [term.copy() for term in control.hand_terms(q)]
+        tips, J_q = np.empty_like(f.tips), np.empty_like(f.J_q)
+        J_theta, gravity = np.empty_like(f.J_theta), np.empty(control.n_ind)
+        hand_terms_kernel(
+            q, control._q_of_joint, X_WP4, c.X_PJ, c.axes, c.joints,
+            c.finger_start, c.X_LT, C, chains.X_PJ, chains.axes, chains.joints,
+            chains.finger_start, chains.X_LT, masses, minus_g,
+            np.empty(control.n_q), tips, J_q, J_theta, gravity,
+        )  # fmt: skip
+        for ours, theirs in zip(shared, (tips, J_theta, gravity), strict=True):
+            np.testing.assert_array_equal(ours, theirs)
+
+
+def test_chain_prefixes_refuse_a_chain_off_the_fingertip_chains():
+    import dataclasses
+
+    from drake_synergy.hands.fingertip_chains import chain_prefixes, fingertip_chains
+
+    tips = fingertip_chains(models.hand_spec("dlr_hand_ii"))
+    start, end = tips.finger_start[1], tips.finger_start[2]
+    # The palm (no joint), the index finger's first two joints, all four.
+    rows = [*range(start, start + 2), *range(start, end)]
+    index_links = dataclasses.replace(
+        tips,
+        X_PJ=tips.X_PJ[rows],
+        axes=tips.axes[rows],
+        joints=tips.joints[rows],
+        finger_start=np.array([0, 0, 2, 6]),
+        X_LT=tips.X_LT[:3],
+    )
+    link_joint, link_end = chain_prefixes(tips, index_links)
+    np.testing.assert_array_equal(link_joint, [start, start + 1] + [*range(start, end)])
+    np.testing.assert_array_equal(link_end, [-1, start + 1, end - 1])
+    turned = dataclasses.replace(index_links, axes=-index_links.axes)
+    assert chain_prefixes(tips, turned) is None

@@ -297,6 +297,119 @@ def hand_terms_kernel(
     )
 
 
+def chain_prefixes(tips: FingertipChains, links: FingertipChains):
+    """Where the link chains run along the fingertip chains.
+
+    Returns (link_joint, link_end) when every link chain is a prefix of one
+    fingertip chain (the same joints, joint frames and axes in the same
+    order): link_joint[i] is the position in ``tips`` of the link chains'
+    joint i, link_end[l] that of link chain l's last joint (-1 for a chain
+    without joints, the palm); else None.
+    """
+    link_joint, link_end = [], []
+    for l in range(len(links.finger_start) - 1):
+        start, end = links.finger_start[l], links.finger_start[l + 1]
+        if start == end:
+            link_end.append(-1)
+            continue
+        for f in range(len(tips.finger_start) - 1):
+            first, last = tips.finger_start[f], tips.finger_start[f + 1]
+            if end - start <= last - first and all(
+                links.joints[start + i] == tips.joints[first + i]
+                and np.array_equal(links.X_PJ[start + i], tips.X_PJ[first + i])
+                and np.array_equal(links.axes[start + i], tips.axes[first + i])
+                for i in range(end - start)
+            ):
+                link_joint.extend(range(first, first + end - start))
+                link_end.append(first + end - start - 1)
+                break
+        else:
+            return None
+    return np.asarray(link_joint, dtype=np.int64), np.asarray(link_end, dtype=np.int64)
+
+
+@kernel
+def hand_terms_shared_kernel(
+    q_plant, q_of_joint, X_WP, X_PJ, axes, joints, finger_start, X_LT, C,
+    link_start, link_joint, link_end, X_LC, masses, minus_g,
+    q, tips, J_q, J_theta, gravity, poses,
+):  # fmt: skip
+    """hand_terms_kernel when every centre-of-mass chain is a prefix of a
+    fingertip chain (chain_prefixes): a link's pose is the pose its
+    fingertip chain reaches after the link's joint (poses[k] after joint k,
+    (k, 4, 4) scratch whose last rows are [0, 0, 0, 1]), so each joint's
+    frame and turn is computed once instead of once per link beyond it. The
+    same operations on the same numbers as the two kernels: the same
+    results, bit for bit."""
+    for j in range(q_of_joint.shape[0]):
+        q[j] = q_plant[q_of_joint[j]]
+    n = finger_start.shape[0] - 1
+    for r in range(J_q.shape[0]):
+        for j in range(J_q.shape[1]):
+            J_q[r, j] = 0.0
+    buffers = np.zeros((2, 4, 4))
+    buffers[:, 3, 3] = 1.0
+    frame, R = buffers[0], buffers[1]
+    origins = np.empty((X_PJ.shape[0], 3))
+    world_axes = np.empty((X_PJ.shape[0], 3))
+    for f in range(n):
+        start, end = finger_start[f], finger_start[f + 1]
+        for k in range(start, end):
+            _compose_into(X_WP if k == start else poses[k - 1], X_PJ[k], frame)
+            for c in range(3):
+                origins[k, c] = frame[c, 3]
+                world_axes[k, c] = (
+                    frame[c, 0] * axes[k, 0]
+                    + frame[c, 1] * axes[k, 1]
+                    + frame[c, 2] * axes[k, 2]
+                )
+            _turn_into(axes[k], q[joints[k]], R)
+            _compose_into(frame, R, poses[k])
+        _compose_into(X_WP if end == start else poses[end - 1], X_LT[f], frame)
+        for c in range(3):
+            tips[f, c] = frame[c, 3]
+        for k in range(start, end):
+            d0 = tips[f, 0] - origins[k, 0]
+            d1 = tips[f, 1] - origins[k, 1]
+            d2 = tips[f, 2] - origins[k, 2]
+            a0, a1, a2 = world_axes[k, 0], world_axes[k, 1], world_axes[k, 2]
+            j = joints[k]
+            J_q[3 * f, j] += a1 * d2 - a2 * d1
+            J_q[3 * f + 1, j] += a2 * d0 - a0 * d2
+            J_q[3 * f + 2, j] += a0 * d1 - a1 * d0
+    for r in range(J_q.shape[0]):
+        for i in range(C.shape[1]):
+            total = 0.0
+            for j in range(C.shape[0]):
+                total += J_q[r, j] * C[j, i]
+            J_theta[r, i] = total
+    # Gravity: gravity_kernel's sums, over the poses computed above.
+    n_q = C.shape[0]
+    tau = np.zeros(n_q)
+    g0, g1, g2 = minus_g[0], minus_g[1], minus_g[2]
+    for link in range(link_end.shape[0]):
+        if link_end[link] < 0:
+            continue  # no joint moves it: no torque
+        _compose_into(poses[link_end[link]], X_LC[link], frame)
+        m = masses[link]
+        for i in range(link_start[link], link_start[link + 1]):
+            k = link_joint[i]
+            d0 = frame[0, 3] - origins[k, 0]
+            d1 = frame[1, 3] - origins[k, 1]
+            d2 = frame[2, 3] - origins[k, 2]
+            a0, a1, a2 = world_axes[k, 0], world_axes[k, 1], world_axes[k, 2]
+            tau[joints[k]] += m * (
+                (a1 * d2 - a2 * d1) * g0
+                + (a2 * d0 - a0 * d2) * g1
+                + (a0 * d1 - a1 * d0) * g2
+            )
+    for i in range(C.shape[1]):
+        total = 0.0
+        for j in range(n_q):
+            total += tau[j] * C[j, i]
+        gravity[i] = total
+
+
 @kernel
 def motor_fingertip_kernel(
     m, S_m, X_WP, X_PJ, axes, joints, finger_start, X_LT, q, tips, J_q, J_theta

@@ -18,8 +18,10 @@ from pydrake.multibody.tree import JacobianWrtVariable
 
 from drake_synergy.hands.fingertip_chains import (
     ClosedFormFingertips,
+    chain_prefixes,
     gravity_kernel,
     hand_terms_kernel,
+    hand_terms_shared_kernel,
     link_chains,
 )
 from drake_synergy.hands.hand_definitions import MODELS
@@ -81,6 +83,17 @@ class HandControlPlant:
         self._index_maps(hand)
         self._closed_form = self._closed_form_kinematics(hand)
         self._closed_form_gravity = self._closed_form_gravity_terms(hand)
+        # The links' centres of mass ride on the fingertip chains (their
+        # chains are prefixes of those): hand_terms then computes each
+        # joint's frame once (hand_terms_shared_kernel, the same numbers).
+        self._prefixes = None
+        if self._closed_form_gravity is not None:
+            self._prefixes = chain_prefixes(
+                self._closed_form.chains, self._closed_form_gravity[0]
+            )
+            self._poses = np.tile(
+                np.eye(4), (len(self._closed_form.chains.joints), 1, 1)
+            )
         self._gravity_ind = np.zeros(self.n_ind)
         self._q_joint_order = np.zeros(self.n_q)
 
@@ -206,7 +219,16 @@ class HandControlPlant:
         tips, J_ind, gravity = out
         c = f.chains
         chains, X_WP, masses, minus_g, C = self._closed_form_gravity
-        # The kernel reads q through q_of_joint (indices < n_q) only.
+        # The kernels read q through q_of_joint (indices < n_q) only.
+        if self._prefixes is not None:
+            link_joint, link_end = self._prefixes
+            hand_terms_shared_kernel(
+                q, self._q_of_joint, X_WP, c.X_PJ, c.axes, c.joints,
+                c.finger_start, c.X_LT, C, chains.finger_start, link_joint,
+                link_end, chains.X_LT, masses, minus_g, self._q_joint_order,
+                tips, f.J_q, J_ind, gravity, self._poses,
+            )  # fmt: skip
+            return tips, J_ind, gravity
         hand_terms_kernel(
             q, self._q_of_joint, X_WP, c.X_PJ, c.axes, c.joints, c.finger_start,
             c.X_LT, C, chains.X_PJ, chains.axes, chains.joints,
