@@ -195,15 +195,21 @@ class SipcController(LeafSystem):
 
         sizes = (n, self._n_q, self._n_v, self._n_ind)
         self._v_ind_of_state = self._n_q + self._independent_v
-        # X_WO_desired as (R_des, p_des) arrays, converted once per change of
-        # the reference (a few times slower than the control ticks).
-        self._desired = self.DeclareCacheEntry(
-            "X_WO_desired as arrays",
+        # The references as arrays (R_des, p_des, rest lengths), converted
+        # once per change of the references (a few times slower than the
+        # control ticks), read in one evaluation.
+        self._references = self.DeclareCacheEntry(
+            "references as arrays",
             ValueProducer(
-                allocate=lambda: AbstractValue.Make((np.eye(3), np.zeros(3))),
-                calc=self._calc_desired,
+                allocate=lambda: AbstractValue.Make(
+                    (np.eye(3), np.zeros(3), np.zeros(n))
+                ),
+                calc=self._calc_references,
             ),
-            {self.input_port_ticket(self._X_des_port.get_index())},
+            {
+                self.input_port_ticket(self._X_des_port.get_index()),
+                self.input_port_ticket(self._rest_lengths_port.get_index()),
+            },
         )
         # Everything that depends on the inputs, once per input change, for
         # every output (the telemetry is sampled at every control tick too).
@@ -306,20 +312,25 @@ class SipcController(LeafSystem):
             float(self._params.joint_damping),
         )
 
-    def _calc_desired(self, context, value):
+    def _calc_references(self, context, value):
         X_des = self._X_des_port.Eval(context)
         # New arrays (not written in place): an evaluation keeps R_des.
-        value.set_value((X_des.rotation().matrix(), X_des.translation()))
+        value.set_value(
+            (
+                X_des.rotation().matrix(),
+                X_des.translation(),
+                self._rest_lengths_port.Eval(context),
+            )
+        )
 
     def _calc_evaluation(self, context, value):
         ev = value.get_mutable_value()
         state = self._state_port.Eval(context)
         if not all_finite(state):
             check_finite(state, system=self, port="hand_state", context=context)
-        R_des, p_des = self._desired.Eval(context)
-        rest_lengths = self._rest_lengths_port.Eval(context)
+        R_des, p_des, rest_lengths = self._references.Eval(context)
         ev.q[:] = state[: self._n_q]
-        np.take(state, self._v_ind_of_state, out=ev.v_ind)
+        ev.v_ind[:] = state[self._v_ind_of_state]
         # Fingertips, their Jacobians and gravity: compiled closed forms,
         # written into the evaluation.
         self._control.hand_terms(state, (ev.tips, ev.J_ind, ev.gravity_ind))
