@@ -215,9 +215,10 @@ class SphereToSipcReference(LeafSystem):
 
     def _calc_integrals(self, context, output):
         value = context.get_discrete_state(self._state_index).get_value()
-        output.SetFromVector(
-            np.concatenate([value[self._o_h], [value[self._rho], value[self._k]]])
-        )
+        out = output.get_mutable_value()
+        out[:3] = value[self._o_h]
+        out[3] = value[self._rho]
+        out[4] = value[self._k]
 
     def scale(self, context) -> float:
         """k = r_r / r_h of this context (after initialization)."""
