@@ -25,7 +25,6 @@ from drake_synergy.object_mapping.sipc_damping import (
     stiffness_block,
 )
 from drake_synergy.object_mapping.sipc_frame import (
-    ObjectFrame,
     frame_pair_indices,
     object_frame,
     pose_vector_kernel,
@@ -352,7 +351,7 @@ class SipcController(LeafSystem):
             ev.connection_forces,
             ev.spring_ind,
         )
-        ev.frame = ObjectFrame(R=ev.R, x=ev.x, singular=singular, W_omega=ev.W_omega)
+        ev.singular = singular
         ev.R_des = R_des
         ev.potential_energy = V_d
 

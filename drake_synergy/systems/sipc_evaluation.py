@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from drake_synergy.object_mapping.sipc_frame import ObjectFrame
+
 
 class Evaluation:
     """Everything that depends on the inputs only, computed once per change.
@@ -17,8 +19,10 @@ class Evaluation:
             independent joints, J C.
         gravity_ind: Gravity compensation C^T (-tau_g) (n_ind,), N·m.
         spring_ind: -(dV_d/dtheta)^T on the independent joints (n_ind,), N·m.
-        frame: The sipc.ObjectFrame of the tips (on R, x, W_omega below).
+        frame: The sipc.ObjectFrame of the tips (on R, x, singular and
+            W_omega below), built when read (the control ticks do not).
         R, x, W_omega: The virtual object frame and its tip derivative.
+        singular: Whether the frame rule is singular at the tips.
         R_des: Desired object rotation in world (3, 3).
         object_wrench: [torque; force] of the spatial spring (6,).
         connection_forces: (n,), N.
@@ -32,7 +36,7 @@ class Evaluation:
         "J_ind",
         "gravity_ind",
         "spring_ind",
-        "frame",
+        "singular",
         "R",
         "x",
         "W_omega",
@@ -49,7 +53,7 @@ class Evaluation:
         self.J_ind = np.zeros((3 * n_fingers, n_ind))
         self.gravity_ind = np.zeros(n_ind)
         self.spring_ind = np.zeros(n_ind)
-        self.frame = None
+        self.singular = False
         self.R = np.eye(3)
         self.x = np.zeros(3)
         self.W_omega = np.zeros((3, 3 * n_fingers))
@@ -57,3 +61,9 @@ class Evaluation:
         self.object_wrench = np.zeros(6)
         self.connection_forces = np.zeros(n_fingers)
         self.potential_energy = 0.0
+
+    @property
+    def frame(self) -> ObjectFrame:
+        return ObjectFrame(
+            R=self.R, x=self.x, singular=self.singular, W_omega=self.W_omega
+        )
