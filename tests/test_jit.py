@@ -46,6 +46,14 @@ def test_linear_algebra_kernels_match_numpy(n):
     np.testing.assert_allclose(linalg_kernels.cross(a, c), np.cross(a, c))
 
 
+def test_cross_is_numpys_bit_for_bit():
+    # The s-IPC references integrate with it in place of np.cross.
+    for _ in range(1000):
+        a = RNG.normal(size=3) * 10.0 ** RNG.uniform(-6, 6)
+        c = RNG.normal(size=3)
+        np.testing.assert_array_equal(linalg_kernels.cross(a, c), np.cross(a, c))
+
+
 def test_cholesky_of_an_indefinite_matrix_raises_like_numpy():
     with pytest.raises(np.linalg.LinAlgError):
         linalg_kernels.cholesky(np.diag([1.0, -1.0]))

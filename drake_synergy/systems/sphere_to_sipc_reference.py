@@ -10,6 +10,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_synergy.hands import kinematics, models
+from drake_synergy.linalg_kernels import cross
 from drake_synergy.object_mapping import sipc_frame
 from drake_synergy.object_mapping import virtual_sphere as mapping
 
@@ -25,7 +26,7 @@ def quaternion_step(wxyz: np.ndarray, omega_W: np.ndarray, dt: float) -> np.ndar
     w, v = wxyz[0], wxyz[1:]
     out = np.empty(4)
     out[0] = dw * w - dv @ v
-    out[1:] = dw * v + w * dv + np.cross(dv, v)
+    out[1:] = dw * v + w * dv + cross(dv, v)  # np.cross's formula, compiled
     return out / np.linalg.norm(out)
 
 
