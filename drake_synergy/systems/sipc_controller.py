@@ -25,9 +25,9 @@ from drake_synergy.object_mapping.sipc_damping import (
     stiffness_block,
 )
 from drake_synergy.object_mapping.sipc_frame import (
-    ObjectFrame,
     frame_pair_indices,
     object_frame,
+    pose_vector_kernel,
 )
 from drake_synergy.object_mapping.sipc_params import SipcParams
 from drake_synergy.object_mapping.sipc_potentials import (
@@ -60,6 +60,8 @@ class SipcController(LeafSystem):
         - connection_forces
         - potential_energy
         - singular
+        - telemetry
+        - actuation_and_telemetry
 
     The control law, eq. (8), acts on the independent joints theta = q_ind
     (the joints that are no ``<mimic>`` follower, q = C theta):
@@ -94,6 +96,13 @@ class SipcController(LeafSystem):
         potential_energy: V_d = V_s + V_hc, J.
         singular: 1.0 when the frame rule is singular at the current tips
             (the rotational spring then exerts no torque), else 0.0.
+        telemetry: X_WO as [x, y, z, qw, qx, qy, qz], object_wrench,
+            connection_forces and potential_energy stacked in one vector
+            (``telemetry_layout``): one port for a diagram to hold and log
+            at its control ticks instead of four, and no RigidTransform.
+        actuation_and_telemetry: [actuation; telemetry]: what a sampled
+            control loop holds at each tick, in one output evaluation (a
+            Python call) instead of two.
 
     The damping matrix D (n_ind x n_ind, double diagonalisation on the task
     coordinates of eqs. (9)-(10)) is Context state: a discrete state set by an
@@ -184,6 +193,23 @@ class SipcController(LeafSystem):
         self._rest_lengths_port = self.DeclareVectorInputPort("rest_lengths", n)
 
         sizes = (n, self._n_q, self._n_v, self._n_ind)
+        self._v_ind_of_state = self._n_q + self._independent_v
+        # The references as arrays (R_des, p_des, rest lengths), converted
+        # once per change of the references (a few times slower than the
+        # control ticks), read in one evaluation.
+        self._references = self.DeclareCacheEntry(
+            "references as arrays",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(
+                    (np.eye(3), np.zeros(3), np.zeros(n))
+                ),
+                calc=self._calc_references,
+            ),
+            {
+                self.input_port_ticket(self._X_des_port.get_index()),
+                self.input_port_ticket(self._rest_lengths_port.get_index()),
+            },
+        )
         # Everything that depends on the inputs, once per input change, for
         # every output (the telemetry is sampled at every control tick too).
         self._evaluation = self.DeclareCacheEntry(
@@ -225,6 +251,21 @@ class SipcController(LeafSystem):
         )
         self.DeclareVectorOutputPort(
             "singular", 1, self._output_singular, from_evaluation
+        )
+        self._telemetry_layout = (
+            ("X_WO", 7),
+            ("object_wrench", 6),
+            ("connection_forces", n),
+            ("potential_energy", 1),
+        )
+        self.DeclareVectorOutputPort(
+            "telemetry", 14 + n, self._output_telemetry, from_evaluation
+        )
+        self.DeclareVectorOutputPort(
+            "actuation_and_telemetry",
+            n_u + 14 + n,
+            self._output_actuation_and_telemetry,
+            from_actuation,
         )
 
     def _declare_damping(self):
@@ -270,29 +311,35 @@ class SipcController(LeafSystem):
             float(self._params.joint_damping),
         )
 
+    def _calc_references(self, context, value):
+        X_des = self._X_des_port.Eval(context)
+        # New arrays (not written in place): an evaluation keeps R_des.
+        value.set_value(
+            (
+                X_des.rotation().matrix(),
+                X_des.translation(),
+                self._rest_lengths_port.Eval(context),
+            )
+        )
+
     def _calc_evaluation(self, context, value):
         ev = value.get_mutable_value()
         state = self._state_port.Eval(context)
         if not all_finite(state):
             check_finite(state, system=self, port="hand_state", context=context)
-        X_des = self._X_des_port.Eval(context)
-        rest_lengths = self._rest_lengths_port.Eval(context)
-        n_q = self._n_q
-        ev.q[:] = state[:n_q]
-        ev.v_ind[:] = state[n_q + self._independent_v]
-        # Fingertips, their Jacobians and gravity: compiled closed forms.
-        tips, J_ind, gravity_ind = self._control.hand_terms(ev.q)
-        ev.tips[:] = tips
-        ev.J_ind[:] = J_ind
-        ev.gravity_ind[:] = gravity_ind
+        R_des, p_des, rest_lengths = self._references.Eval(context)
+        ev.q[:] = state[: self._n_q]
+        ev.v_ind[:] = state[self._v_ind_of_state]
+        # Fingertips, their Jacobians and gravity: compiled closed forms,
+        # written into the evaluation.
+        self._control.hand_terms(state, (ev.tips, ev.J_ind, ev.gravity_ind))
 
-        R_des = X_des.rotation().matrix()
         singular, V_d = sipc_spring_kernel(
             ev.tips,
             *self._pairs,
             ev.J_ind,
             R_des,
-            X_des.translation(),
+            p_des,
             rest_lengths,
             self._K_t,
             self._K_r,
@@ -304,7 +351,7 @@ class SipcController(LeafSystem):
             ev.connection_forces,
             ev.spring_ind,
         )
-        ev.frame = ObjectFrame(R=ev.R, x=ev.x, singular=singular, W_omega=ev.W_omega)
+        ev.singular = singular
         ev.R_des = R_des
         ev.potential_energy = V_d
 
@@ -315,7 +362,8 @@ class SipcController(LeafSystem):
         return flat.reshape(self._n_ind, self._n_ind)
 
     def _compute_actuation(self, context):
-        """Eq. (8) saturated on the actuators, into the scratch buffers."""
+        """Eq. (8) saturated on the actuators, into the scratch buffers;
+        returns the evaluation it used."""
         ev = self._evaluation.Eval(context)
         D = self._current_damping(context, ev)
         if not sipc_actuation_kernel(
@@ -329,6 +377,7 @@ class SipcController(LeafSystem):
             self._saturated,
         ):
             check_finite(self._u, system=self, port="actuation", context=context)
+        return ev
 
     def _update_damping(self, context, discrete_state):
         ev = self._evaluation.Eval(context)
@@ -364,6 +413,23 @@ class SipcController(LeafSystem):
         frame = self._evaluation.Eval(context).frame
         output.SetAtIndex(0, 1.0 if frame.singular else 0.0)
 
+    def _output_telemetry(self, context, output):
+        self._write_telemetry(
+            self._evaluation.Eval(context), output.get_mutable_value()
+        )
+
+    def _write_telemetry(self, ev, out):
+        pose_vector_kernel(ev.R, ev.x, out)
+        out[7:13] = ev.object_wrench
+        out[13:-1] = ev.connection_forces
+        out[-1] = ev.potential_energy
+
+    def _output_actuation_and_telemetry(self, context, output):
+        ev = self._compute_actuation(context)
+        out = output.get_mutable_value()
+        out[: self._n_u] = self._u
+        self._write_telemetry(ev, out[self._n_u :])
+
     # ------------------------------------------------------------- public API
 
     @property
@@ -380,6 +446,13 @@ class SipcController(LeafSystem):
     def actuator_joint_names(self):
         """The joint of each entry of ``actuation``, in port order."""
         return self._actuator_joint_names
+
+    def telemetry_layout(self):
+        """((name, size), ...) of the ``telemetry`` port's entries in order:
+        X_WO (7, [x, y, z, qw, qx, qy, qz]), object_wrench (6),
+        connection_forces (n) and potential_energy (1), each as its own
+        port gives it."""
+        return self._telemetry_layout
 
     @property
     def effort_limits(self):
