@@ -188,6 +188,31 @@ def point_jacobian_kernel(origins, world_axes, joints, start, end, p, row, J):
 
 
 @kernel
+def _add_gravity_moment(tau, mass, p, origins, world_axes, joints, k, minus_g):
+    """Adds joint k's share of the gravity torque of a mass at world point p:
+    tau[j(k)] += m ((R_k a_k) x (p - o_k)) . (-g)."""
+    d0 = p[0] - origins[k, 0]
+    d1 = p[1] - origins[k, 1]
+    d2 = p[2] - origins[k, 2]
+    a0, a1, a2 = world_axes[k, 0], world_axes[k, 1], world_axes[k, 2]
+    tau[joints[k]] += mass * (
+        (a1 * d2 - a2 * d1) * minus_g[0]
+        + (a2 * d0 - a0 * d2) * minus_g[1]
+        + (a0 * d1 - a1 * d0) * minus_g[2]
+    )
+
+
+@kernel
+def _coupled_into(tau, C, out):
+    """out = C^T tau: joint torques onto the coupled coordinates theta."""
+    for i in range(C.shape[1]):
+        total = 0.0
+        for j in range(C.shape[0]):
+            total += tau[j] * C[j, i]
+        out[i] = total
+
+
+@kernel
 def link_frames_kernel(
     q, X_WP, X_PJ, axes, joints, finger_start, X_LT, active, frames, origins,
     world_axes,
@@ -210,25 +235,24 @@ def link_frames_kernel(
 
 
 @kernel
-def fingertip_kinematics_kernel(
-    q, X_WP, X_PJ, axes, joints, finger_start, X_LT, C, tips, J_q, J_theta
-):
-    """The module's equations: tips (n, 3) in world, J_q (3n, n_q) = dp/dq
-    and J_theta = J_q C (3n, n_theta) for q (n_q,) in the chains' order."""
+def _fingertip_terms_into(
+    q, X_WP, X_PJ, axes, joints, finger_start, X_LT, C, tips, J_q, J_theta,
+    link_frames, origins, world_axes,
+):  # fmt: skip
+    """fingertip_kinematics_kernel, also leaving each chain joint's world
+    origin and axis (origins, world_axes (k, 3)) and, when link_frames
+    (k, 4, 4) has rows, each joint's child-link pose (_chain_kernel)."""
     n = finger_start.shape[0] - 1
     for r in range(J_q.shape[0]):
         for j in range(J_q.shape[1]):
             J_q[r, j] = 0.0
     buffers = np.zeros((3, 4, 4))
     buffers[:, 3, 3] = 1.0
-    origins = np.empty((X_PJ.shape[0], 3))
-    world_axes = np.empty((X_PJ.shape[0], 3))
-    no_frames = np.empty((0, 4, 4))
     for f in range(n):
         start, end = finger_start[f], finger_start[f + 1]
         _chain_kernel(
             q, X_WP, X_PJ, axes, joints, start, end, X_LT[f], buffers, origins,
-            world_axes, tips[f], no_frames,
+            world_axes, tips[f], link_frames,
         )  # fmt: skip
         point_jacobian_kernel(
             origins, world_axes, joints, start, end, tips[f], 3 * f, J_q
@@ -239,6 +263,19 @@ def fingertip_kinematics_kernel(
             for j in range(C.shape[0]):
                 total += J_q[r, j] * C[j, i]
             J_theta[r, i] = total
+
+
+@kernel
+def fingertip_kinematics_kernel(
+    q, X_WP, X_PJ, axes, joints, finger_start, X_LT, C, tips, J_q, J_theta
+):
+    """The module's equations: tips (n, 3) in world, J_q (3n, n_q) = dp/dq
+    and J_theta = J_q C (3n, n_theta) for q (n_q,) in the chains' order."""
+    _fingertip_terms_into(
+        q, X_WP, X_PJ, axes, joints, finger_start, X_LT, C, tips, J_q, J_theta,
+        np.empty((0, 4, 4)), np.empty((X_PJ.shape[0], 3)),
+        np.empty((X_PJ.shape[0], 3)),
+    )  # fmt: skip
 
 
 @kernel
@@ -259,29 +296,17 @@ def gravity_kernel(
     world_axes = np.empty((X_PJ.shape[0], 3))
     no_frames = np.empty((0, 4, 4))
     centre = np.empty(3)
-    g0, g1, g2 = minus_g[0], minus_g[1], minus_g[2]
     for f in range(n):
         start, end = finger_start[f], finger_start[f + 1]
         _chain_kernel(
             q, X_WP, X_PJ, axes, joints, start, end, X_LT[f], buffers, origins,
             world_axes, centre, no_frames,
         )  # fmt: skip
-        m = masses[f]
         for k in range(start, end):
-            d0 = centre[0] - origins[k, 0]
-            d1 = centre[1] - origins[k, 1]
-            d2 = centre[2] - origins[k, 2]
-            a0, a1, a2 = world_axes[k, 0], world_axes[k, 1], world_axes[k, 2]
-            tau[joints[k]] += m * (
-                (a1 * d2 - a2 * d1) * g0
-                + (a2 * d0 - a0 * d2) * g1
-                + (a0 * d1 - a1 * d0) * g2
+            _add_gravity_moment(
+                tau, masses[f], centre, origins, world_axes, joints, k, minus_g
             )
-    for i in range(C.shape[1]):
-        total = 0.0
-        for j in range(n_q):
-            total += tau[j] * C[j, i]
-        out[i] = total
+    _coupled_into(tau, C, out)
 
 
 class ClosedFormFingertips:
@@ -397,71 +422,30 @@ def hand_terms_shared_kernel(
     results, bit for bit."""
     for j in range(q_of_joint.shape[0]):
         q[j] = q_plant[q_of_joint[j]]
-    n = finger_start.shape[0] - 1
-    for r in range(J_q.shape[0]):
-        for j in range(J_q.shape[1]):
-            J_q[r, j] = 0.0
-    buffers = np.zeros((2, 4, 4))
-    buffers[:, 3, 3] = 1.0
-    frame, R = buffers[0], buffers[1]
     origins = np.empty((X_PJ.shape[0], 3))
     world_axes = np.empty((X_PJ.shape[0], 3))
-    for f in range(n):
-        start, end = finger_start[f], finger_start[f + 1]
-        for k in range(start, end):
-            _compose_into(X_WP if k == start else poses[k - 1], X_PJ[k], frame)
-            for c in range(3):
-                origins[k, c] = frame[c, 3]
-                world_axes[k, c] = (
-                    frame[c, 0] * axes[k, 0]
-                    + frame[c, 1] * axes[k, 1]
-                    + frame[c, 2] * axes[k, 2]
-                )
-            _turn_into(axes[k], q[joints[k]], R)
-            _compose_into(frame, R, poses[k])
-        _compose_into(X_WP if end == start else poses[end - 1], X_LT[f], frame)
-        for c in range(3):
-            tips[f, c] = frame[c, 3]
-        for k in range(start, end):
-            d0 = tips[f, 0] - origins[k, 0]
-            d1 = tips[f, 1] - origins[k, 1]
-            d2 = tips[f, 2] - origins[k, 2]
-            a0, a1, a2 = world_axes[k, 0], world_axes[k, 1], world_axes[k, 2]
-            j = joints[k]
-            J_q[3 * f, j] += a1 * d2 - a2 * d1
-            J_q[3 * f + 1, j] += a2 * d0 - a0 * d2
-            J_q[3 * f + 2, j] += a0 * d1 - a1 * d0
-    for r in range(J_q.shape[0]):
-        for i in range(C.shape[1]):
-            total = 0.0
-            for j in range(C.shape[0]):
-                total += J_q[r, j] * C[j, i]
-            J_theta[r, i] = total
+    _fingertip_terms_into(
+        q, X_WP, X_PJ, axes, joints, finger_start, X_LT, C, tips, J_q, J_theta,
+        poses, origins, world_axes,
+    )  # fmt: skip
+    frame = np.zeros((4, 4))
+    frame[3, 3] = 1.0
     # Gravity: gravity_kernel's sums, over the poses computed above.
     n_q = C.shape[0]
     tau = np.zeros(n_q)
-    g0, g1, g2 = minus_g[0], minus_g[1], minus_g[2]
+    centre = np.empty(3)
     for link in range(link_end.shape[0]):
         if link_end[link] < 0:
             continue  # no joint moves it: no torque
         _compose_into(poses[link_end[link]], X_LC[link], frame)
-        m = masses[link]
+        for c in range(3):
+            centre[c] = frame[c, 3]
         for i in range(link_start[link], link_start[link + 1]):
-            k = link_joint[i]
-            d0 = frame[0, 3] - origins[k, 0]
-            d1 = frame[1, 3] - origins[k, 1]
-            d2 = frame[2, 3] - origins[k, 2]
-            a0, a1, a2 = world_axes[k, 0], world_axes[k, 1], world_axes[k, 2]
-            tau[joints[k]] += m * (
-                (a1 * d2 - a2 * d1) * g0
-                + (a2 * d0 - a0 * d2) * g1
-                + (a0 * d1 - a1 * d0) * g2
-            )
-    for i in range(C.shape[1]):
-        total = 0.0
-        for j in range(n_q):
-            total += tau[j] * C[j, i]
-        gravity[i] = total
+            _add_gravity_moment(
+                tau, masses[link], centre, origins, world_axes, joints,
+                link_joint[i], minus_g,
+            )  # fmt: skip
+    _coupled_into(tau, C, gravity)
 
 
 @kernel
