@@ -155,3 +155,50 @@ def test_disabling_the_jit_runs_the_same_functions_as_python(tmp_path):
     )
     compiled = sipc_frame.object_frame(tips).R
     np.testing.assert_allclose(eval(result.stdout), compiled, atol=1e-15)
+
+
+def test_an_edited_kernel_module_drops_the_cached_kernels(tmp_path):
+    """numba checks a cached kernel against its own file only, so after an
+    edit of a module whose kernels others call, the package drops its cache
+    (the stamp of the kernels' sources differs) before any kernel loads."""
+    installed = tmp_path / "site" / "drake_synergy"
+    shutil.copytree(PACKAGE, installed, ignore=shutil.ignore_patterns("__pycache__"))
+    run_kernel = textwrap.dedent(
+        """
+        import numpy as np
+        from drake_synergy.object_mapping.minimum_sphere import (
+            minimum_enclosing_sphere,
+        )
+        minimum_enclosing_sphere(np.eye(3))
+        """
+    )
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
+    env.update(PYTHONPATH=str(tmp_path / "site"))
+
+    def run(script):
+        result = subprocess.run(
+            [sys.executable, "-c", script],
+            env=env,
+            cwd=tmp_path,  # not the checkout: "python -c" imports from the cwd
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert result.returncode == 0, result.stderr
+
+    stamp = installed / "__pycache__" / "kernel-sources.sha256"
+    run(run_kernel)
+    cached = list(installed.rglob("*minimum_sphere*.nbi"))
+    assert cached
+    first = stamp.read_text().strip()
+    # Another kernel module edited, not the sphere's: numba alone would
+    # keep the sphere's cache.
+    with open(installed / "linalg_kernels.py", "a") as module:
+        module.write("\n# edited\n")
+    run("import drake_synergy.jit")
+    assert not list(installed.rglob("*.nbi"))
+    second = stamp.read_text().strip()
+    assert second != first
+    run(run_kernel)  # compiles afresh, and the cache is kept from then on
+    assert list(installed.rglob("*minimum_sphere*.nbi"))
+    assert stamp.read_text().strip() == second
