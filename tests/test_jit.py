@@ -72,6 +72,24 @@ def _without_write_permissions():
     return [setpriv, "--bounding-set=-dac_override,-dac_read_search,-fowner"]
 
 
+def _run_installed(script, site, cwd, prefix=(), **env_updates):
+    """Runs ``script`` with the package copy under ``site`` (no NUMBA_*
+    variables), from ``cwd``: not the checkout, since "python -c" imports
+    from the working directory. Returns its standard output."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
+    env.update(PYTHONPATH=str(site), **env_updates)
+    result = subprocess.run(
+        [*prefix, sys.executable, "-c", script],
+        env=env,
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stderr
+    return result.stdout
+
+
 def test_a_read_only_install_compiles_into_the_user_cache():
     root = Path(tempfile.mkdtemp(prefix="drake_synergy_ro_"))
     try:
@@ -98,22 +116,14 @@ def test_a_read_only_install_compiles_into_the_user_cache():
             print(radius, jit.numba.config.CACHE_DIR)
             """
         )
-        env = {
-            key: value
-            for key, value in os.environ.items()
-            if not key.startswith("NUMBA_")
-        }
-        env.update(PYTHONPATH=str(root / "site"), XDG_CACHE_HOME=str(cache_home))
-        result = subprocess.run(
-            [*_without_write_permissions(), sys.executable, "-c", script],
-            env=env,
-            cwd=root,  # not the checkout: "python -c" imports from the cwd
-            capture_output=True,
-            text=True,
-            timeout=300,
+        output = _run_installed(
+            script,
+            root / "site",
+            root,
+            _without_write_permissions(),
+            XDG_CACHE_HOME=str(cache_home),
         )
-        assert result.returncode == 0, result.stderr
-        radius, cache_dir = result.stdout.split()
+        radius, cache_dir = output.split()
         assert float(radius) == pytest.approx(1.0, abs=1e-15)
         assert Path(cache_dir) == cache_home / "drake_synergy" / "numba"
         assert list(Path(cache_dir).rglob("*minimum_sphere*.nbi"))
@@ -172,19 +182,9 @@ def test_an_edited_kernel_module_drops_the_cached_kernels(tmp_path):
         minimum_enclosing_sphere(np.eye(3))
         """
     )
-    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
-    env.update(PYTHONPATH=str(tmp_path / "site"))
 
     def run(script):
-        result = subprocess.run(
-            [sys.executable, "-c", script],
-            env=env,
-            cwd=tmp_path,  # not the checkout: "python -c" imports from the cwd
-            capture_output=True,
-            text=True,
-            timeout=300,
-        )
-        assert result.returncode == 0, result.stderr
+        _run_installed(script, tmp_path / "site", tmp_path)
 
     stamp = installed / "__pycache__" / "kernel-sources.sha256"
     run(run_kernel)
