@@ -21,13 +21,11 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 from drake_synergy.hands.models import HandSpec
 from drake_synergy.linalg_kernels import all_finite
 from drake_synergy.object_mapping.sipc_damping import (
-    sipc_damping_kernel,
     stiffness_block,
 )
 from drake_synergy.object_mapping.sipc_frame import (
     frame_pair_indices,
     object_frame,
-    pose_vector_kernel,
 )
 from drake_synergy.object_mapping.sipc_params import SipcParams
 from drake_synergy.object_mapping.sipc_potentials import (
@@ -39,10 +37,12 @@ from drake_synergy.systems.hand_control_plant import (
     HandControlPlant,
     palm_pose_in_world,
 )
+from drake_synergy.systems.sipc_damping_updates import SipcDampingUpdates
 from drake_synergy.systems.sipc_evaluation import Evaluation as _Evaluation
+from drake_synergy.systems.sipc_evaluation import telemetry_layout
 
 
-class SipcController(LeafSystem):
+class SipcController(SipcDampingUpdates, LeafSystem):
     """The s-IPC of a fixed-base hand: eq. (8) on the hand's actuators.
 
     .. pydrake_system::
@@ -252,12 +252,7 @@ class SipcController(LeafSystem):
         self.DeclareVectorOutputPort(
             "singular", 1, self._output_singular, from_evaluation
         )
-        self._telemetry_layout = (
-            ("X_WO", 7),
-            ("object_wrench", 6),
-            ("connection_forces", n),
-            ("potential_energy", 1),
-        )
+        self._telemetry_layout = telemetry_layout(n)
         self.DeclareVectorOutputPort(
             "telemetry", 14 + n, self._output_telemetry, from_evaluation
         )
@@ -268,48 +263,7 @@ class SipcController(LeafSystem):
             from_actuation,
         )
 
-    def _declare_damping(self):
-        period = self._params.damping_period
-        if period == 0.0:
-            self._damping_state = None
-            return
-        q0 = self._plant.GetPositions(self._plant.CreateDefaultContext())
-        tips0 = self._tip_positions(q0)
-        frame0 = object_frame(tips0)
-        D0 = self._damping_matrix(q0, tips0, frame0, frame0.R)
-        self._damping_state = self.DeclareDiscreteState(D0.reshape(-1))
-        self.DeclareInitializationDiscreteUpdateEvent(self._update_damping)
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update_damping)
-
     # ------------------------------------------------------------ calculators
-
-    def _set_positions(self, q):
-        self._control.set_positions(q)
-
-    def _tip_positions(self, q):
-        return self._control.tip_positions(q)
-
-    def _damping_matrix(self, q, tips, frame, R_des, J_ind=None):
-        """D of eq. (8) at positions q (tips, their frame and J_ind at q)."""
-        plant, context = self._plant, self._plant_context
-        self._set_positions(q)
-        if J_ind is None:
-            J_ind = self._control.tips_and_independent_jacobian(q)[1].copy()
-        M = plant.CalcMassMatrix(context)
-        M_ind = self._C_v.T @ M @ self._C_v
-        K_x = self._fixed_K_x
-        if K_x is None:
-            K_x = stiffness_block(self._K_t, self._K_r, self._K_hc, R_des)
-        return sipc_damping_kernel(
-            tips,
-            frame.x,
-            frame.W_omega,
-            J_ind,
-            M_ind,
-            K_x,
-            self._xi,
-            float(self._params.joint_damping),
-        )
 
     def _calc_references(self, context, value):
         X_des = self._X_des_port.Eval(context)
@@ -355,12 +309,6 @@ class SipcController(LeafSystem):
         ev.R_des = R_des
         ev.potential_energy = V_d
 
-    def _current_damping(self, context, ev):
-        if self._damping_state is None:
-            return self._damping_matrix(ev.q, ev.tips, ev.frame, ev.R_des, ev.J_ind)
-        flat = context.get_discrete_state(self._damping_state).value()
-        return flat.reshape(self._n_ind, self._n_ind)
-
     def _compute_actuation(self, context):
         """Eq. (8) saturated on the actuators, into the scratch buffers;
         returns the evaluation it used."""
@@ -378,13 +326,6 @@ class SipcController(LeafSystem):
         ):
             check_finite(self._u, system=self, port="actuation", context=context)
         return ev
-
-    def _update_damping(self, context, discrete_state):
-        ev = self._evaluation.Eval(context)
-        D = self._damping_matrix(ev.q, ev.tips, ev.frame, ev.R_des, ev.J_ind)
-        discrete_state.get_mutable_vector(self._damping_state).SetFromVector(
-            D.reshape(-1)
-        )
 
     # ---------------------------------------------------------------- outputs
 
@@ -414,21 +355,13 @@ class SipcController(LeafSystem):
         output.SetAtIndex(0, 1.0 if frame.singular else 0.0)
 
     def _output_telemetry(self, context, output):
-        self._write_telemetry(
-            self._evaluation.Eval(context), output.get_mutable_value()
-        )
-
-    def _write_telemetry(self, ev, out):
-        pose_vector_kernel(ev.R, ev.x, out)
-        out[7:13] = ev.object_wrench
-        out[13:-1] = ev.connection_forces
-        out[-1] = ev.potential_energy
+        self._evaluation.Eval(context).write_telemetry(output.get_mutable_value())
 
     def _output_actuation_and_telemetry(self, context, output):
         ev = self._compute_actuation(context)
         out = output.get_mutable_value()
         out[: self._n_u] = self._u
-        self._write_telemetry(ev, out[self._n_u :])
+        ev.write_telemetry(out[self._n_u :])
 
     # ------------------------------------------------------------- public API
 
@@ -479,17 +412,10 @@ class SipcController(LeafSystem):
                 f"hand_state must have shape ({self._n_q + self._n_v},) or "
                 f"({self._n_q},), got {hand_state.shape}"
             )
-        tips = self._tip_positions(hand_state[: self._n_q])
+        tips = self._control.tip_positions(hand_state[: self._n_q])
         frame = object_frame(tips)
         distances = np.linalg.norm(tips - frame.x, axis=1)
         return RigidTransform(RotationMatrix(frame.R), frame.x), distances
-
-    def GetDampingMatrix(self, context):
-        """The damping matrix D (n_ind x n_ind) that ``actuation`` uses now.
-
-        Rows and columns follow ``hand.independent_joint_names``.
-        """
-        return self._current_damping(context, self._evaluation.Eval(context)).copy()
 
     def CheckPlantCompatible(self, plant, hand_instance):
         """Raises ValueError unless ``plant``'s instance matches this hand.

@@ -5,7 +5,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_synergy.object_mapping.sipc_frame import ObjectFrame
+from drake_synergy.object_mapping.sipc_frame import ObjectFrame, pose_vector_kernel
+
+
+def telemetry_layout(n_fingers):
+    """((name, size), ...) of the s-IPC's ``telemetry`` vector, in order."""
+    return (
+        ("X_WO", 7),
+        ("object_wrench", 6),
+        ("connection_forces", n_fingers),
+        ("potential_energy", 1),
+    )
 
 
 class Evaluation:
@@ -67,3 +77,12 @@ class Evaluation:
         return ObjectFrame(
             R=self.R, x=self.x, singular=self.singular, W_omega=self.W_omega
         )
+
+    def write_telemetry(self, out):
+        """Writes the telemetry vector (telemetry_layout's order) into out:
+        X_WO as [x, y, z, qw, qx, qy, qz], the wrench, the connection
+        forces and V_d."""
+        pose_vector_kernel(self.R, self.x, out)
+        out[7:13] = self.object_wrench
+        out[13:-1] = self.connection_forces
+        out[-1] = self.potential_energy
