@@ -140,7 +140,8 @@ class S5fhGraspScenario:
     # plus the travel the ramp has still to apply ("back_calculation",
     # anti-windup: the ramp's lag then does not drive sigma past the
     # pre-shape during the approach; benchmarks/ficuciello_table2_results.md,
-    # "The approach").
+    # "The approach"). Without a ramp (reference_rate 0) the CLIK reads the
+    # measured motors either way.
     ramp_feedback: str = "measured"
     # The ramp rate of each motor: scaled to its travel from the start to
     # the pre-shape, the largest travel at reference_rate ("travel"), or
