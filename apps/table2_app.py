@@ -50,6 +50,8 @@ ROW_FIELDS = {
     "employed": "list[str]: the grasp's employed fingers",
     "area_mm2": "float | null: tripod contact triangle (mm^2)",
     "line_distance_mm": "float | null: bipodal centre-to-thumb-index line (mm)",
+    "pinch_offset_mm": "float | null: lateral thumb-index contacts' offset"
+    " across the plate (mm; a pinch needs <= mu x thickness)",
 }
 TRIALS_RANGE = (1, 1000)
 SEED_RANGE = (0, 2**32 - 1)
@@ -138,7 +140,9 @@ LEGEND = (
     "short). margin: the worst constraint's margin (N; < 0 when violated). "
     "held: moved < held_tolerance after the release, >= 2 fingers on. area: "
     "tripodal thumb-index-middle triangle (mm^2; – when one of them does not "
-    "touch). line: bipodal object centre to thumb-index line (mm). V* Drake: "
+    "touch). line: bipodal object centre to thumb-index line (mm). pinch: "
+    "lateral thumb-index contacts' offset across the plate (mm; a two-finger "
+    "pinch needs <= mu x thickness). V* Drake: "
     "V* at the simulation's contacts. release: the stand's release, once "
     "every employed finger froze (all_frozen) or at the time-out (timeout)."
 )
@@ -162,14 +166,15 @@ def _in_hand_order(row: dict) -> list[str]:
 
 def print_table(rows: list[dict]) -> None:
     """Table II: one line per grasp and law (V* with its regime and margin,
-    held, the fingers in contact, area mm², line mm, the Drake-contact V*,
-    the release rule), then the legend."""
+    held, the fingers in contact, area mm², line mm, pinch mm, the
+    Drake-contact V*, the release rule), then the legend."""
     fingers = [",".join(_in_hand_order(row)) or "-" for row in rows]
     width = max([len("fingers in contact"), *map(len, fingers)])
     header = (
         f"{'grasp':22s} {'law':17s} {'V* (1/N^2)':>10s} {'regime':9s} "
         f"{'margin N':>8s} {'held':>5s} {'fingers in contact':{width}s} "
-        f"{'area mm2':>9s} {'line mm':>8s} {'V* Drake':>10s} {'release':>10s}"
+        f"{'area mm2':>9s} {'line mm':>8s} {'pinch mm':>8s} {'V* Drake':>10s} "
+        f"{'release':>10s}"
     )
     print(header)
     print("-" * len(header))
@@ -181,6 +186,7 @@ def print_table(rows: list[dict]) -> None:
             f"{_format(margin, '8.2f')} {str(row['held']):>5s} "
             f"{touching:{width}s} {_area_mm2(row)} "
             f"{_format(row.get('line_distance_mm'), '8.2f')} "
+            f"{_format(row.get('pinch_offset_mm'), '8.2f')} "
             f"{_format(row.get('v_star_contacts'), '10.3g')} "
             f"{row.get('release_rule', '-'):>10s}"
         )
@@ -213,14 +219,16 @@ def print_summary(summary: list[dict]) -> None:
                 f"{s['feasible']:>2d}/{n:<3d}  {s['release_rules']}"
             )
         wins = ""
-        if "area_mm2_gradient_wins" in entry:
-            wins = (
-                f"; tripod area larger with gradient {entry['area_mm2_gradient_wins']}"
-            )
-            wins += f"/{entry['pairs']}"
-        if "line_distance_mm_gradient_wins" in entry:
-            wins = "; bipod line smaller with gradient "
-            wins += f"{entry['line_distance_mm_gradient_wins']}/{entry['pairs']}"
+        for key, text in (
+            ("area_mm2", "tripod area larger"),
+            ("line_distance_mm", "bipod line smaller"),
+            ("pinch_offset_mm", "lateral pinch offset smaller"),
+        ):
+            if f"{key}_gradient_wins" in entry:
+                wins += (
+                    f"; {text} with gradient {entry[f'{key}_gradient_wins']}"
+                    f"/{entry[f'{key}_pairs']}"
+                )
         print(
             f"{'':22s} ratio V*(centroid)/V*(gradient) "
             f"{_quartiles(entry['ratio'])}{wins}"

@@ -34,6 +34,7 @@ from pydrake.math import RigidTransform
 from drake_synergy.experiments import parallel
 from drake_synergy.experiments.ficuciello import grasp_run, placement, scenarios
 from drake_synergy.experiments.ficuciello import trials as table2_trials
+from drake_synergy.grasp import shape_measures
 from drake_synergy.s5fh import object_quality
 from drake_synergy.s5fh.object_geometry import ObjectModel
 from drake_synergy.s5fh.synergy_clik import S5fhKinematics
@@ -50,9 +51,9 @@ def pinch(model, m, obj):
     """(offset (m), thumb gap, index gap, n_thumb . n_index, bodies) of the
     thumb's and the index's closest contacts with ``obj`` at motors m."""
     thumb, index = model.contacts(m, obj, [THUMB, INDEX])
-    line = index.object_point - thumb.object_point
-    n = thumb.normal
-    offset = float(np.linalg.norm(line - (line @ n) * n))
+    offset = shape_measures.pinch_offset(
+        thumb.object_point, thumb.normal, index.object_point
+    )
     return (
         offset,
         thumb.distance,

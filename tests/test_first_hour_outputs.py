@@ -80,17 +80,18 @@ def test_table2_table_explains_itself(capsys):
     header = lines[0]
     for column in ("V* (1/N^2)", "regime", "margin N", "fingers in contact"):
         assert column in header
-    assert "area mm2" in header and "release" in header
+    assert "area mm2" in header and "pinch mm" in header and "release" in header
     tripod_without_middle, tripod, bipodal = lines[2:5]
     # No middle finger: no triangle, "–" instead of an area; fingers thumb
     # first.
     assert "feasible" in tripod_without_middle
     assert "thumb,index " in tripod_without_middle
-    assert tripod_without_middle.split()[-4] == "–"
+    assert tripod_without_middle.split()[-5] == "–"
     assert "violated" in tripod and "thumb,index,middle" in tripod
-    assert tripod.split()[-4] == "150.0"
+    assert tripod.split()[-5] == "150.0"
     assert bipodal.split()[2] == "-"  # no V* with < 2 contacts
-    assert bipodal.split()[-3] == "2.50"
+    assert bipodal.split()[-4] == "2.50"
+    assert bipodal.split()[-3] == "-"  # the pinch: lateral grasps only
     legend = " ".join(lines[5:])
     assert legend.startswith("V*: force-closure cost") and "1/N^2" in legend
     assert "–" in legend and "feasible" in legend and "violated" in legend

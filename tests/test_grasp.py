@@ -26,6 +26,7 @@ from drake_synergy.grasp.quality_index import ForceClosureQuality, force_closure
 from drake_synergy.grasp.shape_measures import (
     contact_polygon_area,
     distance_point_to_line,
+    pinch_offset,
 )
 
 MU, F_MIN, F_MAX, K = 0.8, 1.0, 30.0, 0.01
@@ -573,3 +574,22 @@ def test_distance_point_to_line_closed_form():
     assert distance_point_to_line(place([-3, 0, 0]), a, b) < 1e-12
     with pytest.raises(ValueError, match="a and b must be distinct"):
         distance_point_to_line(a, b, b)
+
+
+def test_pinch_offset_closed_form():
+    rotation = Rotation.from_euler("zyx", [-0.7, 0.3, 1.1]).as_matrix()
+    offset = np.array([0.01, -0.02, 0.05])
+
+    def place(p):
+        return rotation @ np.asarray(p, dtype=float) + offset
+
+    # Contacts on the two faces of a 2 mm plate (normal x), 3 and 4 apart
+    # along the faces: offset 5, whatever the normal's length or sign.
+    a, b = place([0, 0, 0]), place([0.002, 0.003, 0.004])
+    normal = rotation @ np.array([1.0, 0.0, 0.0])
+    assert math.isclose(pinch_offset(a, normal, b), 0.005, rel_tol=1e-12)
+    assert math.isclose(pinch_offset(a, -3.0 * normal, b), 0.005, rel_tol=1e-12)
+    # Opposed contacts: no offset; the friction-cone condition offset <= mu t.
+    assert pinch_offset(a, normal, place([0.002, 0, 0])) < 1e-15
+    with pytest.raises(ValueError, match="normal must be a non-zero"):
+        pinch_offset(a, np.zeros(3), b)

@@ -401,3 +401,43 @@ def test_recorded_actuation_replays_the_closed_loop():
     np.testing.assert_allclose(times, 1e-3 * np.arange(201), atol=1e-12)
     _, x_replay = bench.replay(scenario, times, u.T, run.metrics)
     np.testing.assert_array_equal(x_replay, run.logs["object_state"][1][-1])
+
+
+def test_lateral_pinch_offset_at_the_stand_and_without_the_plate():
+    from drake_synergy.experiments.ficuciello import syngrasp_measure
+    from drake_synergy.grasp import shape_measures
+    from drake_synergy.s5fh import object_quality
+
+    scenario = scenarios.load_grasp_scenario("lateral", "centroid_quality")
+    start = grasp_run.grasp_start(scenario)
+    obj = placement.object_model(scenario, start.p_PO)
+    m = placement.preshape_motors(start.entry, start.S_s, start.m_bar)
+    kinematics = synergy_clik.S5fhKinematics()
+    row = syngrasp_measure.syngrasp_measure(
+        m, obj, start.employed, start.S_s, "lateral", kinematics=kinematics
+    )
+    thumb, index = object_quality.ObjectContactModel(kinematics).contacts(
+        m, obj, [0, 1]
+    )
+    # Thumb pad and index side on the plate's two faces (normals opposed),
+    # offset along the faces: the measure is that distance.
+    assert thumb.normal @ index.normal < -0.99
+    line = index.object_point - thumb.object_point
+    along = line - (line @ thumb.normal) * thumb.normal
+    assert row["pinch_offset_mm"] == pytest.approx(1e3 * np.linalg.norm(along))
+    assert row["pinch_offset_mm"] == pytest.approx(
+        1e3
+        * shape_measures.pinch_offset(
+            thumb.object_point, -index.normal, index.object_point
+        )
+    )
+    # The pre-shape at the stand: wider than any friction cone allows
+    # (mu t <= 2.3 mm for the 2.29 mm plate).
+    assert row["pinch_offset_mm"] > 1e3 * obj.size[2]
+    assert row["area_mm2"] is None and row["line_distance_mm"] is None
+    # A plate out of the hand has no pinch.
+    away = placement.object_model(scenario, start.p_PO + [0.0, 0.0, 0.1])
+    row = syngrasp_measure.syngrasp_measure(
+        m, away, start.employed, start.S_s, "lateral", kinematics=kinematics
+    )
+    assert row["pinch_offset_mm"] is None

@@ -86,6 +86,18 @@ def test_summary_medians_quartiles_ratios_and_win_rates():
     # Ratios 4, 3, 1: median 3, quartiles 2 and 3.5.
     assert entry["ratio"] == {"median": 3.0, "q25": 2.0, "q75": 3.5}
     assert entry["line_distance_mm_gradient_wins"] == 2 and entry["pairs"] == 3
+    # Rows without a measure (older files) count no wins for it.
+    assert "pinch_offset_mm_gradient_wins" not in entry
+
+
+def test_summary_counts_smaller_lateral_pinch_offsets_as_gradient_wins():
+    rows = []
+    for trial, (a, b) in enumerate([(15.1, 14.4), (17.4, 16.5), (12.5, 12.5)]):
+        rows.append(_row("lateral", "centroid", trial, 1.0, pinch_offset_mm=a))
+        rows.append(_row("lateral", "centroid_quality", trial, 1.0, pinch_offset_mm=b))
+    (entry,) = trials.summarize(rows)
+    # A tie is no win.
+    assert entry["pinch_offset_mm_gradient_wins"] == 2 and entry["pairs"] == 3
     assert entry["laws"]["centroid"]["release_rules"] == {"all_frozen": 3}
 
 

@@ -1,5 +1,6 @@
-"""Shape measures of a grasp's contacts: the contact-polygon area and the
-distance of a point to a line (Ficuciello et al., Figs. 9-11).
+"""Shape measures of a grasp's contacts: the contact-polygon area, the
+distance of a point to a line (Ficuciello et al., Figs. 9-11) and the
+offset of a two-finger pinch.
 """
 
 import math
@@ -78,6 +79,36 @@ def distance_point_to_line(p, a, b):
     if length == 0.0:
         raise ValueError("a and b must be distinct points to define a line")
     return float(np.linalg.norm(np.cross(p - a, direction)) / length)
+
+
+def pinch_offset(a, normal, b):
+    """Offset of a two-contact pinch: the distance between contacts a and b
+    measured perpendicular to the contact normal at a.
+
+    Two point contacts with friction coefficient mu on the opposite faces
+    of a plate of thickness t (normals anti-parallel) can squeeze it in
+    equilibrium only if the line between them lies inside both friction
+    cones, i.e. offset <= mu t (without gravity). Used for the lateral grasp
+    of Table II (thumb pad against the index's side).
+
+    Args:
+        a: The first contact point, shape (3,), m.
+        normal: The contact normal at a, shape (3,), non-zero (normalised
+            here).
+        b: The second contact point, shape (3,), m.
+
+    Returns:
+        |(b - a) - ((b - a) . n) n| with n = normal / |normal| (m).
+    """
+    a = checks.vector(a, "a", 3)
+    normal = checks.vector(normal, "normal", 3)
+    b = checks.vector(b, "b", 3)
+    length = np.linalg.norm(normal)
+    if length == 0.0:
+        raise ValueError("normal must be a non-zero vector")
+    n = normal / length
+    line = b - a
+    return float(np.linalg.norm(line - (line @ n) * n))
 
 
 def polygon_in_plane(points) -> np.ndarray:

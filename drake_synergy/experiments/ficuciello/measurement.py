@@ -227,7 +227,9 @@ def grasp_metrics(
       at least two fingers touch it at the end; closing_displacement_mm:
       how far the object moved before the release;
     * v_star, v_star_weight, margin_n, branch, area_mm2 (tripodal),
-      line_distance_mm (bipodal), polygon_area_mm2 and
+      line_distance_mm (bipodal), pinch_offset_mm (lateral: the thumb's
+      and the index's contacts' offset across the plate, to compare with
+      mu t; shape_measures.pinch_offset), polygon_area_mm2 and
       polygon_min_angle_deg (five fingers): syngrasp_measure at the final
       motors and object pose;
     * v_star_contacts: V* at the actual contacts that press on the object

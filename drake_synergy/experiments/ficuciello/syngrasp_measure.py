@@ -15,7 +15,12 @@ and the final object pose:
   holds with that much to spare) and the branch (feasible / violated);
 * shapes: tripod triangle area (mm²), bipodal distance from the object
   centre to the thumb–index line (mm), five-finger polygon area (mm², in
-  the contacts' best-fit plane) and its smallest interior angle (deg).
+  the contacts' best-fit plane) and its smallest interior angle (deg),
+  lateral pinch offset (mm: the thumb's and the index's contacts' distance
+  along the plate's faces, shape_measures.pinch_offset; two point contacts
+  hold a plate of thickness t only if it is <= mu t), None unless both
+  fingers are within PINCH_GAP_TOLERANCE of the plate (a dropped plate has
+  no pinch).
 """
 
 from __future__ import annotations
@@ -29,6 +34,10 @@ from drake_synergy.s5fh import object_quality as quality
 from drake_synergy.s5fh.grasp_quality import GraspQualityModel
 from drake_synergy.s5fh.object_geometry import ObjectModel
 from drake_synergy.s5fh.synergy_clik import S5fhKinematics
+
+# The lateral pinch is measured only with both fingers this close to the
+# plate model (m).
+PINCH_GAP_TOLERANCE = 1e-3
 
 
 def syngrasp_measure(
@@ -60,10 +69,12 @@ def syngrasp_measure(
     out["contact_gaps_mm"] = {int(c.finger): 1e3 * c.distance for c in contacts}
     out["contact_bodies"] = {int(c.finger): c.body for c in contacts}
     points = {int(c.finger): c.object_point for c in contacts}
+    normals = {int(c.finger): c.normal for c in contacts}
     out["area_mm2"] = None
     out["line_distance_mm"] = None
     out["polygon_area_mm2"] = None
     out["polygon_min_angle_deg"] = None
+    out["pinch_offset_mm"] = None
     if grasp_type == "tripodal":
         out["area_mm2"] = 1e6 * float(
             shape_measures.contact_polygon_area(
@@ -73,6 +84,11 @@ def syngrasp_measure(
     if grasp_type == "bipodal":
         out["line_distance_mm"] = 1e3 * float(
             shape_measures.distance_point_to_line(obj.p_PO, points[0], points[1])
+        )
+    gaps = {int(c.finger): c.distance for c in contacts}
+    if grasp_type == "lateral" and max(gaps[0], gaps[1]) <= PINCH_GAP_TOLERANCE:
+        out["pinch_offset_mm"] = 1e3 * shape_measures.pinch_offset(
+            points[0], normals[0], points[1]
         )
     if len(points) >= 5:
         area, angle = shape_measures.polygon_area_and_min_angle(

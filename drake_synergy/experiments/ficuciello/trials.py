@@ -184,16 +184,22 @@ def summarize(rows: list[dict]) -> list[dict]:
             [a["v_star"] / b["v_star"] for a, b in pairs if a["v_star"] and b["v_star"]]
         )
         entry["pairs"] = len(pairs)
-        for key, better in (("area_mm2", np.greater), ("line_distance_mm", np.less)):
+        for key, better in (
+            ("area_mm2", np.greater),
+            ("line_distance_mm", np.less),
+            ("pinch_offset_mm", np.less),
+        ):
             valued = [
                 (a[key], b[key])
                 for a, b in pairs
-                if a[key] is not None and b[key] is not None
+                if a.get(key) is not None and b.get(key) is not None
             ]
             if valued:
+                # Over the pairs where both laws have the measure.
                 entry[f"{key}_gradient_wins"] = int(
                     sum(bool(better(b, a)) for a, b in valued)
                 )
+                entry[f"{key}_pairs"] = len(valued)
         summary.append(entry)
     return summary
 
