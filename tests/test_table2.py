@@ -150,6 +150,30 @@ def test_reference_ramp_rate_and_freeze():
     )
 
 
+def test_set_point_step_kernel_equals_the_clipped_step():
+    from drake_synergy.s5fh.clik_kernels import set_point_step_kernel
+
+    rng = np.random.default_rng(4)
+    m, references = rng.normal(size=9), rng.normal(size=9)
+    references[2] = np.nan  # propagates, as np.clip does
+    m[5] = -0.0
+    frozen = (rng.uniform(size=9) > 0.6).astype(float)
+    frozen[5] = 1.0
+    max_step = rng.uniform(0.01, 0.5, size=9)
+    out = np.empty(9)
+    set_point_step_kernel(m, references, frozen, max_step, out)
+    step = np.clip(references - m, -max_step, max_step)
+    step[frozen > 0.5] = 0.0
+    expected = m + step
+    np.testing.assert_array_equal(out, expected)  # bit for bit, NaN too
+    assert np.signbit(out[5]) == np.signbit(expected[5])
+
+
+def test_reference_ramp_rejects_a_rate_of_the_wrong_size():
+    with pytest.raises(ValueError, match=r"rate must be a scalar or one per motor"):
+        ReferenceRamp(np.zeros(3), rate=[1.0, 2.0], period=1e-3)
+
+
 def test_object_support_stand_holds_until_the_release():
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3), builder)

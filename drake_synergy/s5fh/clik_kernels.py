@@ -177,3 +177,19 @@ def clik_tick_kernel(
             m_d[i] = m_d_previous[i]
         else:
             m_d[i] = min(max(m_d[i], lower[i]), upper[i])
+
+
+@kernel
+def set_point_step_kernel(m, references, frozen, max_step, out):
+    """One tick of the set-point ramp (systems.ReferenceRamp): out = m +
+    clip(references - m, -max_step, max_step), and out = m + 0 for a motor
+    with frozen > 0.5 (its set point held)."""
+    for i in range(m.shape[0]):
+        step = references[i] - m[i]
+        if step < -max_step[i]:
+            step = -max_step[i]
+        elif step > max_step[i]:
+            step = max_step[i]
+        if frozen[i] > 0.5:
+            step = 0.0
+        out[i] = m[i] + step

@@ -3,6 +3,8 @@ until it is released, and disturbance forces."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
@@ -92,6 +94,11 @@ class ObjectSupport(LeafSystem):
         self._release_groups = None
         if release_groups is not None:
             self._release_groups = [list(g) for g in release_groups]
+            # Group membership (groups x motors): a group has a frozen motor
+            # where its row times the freeze mask is > 0.
+            self._membership = np.zeros((len(self._release_groups), num_motors))
+            for i, group in enumerate(self._release_groups):
+                self._membership[i, group] = 1.0
             self._frozen = self.DeclareVectorInputPort("frozen", num_motors)
             self._released_at = self.DeclareDiscreteState(np.array([np.inf]))
             self.DeclarePeriodicDiscreteUpdateEvent(
@@ -126,12 +133,14 @@ class ObjectSupport(LeafSystem):
         return force
 
     def _latch_release(self, context, discrete_state):
-        if np.isfinite(context.get_discrete_state(self._released_at).get_value()[0]):
+        # At every plant step: the cheapest test first (latched already;
+        # discrete_state starts as a copy of the context's).
+        if discrete_state.get_vector(self._released_at).GetAtIndex(0) != math.inf:
             return
         t = context.get_time()
-        frozen = self._frozen.Eval(context) > 0.5
-        if t >= self._release_time or all(
-            frozen[g].any() for g in self._release_groups
+        if (
+            t >= self._release_time
+            or (self._membership @ (self._frozen.Eval(context) > 0.5) > 0.0).all()
         ):
             discrete_state.set_value(self._released_at, [min(t, self._release_time)])
 

@@ -20,7 +20,7 @@ from pydrake.multibody.plant import (
 )
 from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import VectorLogSink
 
 from drake_synergy import replay
@@ -148,10 +148,11 @@ def add_grasp_plant(builder, scenario: S5fhGraspScenario, start: GraspStart):
     off at the release (near-rigid, but its stiffness is set by the object's
     mass and the time step: ~5.6e3 N/m for the 15 g bipodal ball at 1 ms,
     so the closing forces move it ~1 mm, measured). ObjectSupport cancels
-    the object's weight until the release. (A weld to the world body itself
-    crashes drake 1.51.1's SAP in AdvanceTo, measured; to a body welded to
-    the world it works.) For "spring", ObjectSupport's spring of
-    support_stiffness.
+    the object's weight until the release ("weld", "spring"; a locked
+    object needs no force, and its stand's force port is left unconnected).
+    (A weld to the world body itself crashes drake 1.51.1's SAP in
+    AdvanceTo, measured; to a body welded to the world it works.) For
+    "spring", ObjectSupport's spring of support_stiffness.
     With support_release "frozen", the stand's ``frozen`` input is left for
     the caller (the CLIK's freeze mask). Returns the GraspPlant; the hand's
     actuation input is left for the caller."""
@@ -207,10 +208,14 @@ def add_grasp_plant(builder, scenario: S5fhGraspScenario, start: GraspStart):
         builder.Connect(
             plant.get_state_output_port(instance), stand.GetInputPort("object_state")
         )
-    builder.Connect(
-        stand.GetOutputPort("spatial_forces"),
-        plant.get_applied_spatial_force_input_port(),
-    )
+    if locked_joint is None:
+        # A locked object ignores applied forces, and once unlocked the
+        # stand applies none: the lock needs no force (and its Python
+        # output no evaluation at every plant step).
+        builder.Connect(
+            stand.GetOutputPort("spatial_forces"),
+            plant.get_applied_spatial_force_input_port(),
+        )
     return GraspPlant(
         plant, scene_graph, hand, instance, body, stand, X_WP, X_WO, weld, locked_joint
     )
@@ -228,8 +233,9 @@ def _latched_release(physics: GraspPlant, context) -> float:
 
 
 def advance(simulator, physics: GraspPlant, scenario, weld_off_time=None) -> dict:
-    """Runs the grasp: the plant step by step until the stand's release (the
-    weld switched off at the first step boundary after it), then
+    """Runs the grasp: the plant until the stand's release (one AdvanceTo
+    whose monitor stops it at the first step boundary after the latch,
+    where the weld is switched off), then
     hold_duration more ("frozen" release, never past ``duration``), or to
     ``duration`` ("fixed"). ``weld_off_time`` replays a recorded run's
     switch instead. Returns {release_time_s, release_rule, weld_off_time_s,
@@ -253,18 +259,40 @@ def advance(simulator, physics: GraspPlant, scenario, weld_off_time=None) -> dic
         simulator.AdvanceTo(end)
         released = scenario.support_release_time if fixed else weld_off_time
     else:
-        steps = int(round(end / dt))
+        # One AdvanceTo with a monitor (called after every step, each step
+        # ending on a plant step boundary): it stops the run once the
+        # stand's release has latched, to switch the weld off there, and
+        # once the hold is over.
+        stand = physics.stand
+        stand_context = stand.GetMyContextFromRoot(context)
+        latch = (
+            stand.GetOutputPort("release_time")
+            if stand.HasOutputPort("release_time")
+            else None
+        )
         released = np.inf
-        for k in range(1, steps + 1):
-            t = min(k * dt, end)
-            simulator.AdvanceTo(t)
+
+        def monitor(root_context):
+            nonlocal released
             if not np.isfinite(released):
-                released = _latched_release(physics, context)
-                if np.isfinite(released) and welded:
+                if latch is not None:
+                    released = float(latch.Eval(stand_context)[0])
+                if np.isfinite(released):
+                    return EventStatus.ReachedTermination(stand, "released")
+            elif root_context.get_time() >= released + scenario.hold_duration:
+                return EventStatus.ReachedTermination(stand, "held")
+            return EventStatus.DidNothing()
+
+        simulator.set_monitor(monitor)
+        try:
+            simulator.AdvanceTo(end)
+            if np.isfinite(released):
+                if welded:
                     physics.release(plant_context)
-                    weld_off_time = t
-            if np.isfinite(released) and t >= released + scenario.hold_duration:
-                break
+                    weld_off_time = float(context.get_time())
+                simulator.AdvanceTo(end)  # the hold
+        finally:
+            simulator.clear_monitor()
     if fixed:
         rule = "fixed"
     elif not np.isfinite(released):
