@@ -37,7 +37,12 @@ def _workload(steps):
     )
     from drake_synergy.grasp import force_closure
     from drake_synergy.hands import models
-    from drake_synergy.s5fh import object_geometry, object_quality, synergy_clik
+    from drake_synergy.s5fh import (
+        clik_kernels,
+        object_geometry,
+        object_quality,
+        synergy_clik,
+    )
 
     def timed(name, function, *args, **kwargs):
         start = time.process_time()
@@ -70,6 +75,7 @@ def _workload(steps):
     synergy_clik.centroid_correction(tips, np.ones(5, dtype=bool), 0.01)
     synergy_clik.quality_correction(np.ones((15, 3)), np.ones(3), 0.01)
     synergy_clik.clik_sigma_rate(np.ones((15, 3)), 1.0, np.ones(15), np.zeros(15))
+    clik_kernels.set_point_step_kernel(m, m, np.zeros(9), np.ones(9), np.empty(9))
     force_closure.force_closure_cost_derivatives(
         np.array([[0.0, 0.0, 2.0]]), np.array([[0.0, 0.0, 1.0]])
     )

@@ -125,3 +125,16 @@ JIT_DISABLED = bool(numba.config.DISABLE_JIT)
 def kernel(function):
     """Compiles ``function`` in nopython mode with an on-disk cache."""
     return numba.njit(cache=True, nogil=True)(function)
+
+
+def readonly(array):
+    """``array`` as a read-only view (itself if already read-only).
+
+    numba compiles a kernel once per argument type, and a read-only array
+    (a Drake state's value) is another type than a writable one: inputs
+    that may come either way are passed read-only, so that each kernel has
+    one specialisation to compile."""
+    if array.flags.writeable:
+        array = array.view()
+        array.flags.writeable = False
+    return array

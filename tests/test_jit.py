@@ -202,3 +202,27 @@ def test_an_edited_kernel_module_drops_the_cached_kernels(tmp_path):
     run(run_kernel)  # compiles afresh, and the cache is kept from then on
     assert list(installed.rglob("*minimum_sphere*.nbi"))
     assert stamp.read_text().strip() == second
+
+
+def test_readonly_views_give_a_kernel_one_specialisation():
+    import numba
+
+    from drake_synergy.jit import JIT_DISABLED, readonly
+
+    writable = np.arange(3.0)
+    view = readonly(writable)
+    assert not view.flags.writeable and np.shares_memory(view, writable)
+    assert readonly(view) is view
+    assert writable.flags.writeable  # the original is left writable
+
+    @numba.njit  # as jit.kernel, without the on-disk cache
+    def total(a):
+        return a.sum()
+
+    # A Drake state's value is read-only, a buffer of ours writable: through
+    # readonly both are one argument type.
+    state_like = np.ones(3)
+    state_like.flags.writeable = False
+    assert total(readonly(writable)) == 3.0 and total(readonly(state_like)) == 3.0
+    if not JIT_DISABLED:
+        assert len(total.signatures) == 1

@@ -14,6 +14,7 @@ from typing import NamedTuple
 import numpy as np
 
 from drake_synergy.grasp import grasp_matrix, quality_index, synergy_quality_kernel
+from drake_synergy.jit import readonly
 from drake_synergy.s5fh.motor_model import GRAVITY
 from drake_synergy.s5fh.synergy_clik import S5fhKinematics
 
@@ -134,7 +135,7 @@ def evaluate_quality(points, center, normals, J, S, model, wrench, warm, max_ite
         grasp_matrix._GRASP_RANK_RTOL,
         grasp_matrix._BASIS_RANK_RTOL,
         quality_index.EQUILIBRIUM_RTOL,
-        np.ascontiguousarray(warm, dtype=float) if has_warm else forces,
+        readonly(np.ascontiguousarray(warm, dtype=float) if has_warm else forces),
         has_warm,
         int(max_iter) if has_warm else max(int(max_iter), 0),
         model.tol,

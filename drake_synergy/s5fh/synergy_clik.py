@@ -18,6 +18,7 @@ from drake_synergy.hands.fingertip_chains import (
     ClosedFormFingertips,
     motor_fingertip_kernel,
 )
+from drake_synergy.jit import readonly
 from drake_synergy.s5fh import clik_kernels
 from drake_synergy.s5fh.motor_model import motor_range
 
@@ -89,7 +90,8 @@ def quality_correction(J_hms, grad_sigma_V, alpha_q) -> np.ndarray:
         dx_q (n_x,), m.
     """
     J_hms = np.asarray(J_hms, dtype=float)
-    grad_sigma_V = np.asarray(grad_sigma_V, dtype=float)
+    # Read-only: the specialisation clik_tick_kernel's call compiles.
+    grad_sigma_V = readonly(np.ascontiguousarray(grad_sigma_V, dtype=float))
     if J_hms.ndim != 2 or grad_sigma_V.shape != (J_hms.shape[1],):
         raise ValueError(
             "J_hms must have shape (n_x, n_s) and grad_sigma_V shape (n_s,), "

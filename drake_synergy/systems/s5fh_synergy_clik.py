@@ -11,6 +11,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from drake_synergy.hands import models
+from drake_synergy.jit import readonly
 from drake_synergy.s5fh import (
     clik_kernels,
     grasp_quality,
@@ -381,6 +382,7 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
             gradient = self._refresh_quality(state, discrete_state, sigma)
         else:
             gradient, use_quality = self._no_gradient, False
+        gradient = readonly(gradient)  # one kernel specialisation
         kinematics = self._kinematics
         kinematics.set_motors(m)
         x = kinematics.tips().reshape(-1)
