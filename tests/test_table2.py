@@ -230,6 +230,15 @@ def test_each_grasp_type_is_held(name):
     released = result.metrics["release_time_s"]
     assert result.metrics["release_rule"] in ("all_frozen", "timeout")
     assert released <= scenario.support_release_time + 1e-9
+    # The lock goes at the end of the plant step that latched the release
+    # (a time-out too), and the run stops once the hold is over, or at its
+    # end.
+    dt = scenario.plant_config.time_step
+    off = result.metrics["weld_off_time_s"]
+    assert off == pytest.approx(released + dt, abs=1e-9)
+    assert result.metrics["simulated_s"] == pytest.approx(
+        min(released + scenario.hold_duration, scenario.duration), abs=dt + 1e-9
+    )
     release = np.searchsorted(t, released)
     assert t[-1] >= released + 0.5 - 1e-9
     motion = np.linalg.norm(state[release:, 4:7] - state[release, 4:7], axis=1)

@@ -313,9 +313,11 @@ def advance(simulator, physics: GraspPlant, scenario, weld_off_time=None) -> dic
 
 def replay_scenario(scenario: S5fhGraspScenario, metrics: dict) -> S5fhGraspScenario:
     """A copy of a run's scenario whose stand releases exactly as the run's
-    did, with no CLIK to watch ("fixed" release; run_grasp's latched
-    release ends the support one plant step after the latch, a timeout at
-    the latch)."""
+    did, with no CLIK to watch ("fixed" release). The stand's force ends as
+    in the run: a latched release takes effect at the plant step after the
+    latch, a time-out at the latch itself (t >= support_release_time). The
+    lock or weld goes at the run's weld_off_time_s (one plant step after
+    the latch in both cases): pass it to ``advance``."""
     replayed = dataclasses.replace(scenario)
     if scenario.support_release == "frozen" and metrics["release_time_s"] is not None:
         latched = metrics["release_time_s"]
