@@ -174,6 +174,21 @@ def test_reference_ramp_rejects_a_rate_of_the_wrong_size():
         ReferenceRamp(np.zeros(3), rate=[1.0, 2.0], period=1e-3)
 
 
+def test_release_rule_needs_a_frozen_motor_in_every_group_or_the_time_out():
+    from drake_synergy.systems.object_support import ReleaseRule
+
+    rule = ReleaseRule([(0, 1), (2, 3), (6,)], 9, release_time=1.5)
+    frozen = np.zeros(9)
+    assert not rule.due(0.5, frozen)
+    frozen[[1, 3]] = 1.0  # thumb and index, not the ring
+    assert not rule.due(0.5, frozen)
+    frozen[6] = 1.0
+    assert rule.due(0.5, frozen)
+    frozen[:] = 0.0
+    frozen[[4, 5, 7, 8]] = 1.0  # only motors of no group
+    assert not rule.due(1.4999, frozen) and rule.due(1.5, frozen)
+
+
 def test_object_support_stand_holds_until_the_release():
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3), builder)
@@ -474,3 +489,26 @@ def test_lateral_pinch_offset_at_the_stand_and_without_the_plate():
         m, away, start.employed, start.S_s, "lateral", kinematics=kinematics
     )
     assert row["pinch_offset_mm"] is None
+
+
+def test_a_weld_stand_latches_its_own_release():
+    """With a weld (the stand applies the support force until its latch),
+    ObjectSupport applies the release rule itself; the weld goes one plant
+    step after the latch, as the lock does."""
+    scenario = scenarios.load_grasp_scenario("bipodal", "centroid")
+    scenario.support_kind = "weld"
+    scenario.duration = SHORT_DURATION
+    result = grasp_run.run_grasp(scenario)
+    released = result.metrics["release_time_s"]
+    assert result.metrics["release_rule"] in ("all_frozen", "timeout")
+    assert released <= scenario.support_release_time + 1e-9
+    dt = scenario.plant_config.time_step
+    assert result.metrics["weld_off_time_s"] == pytest.approx(released + dt, abs=1e-9)
+    # The rule it applied: every employed finger had a frozen motor, or the
+    # time-out.
+    t, frozen = result.logs["frozen"]
+    k = int(np.searchsorted(t, released - 1e-9))
+    groups = [(0, 1), (2, 3)]  # thumb, index
+    assert result.metrics["release_rule"] == "timeout" or all(
+        frozen[k][list(g)].max() > 0.5 for g in groups
+    )

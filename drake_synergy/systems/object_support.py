@@ -12,6 +12,26 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
 
+class ReleaseRule:
+    """The stand's release rule: at time t, release once ``t >=
+    release_time`` or every group (the motor indices of one employed
+    finger) has a frozen motor (``frozen``: 0/1 per motor)."""
+
+    def __init__(self, groups, num_motors, release_time):
+        self.groups = [list(g) for g in groups]
+        self.release_time = release_time
+        # Group membership (groups x motors): a group has a frozen motor
+        # where its row times the freeze mask is > 0.
+        self._membership = np.zeros((len(self.groups), num_motors))
+        for i, group in enumerate(self.groups):
+            self._membership[i, group] = 1.0
+
+    def due(self, t, frozen) -> bool:
+        return t >= self.release_time or bool(
+            (self._membership @ (np.asarray(frozen) > 0.5) > 0.0).all()
+        )
+
+
 class ObjectSupport(LeafSystem):
     """Applies the support and disturbance forces to one body.
 
@@ -94,11 +114,7 @@ class ObjectSupport(LeafSystem):
         self._release_groups = None
         if release_groups is not None:
             self._release_groups = [list(g) for g in release_groups]
-            # Group membership (groups x motors): a group has a frozen motor
-            # where its row times the freeze mask is > 0.
-            self._membership = np.zeros((len(self._release_groups), num_motors))
-            for i, group in enumerate(self._release_groups):
-                self._membership[i, group] = 1.0
+            self._rule = ReleaseRule(release_groups, num_motors, release_time)
             self._frozen = self.DeclareVectorInputPort("frozen", num_motors)
             self._released_at = self.DeclareDiscreteState(np.array([np.inf]))
             self.DeclarePeriodicDiscreteUpdateEvent(
@@ -138,10 +154,7 @@ class ObjectSupport(LeafSystem):
         if discrete_state.get_vector(self._released_at).GetAtIndex(0) != math.inf:
             return
         t = context.get_time()
-        if (
-            t >= self._release_time
-            or (self._membership @ (self._frozen.Eval(context) > 0.5) > 0.0).all()
-        ):
+        if self._rule.due(t, self._frozen.Eval(context)):
             discrete_state.set_value(self._released_at, [min(t, self._release_time)])
 
     def _calc(self, context, output):

@@ -47,7 +47,7 @@ from drake_synergy.experiments.ficuciello.scenarios import (
 from drake_synergy.hands import models
 from drake_synergy.s5fh import grasp_library, motor_model
 from drake_synergy.systems.monitors import FingerForces
-from drake_synergy.systems.object_support import ObjectSupport
+from drake_synergy.systems.object_support import ObjectSupport, ReleaseRule
 from drake_synergy.systems.recorder import SignalRecorder
 from drake_synergy.systems.reference_ramp import ReferenceRamp
 from drake_synergy.systems.s5fh_motor_servo import S5fhLinearMotorServo
@@ -117,6 +117,11 @@ class GraspPlant:
     # The object's floating joint, locked until the release (support_kind
     # "lock"), else None.
     locked_joint: object = None
+    # The release rule of a locked stand with support_release "frozen"
+    # (ObjectSupport.ReleaseRule): ``advance`` applies it to the freeze mask
+    # at every plant step (the stand itself applies no force). None: the
+    # stand latches its release itself, or the release is fixed.
+    release_rule: object = None
 
     def hold(self, plant_context) -> None:
         """Engages the stand (at the start of a run)."""
@@ -187,9 +192,16 @@ def add_grasp_plant(builder, scenario: S5fhGraspScenario, start: GraspStart):
             for j in plant.GetJointIndices(instance)
             if plant.get_joint(j).num_velocities() == 6
         )
-    groups = None
+    groups = release_rule = None
     if scenario.support_release == "frozen":
         groups = [FINGER_MOTORS[spec.finger_index(f)] for f in start.entry.fingers]
+        if locked_joint is not None:
+            # The lock needs no force from the stand, so no stand system in
+            # the loop: advance's monitor applies the rule.
+            release_rule = ReleaseRule(
+                groups, len(spec.motor_names), scenario.support_release_time
+            )
+            groups = None
     stand = builder.AddNamedSystem(
         "stand",
         ObjectSupport(
@@ -217,28 +229,33 @@ def add_grasp_plant(builder, scenario: S5fhGraspScenario, start: GraspStart):
             plant.get_applied_spatial_force_input_port(),
         )
     return GraspPlant(
-        plant, scene_graph, hand, instance, body, stand, X_WP, X_WO, weld, locked_joint
+        plant,
+        scene_graph,
+        hand,
+        instance,
+        body,
+        stand,
+        X_WP,
+        X_WO,
+        weld,
+        locked_joint,
+        release_rule,
     )
 
 
-def _latched_release(physics: GraspPlant, context) -> float:
-    """The stand's latched release time (inf before; the fixed release time
-    for support_release "fixed")."""
-    stand = physics.stand
-    if not stand.HasOutputPort("release_time"):
-        return np.inf
-    return float(
-        stand.GetOutputPort("release_time").Eval(stand.GetMyContextFromRoot(context))[0]
-    )
-
-
-def advance(simulator, physics: GraspPlant, scenario, weld_off_time=None) -> dict:
+def advance(
+    simulator, physics: GraspPlant, scenario, weld_off_time=None, frozen=None
+) -> dict:
     """Runs the grasp: the plant until the stand's release (one AdvanceTo
     whose monitor stops it at the first step boundary after the latch,
     where the weld is switched off), then
     hold_duration more ("frozen" release, never past ``duration``), or to
     ``duration`` ("fixed"). ``weld_off_time`` replays a recorded run's
-    switch instead. Returns {release_time_s, release_rule, weld_off_time_s,
+    switch instead. ``frozen``: the freeze mask's output port (the CLIK's
+    ``frozen``), needed for a locked stand's release rule
+    (physics.release_rule), which the monitor applies at every step as the
+    stand's own latch would: the rule at t, the lock off at the end of the
+    next step. Returns {release_time_s, release_rule, weld_off_time_s,
     simulated_s}: release_rule "all_frozen" (every employed finger froze
     first), "timeout" (released at support_release_time) or "fixed"."""
     plant = physics.plant
@@ -270,22 +287,43 @@ def advance(simulator, physics: GraspPlant, scenario, weld_off_time=None) -> dic
             if stand.HasOutputPort("release_time")
             else None
         )
+        rule = physics.release_rule
+        if rule is not None:
+            if frozen is None:
+                raise ValueError("a locked stand's release rule needs frozen")
+            frozen_context = frozen.get_system().GetMyContextFromRoot(context)
         released = np.inf
+        latched = False  # the rule held at the previous step's end
 
         def monitor(root_context):
-            nonlocal released
+            nonlocal released, latched
+            t = root_context.get_time()
+            if latched:
+                # A stand's latch at t takes effect after the step from t.
+                latched = False
+                return EventStatus.ReachedTermination(stand, "released")
             if not np.isfinite(released):
-                if latch is not None:
+                if rule is not None:
+                    # What the stand's update at t would read: the mask
+                    # after the step ending at t.
+                    if rule.due(t, frozen.Eval(frozen_context)):
+                        released = min(t, rule.release_time)
+                        latched = True
+                elif latch is not None:
                     released = float(latch.Eval(stand_context)[0])
-                if np.isfinite(released):
-                    return EventStatus.ReachedTermination(stand, "released")
-            elif root_context.get_time() >= released + scenario.hold_duration:
+                    if np.isfinite(released):
+                        return EventStatus.ReachedTermination(stand, "released")
+            elif t >= released + scenario.hold_duration:
                 return EventStatus.ReachedTermination(stand, "held")
             return EventStatus.DidNothing()
 
         simulator.set_monitor(monitor)
         try:
             simulator.AdvanceTo(end)
+            if latched:
+                # The rule first held at the run's last step: a stand's
+                # update there never runs.
+                released = np.inf
             if np.isfinite(released):
                 if welded:
                     physics.release(plant_context)
@@ -409,7 +447,7 @@ def run_grasp(
             set_point_feedback=ramped and scenario.ramp_feedback == "back_calculation",
         ),
     )
-    if scenario.support_release == "frozen":
+    if physics.stand.HasInputPort("frozen"):
         builder.Connect(
             clik.GetOutputPort("frozen"), physics.stand.GetInputPort("frozen")
         )
@@ -466,7 +504,7 @@ def run_grasp(
     if visualizer is not None:
         visualizer.StartRecording()
     t0 = time.perf_counter()
-    release = advance(simulator, physics, scenario)
+    release = advance(simulator, physics, scenario, frozen=clik.GetOutputPort("frozen"))
     wall = time.perf_counter() - t0
     if visualizer is not None:
         visualizer.StopRecording()
