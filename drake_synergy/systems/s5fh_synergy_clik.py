@@ -330,7 +330,7 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
             np.zeros(3 * n_f),
             np.zeros(3 * n_f),
         )
-        self._no_gradient = np.zeros(n_s)
+        self._no_gradient = readonly(np.zeros(n_s))
         self._tick_counters = np.zeros(2)  # set_value buffer of _ticks
         self._synergy_columns = np.ascontiguousarray(self._S_s.T)
         self._employed_mask = self._employed.astype(float)
