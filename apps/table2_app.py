@@ -48,6 +48,8 @@ ROW_FIELDS = {
     "held": "bool: moved < held_tolerance after the release, >= 2 fingers on",
     "fingers_in_contact": "list[str]: fingers pressing on the object at the end",
     "employed": "list[str]: the grasp's employed fingers",
+    "employed_in_contact_at_release": "list[str]: employed fingers pressing on"
+    " the object just before the stand's release",
     "area_mm2": "float | null: tripod contact triangle (mm^2)",
     "line_distance_mm": "float | null: bipodal centre-to-thumb-index line (mm)",
     "pinch_offset_mm": "float | null: lateral thumb-index contacts' offset"
@@ -204,11 +206,11 @@ def _quartiles(q, fmt="9.3g"):
 
 def print_summary(summary: list[dict]) -> None:
     """Per grasp and law: median V* [IQR], held, all employed fingers in
-    contact, feasible, release rules; per grasp the paired ratio [IQR] and
-    the shape win rates."""
+    contact at the end and at the release, feasible, release rules; per
+    grasp the paired ratio [IQR] and the shape win rates."""
     print(
         f"{'grasp':22s} {'law':17s} {'median V* [IQR]':>32s} {'held':>6s} "
-        f"{'allC':>6s} {'feas':>6s}  release rules"
+        f"{'allC':>6s} {'allC@rel':>8s} {'feas':>6s}  release rules"
     )
     for entry in summary:
         for law, s in entry["laws"].items():
@@ -216,6 +218,7 @@ def print_summary(summary: list[dict]) -> None:
             print(
                 f"{entry['scenario']:22s} {law:17s} {_quartiles(s['v_star']):>32s} "
                 f"{s['held']:>2d}/{n:<3d} {s['all_employed_in_contact']:>2d}/{n:<3d} "
+                f"{s['all_employed_in_contact_at_release']:>4d}/{n:<3d} "
                 f"{s['feasible']:>2d}/{n:<3d}  {s['release_rules']}"
             )
         wins = ""

@@ -90,6 +90,28 @@ def test_summary_medians_quartiles_ratios_and_win_rates():
     assert "pinch_offset_mm_gradient_wins" not in entry
 
 
+def test_summary_counts_the_grasps_complete_at_the_release():
+    rows = [
+        _row(
+            "tripodal",
+            "centroid",
+            trial,
+            1.0,
+            employed=["thumb", "index", "middle"],
+            employed_in_contact=["thumb", "index"],
+            employed_in_contact_at_release=at_release,
+        )
+        for trial, at_release in enumerate(
+            [["thumb", "index", "middle"], ["middle", "index", "thumb"], ["thumb"]]
+        )
+    ]
+    (entry,) = trials.summarize(rows)
+    counts = entry["laws"]["centroid"]
+    # Every finger pressed at the release in two trials, at the end in none.
+    assert counts["all_employed_in_contact_at_release"] == 2
+    assert counts["all_employed_in_contact"] == 0
+
+
 def test_summary_counts_smaller_lateral_pinch_offsets_as_gradient_wins():
     rows = []
     for trial, (a, b) in enumerate([(15.1, 14.4), (17.4, 16.5), (12.5, 12.5)]):

@@ -238,6 +238,9 @@ def grasp_metrics(
       final measured motors;
     * fingers_in_contact: the fingers pressing on the object at the end
       (force over _TOUCH_FORCE), employed_in_contact those employed;
+      employed_in_contact_at_release: the employed fingers pressing at the
+      last sample before the release (what the closing made, before the
+      hold);
     * contact_polygon_area_m2 (tripodal): the triangle of the thumb, index
       and middle contacts (each finger's mean contact point; 0 if one of
       them does not touch);
@@ -254,8 +257,11 @@ def grasp_metrics(
     # The closing: every sample up to the release (not the first one after).
     before = times <= release_time + 1e-9
     closing = float(np.linalg.norm(p_WO[before] - p_WO[0], axis=1).max())
-    _, forces = data["finger_forces"]
+    t_forces, forces = data["finger_forces"]
     touching = int((forces[-1] > _TOUCH_FORCE).sum())
+    # The last sample at or before the release: the grasp the closing made,
+    # before the hold.
+    at_release = max(int(np.searchsorted(t_forces, release_time + 1e-9)) - 1, 0)
     held = displacement < scenario.held_tolerance and touching >= 2
 
     plant, context = final.plant, final.plant_context
@@ -324,6 +330,11 @@ def grasp_metrics(
         "employed": employed_names,
         "fingers_in_contact": touching_names,
         "employed_in_contact": [f for f in touching_names if f in employed_names],
+        "employed_in_contact_at_release": [
+            f
+            for f, force in zip(spec.fingers, forces[at_release], strict=True)
+            if f in employed_names and force > _TOUCH_FORCE
+        ],
         "num_contacts": len(contacts),
         "contact_polygon_area_m2": area,
         "center_to_thumb_index_line_m": line_distance,

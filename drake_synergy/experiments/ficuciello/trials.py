@@ -166,6 +166,11 @@ def summarize(rows: list[dict]) -> list[dict]:
                 "all_employed_in_contact": sum(
                     set(r["employed_in_contact"]) == set(r["employed"]) for r in group
                 ),
+                "all_employed_in_contact_at_release": sum(
+                    set(r.get("employed_in_contact_at_release", ()))
+                    == set(r["employed"])
+                    for r in group
+                ),
                 "feasible": sum(r["branch"] == "feasible" for r in group),
                 "release_rules": rules,
                 "closing_displacement_mm_max": max(
