@@ -55,6 +55,14 @@ ROW_FIELDS = {
     "pinch_offset_mm": "float | null: lateral thumb-index contacts' offset"
     " across the plate (mm; a pinch needs <= mu x thickness)",
 }
+SUMMARY_LEGEND = (
+    "held: trials whose object stayed (moved < held_tolerance after the "
+    "release, >= 2 fingers on). allC: trials with every employed finger "
+    "pressing at the end; allC@rel: the same just before the stand's release "
+    "(what the closing made, before the hold). feas: V* on the feasible "
+    "branch. ratio: V*(centroid) / V*(gradient) per trial (both laws see the "
+    "same perturbation), median [IQR]."
+)
 TRIALS_RANGE = (1, 1000)
 SEED_RANGE = (0, 2**32 - 1)
 WORKERS_RANGE = (1, 64)
@@ -236,6 +244,7 @@ def print_summary(summary: list[dict]) -> None:
             f"{'':22s} ratio V*(centroid)/V*(gradient) "
             f"{_quartiles(entry['ratio'])}{wins}"
         )
+    print(textwrap.fill(SUMMARY_LEGEND, width=72))
 
 
 def _check_folder(folder, field):

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from drake_synergy.apps import main as cli
+from drake_synergy.apps import table2_app
 from drake_synergy.experiments.ficuciello import plots, trials
 from drake_synergy.replay_render import chromium_path
 
@@ -90,7 +91,7 @@ def test_summary_medians_quartiles_ratios_and_win_rates():
     assert "pinch_offset_mm_gradient_wins" not in entry
 
 
-def test_summary_counts_the_grasps_complete_at_the_release():
+def test_summary_counts_the_grasps_complete_at_the_release(capsys):
     rows = [
         _row(
             "tripodal",
@@ -105,11 +106,19 @@ def test_summary_counts_the_grasps_complete_at_the_release():
             [["thumb", "index", "middle"], ["middle", "index", "thumb"], ["thumb"]]
         )
     ]
-    (entry,) = trials.summarize(rows)
+    summary = trials.summarize(rows)
+    (entry,) = summary
     counts = entry["laws"]["centroid"]
     # Every finger pressed at the release in two trials, at the end in none.
     assert counts["all_employed_in_contact_at_release"] == 2
     assert counts["all_employed_in_contact"] == 0
+    table2_app.print_summary(summary)
+    out = capsys.readouterr().out
+    header, line = out.splitlines()[:2]
+    assert "allC@rel" in header and " 0/3 " in line and " 2/3 " in line
+    assert "allC@rel: the same just before the stand's release" in " ".join(
+        out.splitlines()
+    )
 
 
 def test_summary_counts_smaller_lateral_pinch_offsets_as_gradient_wins():
