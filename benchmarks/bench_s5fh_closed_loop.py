@@ -24,7 +24,7 @@ from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_synergy.benchmarks.alternating import alternate
-from drake_synergy.experiments.ficuciello import grasp_run, scenarios
+from drake_synergy.experiments.ficuciello import grasp_plant, grasp_run, scenarios
 
 
 def _closed_loop(scenario):
@@ -43,18 +43,18 @@ def _closed_loop(scenario):
 
 
 def replay(scenario, times, u, metrics):
-    """The same plant, object and stand (grasp_run.add_grasp_plant), the actuation
+    """The same plant, object and stand (grasp_plant.add_grasp_plant), the actuation
     u (9, k) at ``times`` from a C++ zero-order-hold source; the stand is
     released and its weld switched off as in the recorded run (``metrics``:
-    grasp_run.replay_scenario).
+    grasp_plant.replay_scenario).
 
     Returns:
         (wall time of AdvanceTo (s), final object state (13,)).
     """
-    scenario = grasp_run.replay_scenario(scenario, metrics)
+    scenario = grasp_plant.replay_scenario(scenario, metrics)
     builder = DiagramBuilder()
-    physics = grasp_run.add_grasp_plant(
-        builder, scenario, grasp_run.grasp_start(scenario)
+    physics = grasp_plant.add_grasp_plant(
+        builder, scenario, grasp_plant.grasp_start(scenario)
     )
     source = builder.AddSystem(
         TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, u))
@@ -65,7 +65,7 @@ def replay(scenario, times, u, metrics):
     )
     simulator = Simulator(builder.Build())
     start = time.perf_counter()
-    grasp_run.advance(simulator, physics, scenario, metrics["weld_off_time_s"])
+    grasp_plant.advance(simulator, physics, scenario, metrics["weld_off_time_s"])
     wall = time.perf_counter() - start
     plant_context = plant.GetMyContextFromRoot(simulator.get_context())
     state = plant.GetPositionsAndVelocities(plant_context, physics.instance)

@@ -32,7 +32,12 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform
 
 from drake_synergy.experiments import parallel
-from drake_synergy.experiments.ficuciello import grasp_run, placement, scenarios
+from drake_synergy.experiments.ficuciello import (
+    grasp_plant,
+    grasp_run,
+    placement,
+    scenarios,
+)
 from drake_synergy.experiments.ficuciello import trials as table2_trials
 from drake_synergy.grasp import shape_measures
 from drake_synergy.s5fh import object_quality
@@ -149,7 +154,7 @@ def main() -> None:
     arguments = parser.parse_args()
     rng = np.random.default_rng(0)
     scenario = scenarios.load_grasp_scenario(GRASP, "centroid_quality")
-    start = grasp_run.grasp_start(scenario)
+    start = grasp_plant.grasp_start(scenario)
     obj = placement.object_model(scenario, start.p_PO)
     kinematics = S5fhKinematics()
     model = object_quality.ObjectContactModel(kinematics)

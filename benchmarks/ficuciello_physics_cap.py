@@ -18,7 +18,12 @@ import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform
 
-from drake_synergy.experiments.ficuciello import grasp_run, placement, scenarios
+from drake_synergy.experiments.ficuciello import (
+    grasp_plant,
+    grasp_run,
+    placement,
+    scenarios,
+)
 from drake_synergy.grasp import grasp_matrix
 from drake_synergy.s5fh import object_quality
 from drake_synergy.s5fh.grasp_quality import (
@@ -35,7 +40,7 @@ def main(names=GRASPS) -> None:
     model = GraspQualityModel()
     for name in names:
         scenario = scenarios.load_grasp_scenario(name, "centroid_quality")
-        start = grasp_run.grasp_start(scenario)
+        start = grasp_plant.grasp_start(scenario)
         run = grasp_run.run_grasp(scenario)
         m = run.logs["motor_positions"][1][-1]
         state = run.logs["object_state"][1][-1]

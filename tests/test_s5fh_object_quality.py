@@ -10,6 +10,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from scipy.spatial.transform import Rotation
 
 from drake_synergy.experiments.ficuciello import (
+    grasp_plant,
     grasp_run,
     placement,
     scenarios,
@@ -287,7 +288,7 @@ def test_gradient_steps_lower_the_model_quality(kinematics):
     """Steps of sigma against ∇V (free motors only) on a fixed object lower
     the object model's V (tripod grasp of a 15.8 mm ball)."""
     scenario = scenarios.load_grasp_scenario("tripodal", "centroid_quality")
-    start = grasp_run.grasp_start(scenario)
+    start = grasp_plant.grasp_start(scenario)
     obj = placement.object_model(scenario, start.p_PO)
     model = object_quality.ObjectQualityModel(
         kinematics, start.S_s, start.employed, obj, GraspQualityModel()
@@ -342,7 +343,7 @@ def test_preshape_fingertips_reach_the_object(name):
     the cylinder's middle tip is 11 mm in, the subspace cannot put all five
     tips on the library radius."""
     scenario = scenarios.load_grasp_scenario(name)
-    start = grasp_run.grasp_start(scenario)
+    start = grasp_plant.grasp_start(scenario)
     obj = placement.object_model(scenario, start.p_PO)
     gaps = fit.employed_tip_gaps(start.entry, obj)
     assert set(gaps) == set(start.entry.fingers)
@@ -354,7 +355,7 @@ def test_tripod_preshape_fit_brings_the_middle_finger_to_the_ball():
     """The joint projection left the tripod's middle tip ~19 mm off the
     ball; the subspace fit brings it within 3 mm of the surface."""
     scenario = scenarios.load_grasp_scenario("tripodal")
-    start = grasp_run.grasp_start(scenario)
+    start = grasp_plant.grasp_start(scenario)
     obj = placement.object_model(scenario, start.p_PO)
     gaps = fit.employed_tip_gaps(start.entry, obj)
     assert abs(gaps["middle"]) < 0.003, gaps

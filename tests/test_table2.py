@@ -15,6 +15,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 from drake_synergy.apps import main as cli
 from drake_synergy.apps import table2_app
 from drake_synergy.experiments.ficuciello import (
+    grasp_plant,
     grasp_run,
     measurement,
     placement,
@@ -457,7 +458,7 @@ def test_lateral_pinch_offset_at_the_stand_and_without_the_plate():
     from drake_synergy.s5fh import object_quality
 
     scenario = scenarios.load_grasp_scenario("lateral", "centroid_quality")
-    start = grasp_run.grasp_start(scenario)
+    start = grasp_plant.grasp_start(scenario)
     obj = placement.object_model(scenario, start.p_PO)
     m = placement.preshape_motors(start.entry, start.S_s, start.m_bar)
     kinematics = synergy_clik.S5fhKinematics()

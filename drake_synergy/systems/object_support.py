@@ -18,12 +18,12 @@ class ReleaseRule:
     finger) has a frozen motor (``frozen``: 0/1 per motor)."""
 
     def __init__(self, groups, num_motors, release_time):
-        self.groups = [list(g) for g in groups]
         self.release_time = release_time
         # Group membership (groups x motors): a group has a frozen motor
         # where its row times the freeze mask is > 0.
-        self._membership = np.zeros((len(self.groups), num_motors))
-        for i, group in enumerate(self.groups):
+        groups = [list(g) for g in groups]
+        self._membership = np.zeros((len(groups), num_motors))
+        for i, group in enumerate(groups):
             self._membership[i, group] = 1.0
 
     def due(self, t, frozen) -> bool:
@@ -111,9 +111,8 @@ class ObjectSupport(LeafSystem):
         # Release once every group (the motors of one employed
         # finger) has a frozen motor, or at release_time if some never do.
         # The latched release time is discrete state, so it is reported.
-        self._release_groups = None
+        self._rule = None
         if release_groups is not None:
-            self._release_groups = [list(g) for g in release_groups]
             self._rule = ReleaseRule(release_groups, num_motors, release_time)
             self._frozen = self.DeclareVectorInputPort("frozen", num_motors)
             self._released_at = self.DeclareDiscreteState(np.array([np.inf]))
@@ -160,7 +159,7 @@ class ObjectSupport(LeafSystem):
     def _calc(self, context, output):
         t = context.get_time()
         supported = t < self._release_time
-        if self._release_groups is not None:
+        if self._rule is not None:
             supported = supported and not np.isfinite(
                 context.get_discrete_state(self._released_at).get_value()[0]
             )

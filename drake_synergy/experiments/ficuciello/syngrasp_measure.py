@@ -66,7 +66,8 @@ def syngrasp_measure(
         out["v_star" + key] = q.v_star
         out["margin_n" + key] = float(-q.terms.max())
         out["branch" + key] = "feasible" if q.terms.max() < 0 else "violated"
-    out["contact_gaps_mm"] = {int(c.finger): 1e3 * c.distance for c in contacts}
+    gaps = {int(c.finger): c.distance for c in contacts}
+    out["contact_gaps_mm"] = {f: 1e3 * d for f, d in gaps.items()}
     out["contact_bodies"] = {int(c.finger): c.body for c in contacts}
     points = {int(c.finger): c.object_point for c in contacts}
     normals = {int(c.finger): c.normal for c in contacts}
@@ -85,7 +86,6 @@ def syngrasp_measure(
         out["line_distance_mm"] = 1e3 * float(
             shape_measures.distance_point_to_line(obj.p_PO, points[0], points[1])
         )
-    gaps = {int(c.finger): c.distance for c in contacts}
     if grasp_type == "lateral" and max(gaps[0], gaps[1]) <= PINCH_GAP_TOLERANCE:
         out["pinch_offset_mm"] = 1e3 * shape_measures.pinch_offset(
             points[0], normals[0], points[1]
