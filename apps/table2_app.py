@@ -50,6 +50,10 @@ ROW_FIELDS = {
     "employed": "list[str]: the grasp's employed fingers",
     "employed_in_contact_at_release": "list[str]: employed fingers pressing on"
     " the object just before the stand's release",
+    "max_object_displacement_m": "float: the object's largest distance from"
+    " its position at the release, during the hold (m)",
+    "hold_motor_travel_rad": "float: the motors' largest travel from the"
+    " release to the end (rad)",
     "area_mm2": "float | null: tripod contact triangle (mm^2)",
     "line_distance_mm": "float | null: bipodal centre-to-thumb-index line (mm)",
     "pinch_offset_mm": "float | null: lateral thumb-index contacts' offset"

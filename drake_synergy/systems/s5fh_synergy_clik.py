@@ -410,6 +410,16 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
 
     # --- accessors -----------------------------------------------------------
 
+    def FreezeAllMotors(self, context) -> None:
+        """Latches every motor's reference in ``context`` (this system's
+        mutable context) at its present value, as the current freeze does:
+        from the next tick on, m_d and sigma are held (a frozen motor's
+        reference never moves again, and sigma is held once every motor is
+        frozen). The ``frozen`` output then reads 1 for every motor."""
+        context.get_mutable_discrete_state(self._frozen).SetFromVector(
+            np.ones(len(self._m_bar))
+        )
+
     @property
     def jacobian_norm_bound(self) -> float:
         """delta (m/rad): the bound on |J_hms| over the motor box."""

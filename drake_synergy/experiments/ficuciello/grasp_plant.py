@@ -204,7 +204,12 @@ def add_grasp_plant(builder, scenario: S5fhGraspScenario, start: GraspStart):
 
 
 def advance(
-    simulator, physics: GraspPlant, scenario, weld_off_time=None, frozen=None
+    simulator,
+    physics: GraspPlant,
+    scenario,
+    weld_off_time=None,
+    frozen=None,
+    on_release=None,
 ) -> dict:
     """Runs the grasp: the plant until the stand's release (one AdvanceTo
     whose monitor stops it at the first step boundary after the latch,
@@ -215,9 +220,11 @@ def advance(
     ``frozen``), needed for a locked stand's release rule
     (physics.release_rule), which the monitor applies at every step as the
     stand's own latch would: the rule at t, the lock off at the end of the
-    next step. Returns {release_time_s, release_rule, weld_off_time_s,
-    simulated_s}: release_rule "all_frozen" (every employed finger froze
-    first), "timeout" (released at support_release_time) or "fixed"."""
+    next step. ``on_release(root_context)``, if given, runs once at the
+    release (after the stand goes, before the hold). Returns {release_time_s,
+    release_rule, weld_off_time_s, simulated_s}: release_rule "all_frozen"
+    (every employed finger froze first), "timeout" (released at
+    support_release_time) or "fixed"."""
     plant = physics.plant
     dt = scenario.plant_config.time_step
     context = simulator.get_mutable_context()
@@ -233,6 +240,9 @@ def advance(
         if welded:
             simulator.AdvanceTo(weld_off_time)
             physics.release(plant_context)
+        if on_release is not None:
+            simulator.AdvanceTo(weld_off_time)
+            on_release(context)
         simulator.AdvanceTo(end)
         released = scenario.support_release_time if fixed else weld_off_time
     else:
@@ -288,6 +298,8 @@ def advance(
                 if welded:
                     physics.release(plant_context)
                     weld_off_time = float(context.get_time())
+                if on_release is not None:
+                    on_release(context)
                 simulator.AdvanceTo(end)  # the hold
         finally:
             simulator.clear_monitor()

@@ -203,7 +203,22 @@ def run_grasp(
     if visualizer is not None:
         visualizer.StartRecording()
     t0 = time.perf_counter()
-    release = advance(simulator, physics, scenario, frozen=clik.GetOutputPort("frozen"))
+    on_release, held_at_release = None, []
+    if scenario.hold == "references":
+
+        def on_release(root_context):
+            clik_context = clik.GetMyMutableContextFromRoot(root_context)
+            frozen = clik.GetOutputPort("frozen").Eval(clik_context)
+            held_at_release.extend(bool(f < 0.5) for f in frozen)
+            clik.FreezeAllMotors(clik_context)
+
+    release = advance(
+        simulator,
+        physics,
+        scenario,
+        frozen=clik.GetOutputPort("frozen"),
+        on_release=on_release,
+    )
     wall = time.perf_counter() - t0
     if visualizer is not None:
         visualizer.StopRecording()
@@ -214,6 +229,8 @@ def run_grasp(
     for name, logger in logs.items():
         log = logger.FindLog(context)
         data[name] = (log.sample_times().copy(), log.data().T.copy())
+    if held_at_release:
+        data["held_at_release"] = held_at_release
     final = _FinalGrasp(
         plant=plant,
         plant_context=plant.GetMyContextFromRoot(context),

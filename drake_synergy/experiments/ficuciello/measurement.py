@@ -263,6 +263,12 @@ def grasp_metrics(
     # before the hold.
     at_release = max(int(np.searchsorted(t_forces, release_time + 1e-9)) - 1, 0)
     held = displacement < scenario.held_tolerance and touching >= 2
+    # What the hand itself did during the hold: the motors' largest travel
+    # from the release to the end (the CLIK's motors not yet frozen go on
+    # following sigma; a frozen motor moves with its servo's compliance).
+    t_motors, motor_log = data["motor_positions"]
+    hold_start = min(int(np.searchsorted(t_motors, release_time)), len(t_motors) - 1)
+    hold_travel = float(np.abs(motor_log[hold_start:] - motor_log[hold_start]).max())
 
     plant, context = final.plant, final.plant_context
     X_WO = plant.EvalBodyPoseInWorld(context, final.body)
@@ -302,6 +308,13 @@ def grasp_metrics(
         float(t_frozen[np.argmax(column > 0.5)]) if column.any() else None
         for column in frozen.T
     ]
+    if "held_at_release" in data:
+        # Frozen by the hold at the release (scenario.hold "references"),
+        # not by their currents: no freeze time.
+        freeze_times = [
+            None if held else t
+            for t, held in zip(freeze_times, data["held_at_release"], strict=True)
+        ]
     X_PO = final.X_WP.inverse() @ X_WO
     measure = syngrasp_measure(
         motors[-1],
@@ -326,6 +339,7 @@ def grasp_metrics(
         "v_star_model": _finite(model_quality.v_star),
         "held": bool(held),
         "max_object_displacement_m": displacement,
+        "hold_motor_travel_rad": hold_travel,
         "closing_displacement_mm": 1e3 * closing,
         "employed": employed_names,
         "fingers_in_contact": touching_names,

@@ -32,6 +32,7 @@ PRESHAPE_FITS = ("fingertips", "projection")
 QUALITY_MODELS = ("object", "fingertips")
 RATE_SCALINGS = ("travel", "uniform")
 SUPPORT_RELEASES = ("frozen", "fixed")
+HOLDS = ("clik", "references")
 SUPPORT_KINDS = ("lock", "weld", "spring")
 RAMP_FEEDBACKS = ("back_calculation", "measured")
 # Friction coefficients a trial may draw (0: the object model's own).
@@ -153,6 +154,12 @@ class S5fhGraspScenario:
     support_release: str = "frozen"
     # With the "frozen" release the run ends this long after the release (s).
     hold_duration: float = 1.0
+    # After the stand's release: the CLIK runs on as before, its motors not
+    # yet frozen still following sigma ("clik", §IV-C); or every motor's
+    # reference and set point is held from the release on, sigma included
+    # ("references": the hand's posture fixed, so that what the hold changes
+    # is the object's settling alone; a control case of the hold).
+    hold: str = "clik"
     # The stand: the object's floating joint locked until the release
     # ("lock", rigid), a SAP weld constraint of the object to a fixed body
     # switched off at the release ("weld", near-rigid: ~1 mm under the
@@ -269,6 +276,7 @@ def validate(scenario: S5fhGraspScenario) -> None:
         ("support_release", SUPPORT_RELEASES),
         ("support_kind", SUPPORT_KINDS),
         ("ramp_feedback", RAMP_FEEDBACKS),
+        ("hold", HOLDS),
     ):
         if getattr(scenario, field) not in allowed:
             fail(field, f"one of {list(allowed)}", getattr(scenario, field))
