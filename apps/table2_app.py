@@ -119,6 +119,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="LAW",
         help=f"control laws to run (default: both, {' '.join(scenarios.LAWS)})",
     )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a field of every grasp scenario (before the trials' "
+        "perturbations), e.g. --set hold=references or --set clik.alpha_c=0.02",
+    )
 
 
 def _integer(value, field, bounds) -> int:
@@ -290,7 +298,7 @@ def write_plots(folder: Path, outputs, laws, args) -> list[Path]:
     if set(laws) == set(scenarios.LAWS) and cylinder:
         # Fig. 12 takes the cylinder grasp's pre-shape.
         jobs = [
-            (label, name, scale, law)
+            (label, name, scale, law, tuple(args.set))
             for label, name, scale in trials.ONE_PRESHAPE_OBJECTS
             for law in scenarios.LAWS
         ]
@@ -336,7 +344,9 @@ def run(args: argparse.Namespace) -> int:
                 f"--laws must name laws of {list(scenarios.LAWS)}, got {law!r}"
             )
     for name in names:
-        scenarios.load_grasp_scenario(name, path=path)
+        scenarios.load_grasp_scenario(name, path=path, overrides=args.set)
+    if args.plots:  # Fig. 12's runs take the shipped cylinder grasp
+        scenarios.load_grasp_scenario(trials.ONE_PRESHAPE_SCENARIO, overrides=args.set)
     n_trials = _integer(args.trials, "--trials", TRIALS_RANGE)
     seed = _integer(args.seed, "--seed", SEED_RANGE)
     args.workers_n = _integer(args.workers, "--workers", WORKERS_RANGE)
@@ -356,6 +366,7 @@ def run(args: argparse.Namespace) -> int:
         record=bool(args.plots or args.html),
         path=path,
         progress="table2" if progress.wanted(args.quiet) else None,
+        overrides=args.set,
     )
     rows = [_jsonable(out["row"]) for out in outputs]
     print_table([row for row in rows if row["trial"] == 0])

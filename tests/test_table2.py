@@ -588,3 +588,31 @@ def test_freeze_all_motors_holds_the_references_and_sigma():
         clik.GetOutputPort("motor_references").Eval(context), m_d
     )
     np.testing.assert_array_equal(clik.GetOutputPort("frozen").Eval(context), 1.0)
+
+
+def test_table2_set_overrides_every_grasp_and_bad_keys_fail_first(monkeypatch, capsys):
+    seen = []
+
+    def recorded(scenario, *args, **kwargs):
+        seen.append(scenario)
+        raise RuntimeError("stop after the scenario")
+
+    monkeypatch.setattr(grasp_run, "run_grasp", recorded)
+    argv = ["table2", "--grasps", "bipodal", "tripodal", "--workers", "1"]
+    with pytest.raises(RuntimeError, match="stop after the scenario"):
+        cli.main([*argv, "--set", "hold=references", "--set", "clik.alpha_c=0.02"])
+    assert seen and all(s.hold == "references" for s in seen)
+    assert all(s.clik.alpha_c == 0.02 for s in seen)
+
+    def no_simulation(*args, **kwargs):
+        raise AssertionError("simulated despite a bad input")
+
+    monkeypatch.setattr(grasp_run, "run_grasp", no_simulation)
+    for assignment, message in (
+        ("holds=references", "unknown key 'holds': scenario has the fields"),
+        ("hold=posture", "hold must be one of ['clik', 'references']"),
+        ("clik.k=fast", "--set clik.k: expected a value like"),
+        ("hold", "--set takes key=value"),
+    ):
+        assert cli.main([*argv, "--set", assignment]) == 2
+        assert message in capsys.readouterr().err

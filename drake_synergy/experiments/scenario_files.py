@@ -127,3 +127,51 @@ def resolve_name(path: Path, name: str | None, schema) -> str | None:
         f"{path} holds {len(named)} scenarios ({', '.join(named) or 'none'}); "
         f"name one as {path}:NAME"
     )
+
+
+def _override_fields(obj) -> list[str]:
+    """Field names of a dataclass or of a bound Drake struct (its
+    ``__fields__``, as used by yaml_load_typed); [] for anything else."""
+    if dataclasses.is_dataclass(obj):
+        return [f.name for f in dataclasses.fields(obj)]
+    return [f.name for f in getattr(type(obj), "__fields__", ())]
+
+
+def apply_override(scenario, assignment: str) -> None:
+    """Applies ``key.sub=value`` (value in YAML syntax) to ``scenario`` (a
+    scenario dataclass of any experiment: the ``--set`` of the commands).
+
+    Raises ValueError for an unknown key (listing the valid ones) or a value
+    of the wrong type; call ``validate`` afterwards for the ranges.
+    """
+    if "=" not in assignment:
+        raise ValueError(f"--set takes key=value, got {assignment!r}")
+    key, text = assignment.split("=", 1)
+    path = key.strip().split(".")
+    target = scenario
+    for depth, part in enumerate(path):
+        if part not in _override_fields(target):
+            valid = _override_fields(target)
+            where = ".".join(path[:depth]) or "scenario"
+            raise ValueError(
+                f"unknown key {key!r}: {where} has the fields {', '.join(valid)}"
+            )
+        if depth < len(path) - 1:
+            target = getattr(target, part)
+    value = yaml.safe_load(text)
+    current = getattr(target, path[-1])
+    if isinstance(current, bool) != isinstance(value, bool) or (
+        isinstance(current, (int, float))
+        and not isinstance(current, bool)
+        and not isinstance(value, (int, float))
+    ):
+        raise ValueError(
+            f"--set {key}: expected a value like {current!r}, got {text!r}"
+        )
+    if isinstance(current, float) and isinstance(value, int):
+        value = float(value)
+    if isinstance(current, list) and not isinstance(value, list):
+        raise ValueError(f"--set {key}: expected a list like {current!r}, got {text!r}")
+    if isinstance(current, str) and not isinstance(value, str):
+        value = str(value)
+    setattr(target, path[-1], value)

@@ -198,12 +198,13 @@ def scenario_descriptions() -> dict[str, str]:
 
 
 def load_grasp_scenario(
-    name: str, law: str | None = None, *, path=None
+    name: str, law: str | None = None, *, path=None, overrides=()
 ) -> S5fhGraspScenario:
     """The named scenario of ``path`` (default: the shipped
-    diagrams/s5fh.scenarios.yaml), with ``law`` (one of LAWS) if given,
+    diagrams/s5fh.scenarios.yaml), with ``law`` (one of LAWS) if given and
+    the ``key.sub=value`` ``overrides`` (the --set of table2) applied,
     validated. Errors are one ValueError line naming the file and scenario
-    (a YAML syntax error: its line and column)."""
+    (a YAML syntax error: its line and column) or the field."""
     path = _scenario_file() if path is None else Path(path)
     names = scenario_names(path)
     if name not in names:
@@ -216,6 +217,8 @@ def load_grasp_scenario(
     scenario = scenario_files.load_typed(S5fhGraspScenario, name=name, filename=path)
     if law is not None:
         scenario.law = law
+    for assignment in overrides:
+        scenario_files.apply_override(scenario, assignment)
     validate(scenario)
     return scenario
 

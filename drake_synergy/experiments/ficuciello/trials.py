@@ -58,10 +58,13 @@ def draw_perturbation(seed: int, trial: int) -> Perturbation:
     return Perturbation(trial, offset, scale, friction)
 
 
-def perturbed_scenario(name: str, law: str, perturbation: Perturbation, path=None):
+def perturbed_scenario(
+    name: str, law: str, perturbation: Perturbation, path=None, overrides=()
+):
     """The scenario ``name`` (of the file ``path``, default the shipped one)
-    under ``law`` with the perturbation applied, validated."""
-    scenario = scenarios.load_grasp_scenario(name, law, path=path)
+    under ``law`` with the ``key=value`` overrides and then the perturbation
+    applied (on top of an overridden object), validated."""
+    scenario = scenarios.load_grasp_scenario(name, law, path=path, overrides=overrides)
     scenario.object.position_offset = list(perturbation.offset)
     scenario.object.scale *= perturbation.scale
     scenario.object.friction = perturbation.friction
@@ -80,13 +83,19 @@ def _camera_on_contacts(meshcat, scenario, result) -> None:
 
 
 def run_job(
-    name: str, law: str, seed: int, trial: int, record: bool = False, path=None
+    name: str,
+    law: str,
+    seed: int,
+    trial: int,
+    record: bool = False,
+    path=None,
+    overrides=(),
 ):
     """One run (a picklable job): {"row": the JSON row, and with ``record``
     "sigma", "frozen" (t, values) logs and "html" (the replay, camera on
     the contacts)}."""
     perturbation = draw_perturbation(seed, trial)
-    scenario = perturbed_scenario(name, law, perturbation, path)
+    scenario = perturbed_scenario(name, law, perturbation, path, overrides)
     meshcat = replay.make_meshcat() if record else None
     result = grasp_run.run_grasp(scenario, meshcat)
     row = dict(
@@ -117,13 +126,16 @@ def run_table2(
     record=False,
     path=None,
     progress="table2",
+    overrides=(),
 ):
     """Every (grasp, trial, law) run of the scenarios ``names`` (of the file
-    ``path``, default the shipped one); returns the jobs' outputs in that
-    order (record: trial 0's runs also carry their logs and replays);
-    ``progress`` labels a bar on stderr (None: no bar)."""
+    ``path``, default the shipped one; with the ``key=value`` ``overrides``
+    applied to each); returns the jobs' outputs in that order (record:
+    trial 0's runs also carry their logs and replays); ``progress`` labels a
+    bar on stderr (None: no bar)."""
+    overrides = tuple(overrides)
     jobs = [
-        (name, law, seed, trial, record and trial == 0, path)
+        (name, law, seed, trial, record and trial == 0, path, overrides)
         for name in names
         for trial in range(trials)
         for law in laws
@@ -209,10 +221,12 @@ def summarize(rows: list[dict]) -> list[dict]:
     return summary
 
 
-def run_one_preshape_job(label, name, scale, law):
+def run_one_preshape_job(label, name, scale, law, overrides=()):
     """One Fig. 12 run (a picklable job): the cylinder pre-shape on an
-    object; returns the row."""
-    scenario = scenarios.load_grasp_scenario(ONE_PRESHAPE_SCENARIO, law)
+    object (the ``key=value`` overrides applied first); returns the row."""
+    scenario = scenarios.load_grasp_scenario(
+        ONE_PRESHAPE_SCENARIO, law, overrides=overrides
+    )
     task = placement.preshape_for(scenario).task
     scenario.preshape_task = task
     scenario.object.name, scenario.object.scale = name, scale

@@ -15,6 +15,9 @@ from pydrake.common.schema import Transform
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from drake_synergy.experiments import scenario_files as _scenario_files
+from drake_synergy.experiments.scenario_files import (  # apply_override: --set
+    apply_override as apply_override,
+)
 from drake_synergy.experiments.scenario_files import top_level_keys
 from drake_synergy.hands import models
 from drake_synergy.object_mapping.sipc_params import SipcParams
@@ -370,52 +373,3 @@ def validate(scenario: Scenario) -> None:
         _fail("visualization.publish_period", "> 0 (s)", vis.publish_period)
     if len(vis.human_offset) != 3:
         _fail("visualization.human_offset", "3 values (m)", vis.human_offset)
-
-
-def _field_names(obj) -> list[str]:
-    """Field names of a dataclass or of a bound Drake struct (its
-    ``__fields__``, as used by yaml_load_typed); [] for anything else."""
-    if dataclasses.is_dataclass(obj):
-        return [f.name for f in dataclasses.fields(obj)]
-    return [f.name for f in getattr(type(obj), "__fields__", ())]
-
-
-def apply_override(scenario: Scenario, assignment: str) -> None:
-    """Applies ``key.sub=value`` (value in YAML syntax) to ``scenario``.
-
-    Raises ValueError for an unknown key (listing the valid ones) or a value
-    of the wrong type; call ``validate`` afterwards for the ranges.
-    """
-    import yaml
-
-    if "=" not in assignment:
-        raise ValueError(f"--set takes key=value, got {assignment!r}")
-    key, text = assignment.split("=", 1)
-    path = key.strip().split(".")
-    target = scenario
-    for depth, part in enumerate(path):
-        if part not in _field_names(target):
-            valid = _field_names(target)
-            where = ".".join(path[:depth]) or "scenario"
-            raise ValueError(
-                f"unknown key {key!r}: {where} has the fields {', '.join(valid)}"
-            )
-        if depth < len(path) - 1:
-            target = getattr(target, part)
-    value = yaml.safe_load(text)
-    current = getattr(target, path[-1])
-    if isinstance(current, bool) != isinstance(value, bool) or (
-        isinstance(current, (int, float))
-        and not isinstance(current, bool)
-        and not isinstance(value, (int, float))
-    ):
-        raise ValueError(
-            f"--set {key}: expected a value like {current!r}, got {text!r}"
-        )
-    if isinstance(current, float) and isinstance(value, int):
-        value = float(value)
-    if isinstance(current, list) and not isinstance(value, list):
-        raise ValueError(f"--set {key}: expected a list like {current!r}, got {text!r}")
-    if isinstance(current, str) and not isinstance(value, str):
-        value = str(value)
-    setattr(target, path[-1], value)
