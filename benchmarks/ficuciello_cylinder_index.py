@@ -1,0 +1,129 @@
+"""Why the cylinder grasp's index never touches the can: where the CLIK
+sends it.
+
+The CLIK drives each fingertip towards x_r = x_d + dx_c (+ dx_q): the
+pre-shape's fingertip and the centroid correction of eq. (3), alpha_c
+towards the employed fingertips' centroid. Where x_r itself lies outside
+the object, the CLIK's fixed point cannot touch it. Per trial of `table2
+--trials N --seed 1` (both laws), at the last logged sample before the
+stand's release, from the measured motors and the object model
+(s5fh.object_geometry, the can at its stand): the signed distances (mm,
+< 0 inside) of the index's fingertip point, of its pre-shape target x_d
+and of its reference x_d + dx_c; the motors still free; and how much of
+sigma's drive k J_hms^T (x_r - x) comes from the fingers whose own motors
+are frozen (through a free motor they share: the thumb's opposition also
+curls the ring and little fingers' palm joint).
+
+    python benchmarks/ficuciello_cylinder_index.py [--trials N] [--workers W]
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from drake_synergy.experiments import parallel
+from drake_synergy.experiments.ficuciello import grasp_plant, grasp_run, trials
+from drake_synergy.experiments.ficuciello.placement import object_model
+from drake_synergy.hands import models
+from drake_synergy.s5fh import object_geometry, synergy_clik
+
+GRASP = "cylinder_five_finger"
+LAWS = ("centroid", "centroid_quality")
+INDEX = 1
+
+
+def run(law: str, trial: int, seed: int = 1) -> dict:
+    scenario = trials.perturbed_scenario(
+        GRASP, law, trials.draw_perturbation(seed, trial)
+    )
+    result = grasp_run.run_grasp(scenario, log_period=1e-3)
+    metrics, logs = result.metrics, result.logs
+    t, frozen = logs["frozen"]
+    _, motors = logs["motor_positions"]
+    k = max(int(np.searchsorted(t, metrics["release_time_s"])) - 1, 0)
+    start = grasp_plant.grasp_start(scenario)
+    obj = object_model(scenario, np.asarray(metrics["stand_position_in_palm_m"]))
+    kinematics = synergy_clik.S5fhKinematics(models.hand_spec("schunk_s5fh"))
+    kinematics.set_motors(motors[k])
+    x = kinematics.tips().copy()
+    x_d = np.asarray(start.entry.x_d).reshape(-1, 3)
+    dx_c = synergy_clik.centroid_correction(
+        x, start.employed, scenario.clik.alpha_c
+    ).reshape(-1, 3)
+    x_r = x_d + dx_c
+
+    def signed_mm(point):
+        return 1e3 * float(object_geometry.object_signed_distances(obj, point[None])[0])
+
+    free = frozen[k] < 0.5
+    J_hms = kinematics.motor_jacobian_buffer()[:, free] @ start.S_s[free]
+    error = (x_r - x).reshape(-1)
+    drive = {
+        f: J_hms[3 * f : 3 * f + 3].T @ error[3 * f : 3 * f + 3]
+        for f in range(x.shape[0])
+    }
+    finger_motors = models.hand_spec("schunk_s5fh").motor_names
+    frozen_fingers = [
+        f
+        for f, name in enumerate(("thumb", "index", "middle", "ring", "little"))
+        if all(
+            frozen[k][j] > 0.5
+            for j, motor in enumerate(finger_motors)
+            if motor.startswith(name)
+        )
+    ]
+    total = sum(drive.values())
+    from_frozen = sum((drive[f] for f in frozen_fingers), np.zeros_like(total))
+    return {
+        "law": law,
+        "trial": trial,
+        "tip_mm": signed_mm(x[INDEX]),
+        "x_d_mm": signed_mm(x_d[INDEX]),
+        "x_r_mm": signed_mm(x_r[INDEX]),
+        "free": [finger_motors[j] for j in np.flatnonzero(free)],
+        "frozen_share": float(np.linalg.norm(from_frozen) / np.linalg.norm(total)),
+        "index_in_contact": "index" in metrics["employed_in_contact"],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=10)
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+    if not 1 <= args.trials <= 1000:
+        parser.error(f"--trials must be in [1, 1000], got {args.trials}")
+    jobs = [(law, trial) for law in LAWS for trial in range(args.trials)]
+    rows = parallel.map_jobs(
+        run, *zip(*jobs, strict=True), workers=args.workers, progress="cylinder"
+    )
+    for law in LAWS:
+        mine = [r for r in rows if r["law"] == law]
+        print(
+            f"{law}: the index at the release, signed distance to the can (mm), "
+            "median [min-max]"
+        )
+        for key, label in (
+            ("tip_mm", "fingertip point"),
+            ("x_d_mm", "pre-shape target x_d"),
+            ("x_r_mm", "reference x_d + dx_c"),
+            ("frozen_share", "share of sigma's drive from fully frozen fingers"),
+        ):
+            values = [r[key] for r in mine]
+            print(
+                f"  {label:48s} {np.median(values):7.2f} "
+                f"[{min(values):.2f}, {max(values):.2f}]"
+            )
+        free = {}
+        for r in mine:
+            key = ", ".join(r["free"])
+            free[key] = free.get(key, 0) + 1
+        print(f"  free motors: {free}")
+        touching = sum(r["index_in_contact"] for r in mine)
+        print(f"  index in contact at the end: {touching}/{len(mine)}")
+
+
+if __name__ == "__main__":
+    main()
