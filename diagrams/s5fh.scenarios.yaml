@@ -17,7 +17,10 @@
 #   appropriate to the grasp ... always disposed in the same position"; the
 #   object's joint locked, support_kind: lock) that is released once every employed
 #   finger has a frozen motor, or at 1.5 s if some never do
-#   (support_release: frozen); the run ends 1 s after the release;
+#   (support_release: frozen); the run ends 1 s after the release, the CLIK
+#   running on meanwhile (hold: clik; `table2 --set hold=references` holds
+#   every reference from the release on instead: the hold's control case,
+#   benchmarks/ficuciello_table2_results.md);
 # * pre-shape: the library grasp's sigma refitted to its employed
 #   fingertips within the synergy subspace (preshape_fit: fingertips);
 # * position (placement, not a gain): empty position_in_palm = the rule of
