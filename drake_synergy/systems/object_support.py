@@ -19,17 +19,21 @@ class ReleaseRule:
 
     def __init__(self, groups, num_motors, release_time):
         self.release_time = release_time
-        # Group membership (groups x motors): a group has a frozen motor
-        # where its row times the freeze mask is > 0.
-        groups = [list(g) for g in groups]
-        self._membership = np.zeros((len(groups), num_motors))
-        for i, group in enumerate(groups):
-            self._membership[i, group] = 1.0
+        self._groups = [[int(j) for j in g] for g in groups]
+        for group in self._groups:
+            if not all(0 <= j < num_motors for j in group):
+                raise ValueError(
+                    f"release groups must name motors in [0, {num_motors}), "
+                    f"got {group}"
+                )
 
     def due(self, t, frozen) -> bool:
-        return t >= self.release_time or bool(
-            (self._membership @ (np.asarray(frozen) > 0.5) > 0.0).all()
-        )
+        # Checked at every plant step: plain Python on a handful of motors
+        # costs less than numpy's calls.
+        if t >= self.release_time:
+            return True
+        mask = frozen.tolist() if hasattr(frozen, "tolist") else list(frozen)
+        return all(any(mask[j] > 0.5 for j in group) for group in self._groups)
 
 
 class ObjectSupport(LeafSystem):

@@ -264,6 +264,7 @@ def advance(
             frozen_context = frozen.get_system().GetMyContextFromRoot(context)
         released = np.inf
         latched = False  # the rule held at the previous step's end
+        nothing = EventStatus.DidNothing()  # one object for every step
 
         def monitor(root_context):
             nonlocal released, latched
@@ -285,7 +286,7 @@ def advance(
                         return EventStatus.ReachedTermination(stand, "released")
             elif t >= released + scenario.hold_duration:
                 return EventStatus.ReachedTermination(stand, "held")
-            return EventStatus.DidNothing()
+            return nothing
 
         simulator.set_monitor(monitor)
         try:
