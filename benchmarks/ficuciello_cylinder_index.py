@@ -19,15 +19,22 @@ curls the ring and little fingers' palm joint).
 
 from __future__ import annotations
 
-import argparse
+import sys
+from pathlib import Path
 
 import numpy as np
 
-from drake_synergy.experiments import parallel
-from drake_synergy.experiments.ficuciello import grasp_plant, grasp_run, trials
-from drake_synergy.experiments.ficuciello.placement import object_model
-from drake_synergy.hands import models
-from drake_synergy.s5fh import object_geometry, synergy_clik
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.trial_arguments import trial_arguments  # noqa: E402
+from drake_synergy.experiments import parallel  # noqa: E402
+from drake_synergy.experiments.ficuciello import grasp_plant, grasp_run, trials  # noqa: E402
+from drake_synergy.experiments.ficuciello.placement import (  # noqa: E402
+    FINGER_MOTORS,
+    object_model,
+)
+from drake_synergy.hands import models  # noqa: E402
+from drake_synergy.s5fh import object_geometry, synergy_clik  # noqa: E402
 
 GRASP = "cylinder_five_finger"
 LAWS = ("centroid", "centroid_quality")
@@ -45,7 +52,8 @@ def run(law: str, trial: int, seed: int = 1) -> dict:
     k = max(int(np.searchsorted(t, metrics["release_time_s"])) - 1, 0)
     start = grasp_plant.grasp_start(scenario)
     obj = object_model(scenario, np.asarray(metrics["stand_position_in_palm_m"]))
-    kinematics = synergy_clik.S5fhKinematics(models.hand_spec("schunk_s5fh"))
+    spec = models.hand_spec("schunk_s5fh")
+    kinematics = synergy_clik.S5fhKinematics(spec)
     kinematics.set_motors(motors[k])
     x = kinematics.tips().copy()
     x_d = np.asarray(start.entry.x_d).reshape(-1, 3)
@@ -57,44 +65,33 @@ def run(law: str, trial: int, seed: int = 1) -> dict:
     def signed_mm(point):
         return 1e3 * float(object_geometry.object_signed_distances(obj, point[None])[0])
 
+    # sigma's drive J_hms^T (x_r - x) (k left out), and the part of it from
+    # the rows of the fingers whose own motors are all frozen.
     free = frozen[k] < 0.5
     J_hms = kinematics.motor_jacobian_buffer()[:, free] @ start.S_s[free]
     error = (x_r - x).reshape(-1)
-    drive = {
-        f: J_hms[3 * f : 3 * f + 3].T @ error[3 * f : 3 * f + 3]
-        for f in range(x.shape[0])
-    }
-    finger_motors = models.hand_spec("schunk_s5fh").motor_names
-    frozen_fingers = [
-        f
-        for f, name in enumerate(("thumb", "index", "middle", "ring", "little"))
-        if all(
-            frozen[k][j] > 0.5
-            for j, motor in enumerate(finger_motors)
-            if motor.startswith(name)
-        )
+    rows = [
+        r
+        for f, motors_of_f in enumerate(FINGER_MOTORS)
+        if not free[list(motors_of_f)].any()
+        for r in range(3 * f, 3 * f + 3)
     ]
-    total = sum(drive.values())
-    from_frozen = sum((drive[f] for f in frozen_fingers), np.zeros_like(total))
+    total = J_hms.T @ error
+    from_frozen = J_hms[rows].T @ error[rows]
     return {
         "law": law,
         "trial": trial,
         "tip_mm": signed_mm(x[INDEX]),
         "x_d_mm": signed_mm(x_d[INDEX]),
         "x_r_mm": signed_mm(x_r[INDEX]),
-        "free": [finger_motors[j] for j in np.flatnonzero(free)],
+        "free": [spec.motor_names[j] for j in np.flatnonzero(free)],
         "frozen_share": float(np.linalg.norm(from_frozen) / np.linalg.norm(total)),
         "index_in_contact": "index" in metrics["employed_in_contact"],
     }
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--trials", type=int, default=10)
-    parser.add_argument("--workers", type=int, default=2)
-    args = parser.parse_args()
-    if not 1 <= args.trials <= 1000:
-        parser.error(f"--trials must be in [1, 1000], got {args.trials}")
+    args = trial_arguments(__doc__)
     jobs = [(law, trial) for law in LAWS for trial in range(args.trials)]
     rows = parallel.map_jobs(
         run, *zip(*jobs, strict=True), workers=args.workers, progress="cylinder"

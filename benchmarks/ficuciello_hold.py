@@ -18,13 +18,17 @@ and which fingers were lost how often.
 
 from __future__ import annotations
 
-import argparse
+import sys
+from pathlib import Path
 
 import numpy as np
 
-from drake_synergy.experiments import parallel
-from drake_synergy.experiments.ficuciello import grasp_run, scenarios, trials
-from drake_synergy.experiments.ficuciello.scenarios import HOLDS
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.trial_arguments import trial_arguments  # noqa: E402
+from drake_synergy.experiments import parallel  # noqa: E402
+from drake_synergy.experiments.ficuciello import grasp_run, scenarios, trials  # noqa: E402
+from drake_synergy.experiments.ficuciello.scenarios import HOLDS  # noqa: E402
 
 LAWS = ("centroid", "centroid_quality")
 
@@ -57,12 +61,7 @@ def _spread(values) -> str:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--trials", type=int, default=10)
-    parser.add_argument("--workers", type=int, default=2)
-    args = parser.parse_args()
-    if not 1 <= args.trials <= 1000:
-        parser.error(f"--trials must be in [1, 1000], got {args.trials}")
+    args = trial_arguments(__doc__)
     names = scenarios.scenario_names()
     jobs = [
         (name, law, hold, trial)

@@ -65,8 +65,14 @@ def split_file_reference(argument: str) -> tuple[Path, str | None]:
     return path, (name or None)
 
 
-def _field_names(schema) -> set[str]:
-    return {f.name for f in dataclasses.fields(schema)}
+def _field_names(schema) -> list[str]:
+    """Field names of a dataclass (class or instance) or of a bound Drake
+    struct (its ``__fields__``, as used by yaml_load_typed); [] for anything
+    else."""
+    if dataclasses.is_dataclass(schema):
+        return [f.name for f in dataclasses.fields(schema)]
+    cls = schema if isinstance(schema, type) else type(schema)
+    return [f.name for f in getattr(cls, "__fields__", ())]
 
 
 def _yaml_error(where: str, error: yaml.MarkedYAMLError) -> ValueError:
@@ -119,7 +125,7 @@ def resolve_name(path: Path, name: str | None, schema) -> str | None:
                 f"{', '.join(named) or '(none)'}"
             )
         return name
-    if keys and set(keys) <= _field_names(schema):
+    if keys and set(keys) <= set(_field_names(schema)):
         return None
     if len(named) == 1:
         return named[0]
@@ -127,14 +133,6 @@ def resolve_name(path: Path, name: str | None, schema) -> str | None:
         f"{path} holds {len(named)} scenarios ({', '.join(named) or 'none'}); "
         f"name one as {path}:NAME"
     )
-
-
-def _override_fields(obj) -> list[str]:
-    """Field names of a dataclass or of a bound Drake struct (its
-    ``__fields__``, as used by yaml_load_typed); [] for anything else."""
-    if dataclasses.is_dataclass(obj):
-        return [f.name for f in dataclasses.fields(obj)]
-    return [f.name for f in getattr(type(obj), "__fields__", ())]
 
 
 def apply_override(scenario, assignment: str) -> None:
@@ -150,8 +148,8 @@ def apply_override(scenario, assignment: str) -> None:
     path = key.strip().split(".")
     target = scenario
     for depth, part in enumerate(path):
-        if part not in _override_fields(target):
-            valid = _override_fields(target)
+        valid = _field_names(target)
+        if part not in valid:
             where = ".".join(path[:depth]) or "scenario"
             raise ValueError(
                 f"unknown key {key!r}: {where} has the fields {', '.join(valid)}"

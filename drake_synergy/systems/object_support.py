@@ -23,8 +23,7 @@ class ReleaseRule:
         for group in self._groups:
             if not all(0 <= j < num_motors for j in group):
                 raise ValueError(
-                    f"release groups must name motors in [0, {num_motors}), "
-                    f"got {group}"
+                    f"release groups must name motors in [0, {num_motors}), got {group}"
                 )
 
     def due(self, t, frozen) -> bool:
@@ -32,7 +31,7 @@ class ReleaseRule:
         # costs less than numpy's calls.
         if t >= self.release_time:
             return True
-        mask = frozen.tolist() if hasattr(frozen, "tolist") else list(frozen)
+        mask = np.asarray(frozen).tolist()
         return all(any(mask[j] > 0.5 for j in group) for group in self._groups)
 
 

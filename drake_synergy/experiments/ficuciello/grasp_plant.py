@@ -237,11 +237,11 @@ def advance(
     if welded:
         physics.hold(plant_context)
     if weld_off_time is not None:
-        if welded:
+        if welded or on_release is not None:
             simulator.AdvanceTo(weld_off_time)
+        if welded:
             physics.release(plant_context)
         if on_release is not None:
-            simulator.AdvanceTo(weld_off_time)
             on_release(context)
         simulator.AdvanceTo(end)
         released = scenario.support_release_time if fixed else weld_off_time
