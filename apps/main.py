@@ -8,6 +8,7 @@ Subcommands:
   table2    reproduce Ficuciello et al.'s Table II on the S5FH
   bench     benchmarks: per-step costs, overhead, real-time factor
   trials    randomized trials of a scenario (local processes or Dask)
+  import-hand  import a third-party hand model (URDF, SDF, MJCF) as a description
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import sys
 
 from drake_synergy.apps import (
     bench_app,
+    import_hand_app,
     models_app,
     run_app,
     synergies_app,
@@ -43,6 +45,10 @@ _COMMANDS = {
     "table2": (table2_app, "the S5FH grasps of Ficuciello et al.'s Table II"),
     "bench": (bench_app, "benchmarks (per-step cost, overhead, real-time factor)"),
     "trials": (trials_app, "randomized trials of a scenario"),
+    "import-hand": (
+        import_hand_app,
+        "import a third-party hand model (URDF, SDF, MJCF) as a hand description",
+    ),
 }
 
 

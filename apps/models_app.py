@@ -1,5 +1,7 @@
-"""Prints the shipped hand models (joints, actuators, fingertip frames) and
-writes an HTML replay of the three hands sweeping through their joint ranges."""
+"""Prints the hand models (joints, actuators, fingertip frames, couplings):
+the shipped ones, or with --hand a hand description of your own (written by
+drake-synergy import-hand); --html writes a replay of the hands sweeping
+through their joint ranges."""
 
 from __future__ import annotations
 
@@ -32,20 +34,47 @@ def describe(spec: models.HandSpec) -> str:
         f"  actuated ({len(spec.actuated_joint_names)}): "
         f"{', '.join(spec.actuated_joint_names)}"
     )
+    if spec.source:
+        lines.append(f"  description: {spec.source}")
+        lines.append(
+            f"  palm: {spec.palm_frame} (normal {np.round(spec.palm_normal, 3)}, "
+            f"fingers along {np.round(spec.finger_direction, 3)})"
+        )
     for m in spec.mimics:
-        lines.append(f"  coupled: {m.follower} = {m.multiplier:g} * {m.leader}")
+        offset = f" {m.offset:+g}" if m.offset else ""
+        lines.append(f"  coupled: {m.follower} = {m.multiplier:g} * {m.leader}{offset}")
     if spec.motor_names:
         pairs = zip(spec.motor_names, spec.motor_joint_names, strict=True)
         lines.append("  motors: " + ", ".join(f"{m} -> {j}" for m, j in pairs))
     return "\n".join(lines)
 
 
-def record_models_replay(html_path: str, duration: float = 3.0, fps: int = 30) -> None:
-    """Records the three hands closing and opening, written to ``html_path``."""
+def _layout(hands) -> dict:
+    """{spec: X_WP}: the shipped hands side by side as _LAYOUT, your own 0.3 m
+    apart along x, fingers along +y (rotated by their palm axes)."""
+    if hands is None:
+        return {models.hand_spec(name): X for name, X in _LAYOUT.items()}
+    layout = {}
+    for k, spec in enumerate(hands):
+        # Fingers along world +y, palm normal along world -z.
+        d, n = spec.finger_direction, spec.palm_normal
+        palm = np.column_stack([d, n, np.cross(d, n)])
+        world = np.column_stack([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0, 0]])
+        R = RotationMatrix(world @ palm.T)
+        layout[spec] = RigidTransform(R, [0.3 * (k - (len(hands) - 1) / 2), 0, 0])
+    return layout
+
+
+def record_models_replay(
+    html_path: str, duration: float = 3.0, fps: int = 30, hands=None
+) -> None:
+    """Records the hands (the shipped ones, or the HandSpecs ``hands``)
+    closing and opening, written to ``html_path``."""
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
+    layout = _layout(hands)
     instances = {
-        name: models.add_hand(plant, name, X_WP) for name, X_WP in _LAYOUT.items()
+        spec: models.add_hand(plant, spec, X_WP) for spec, X_WP in layout.items()
     }
     plant.Finalize()
     meshcat = replay.make_meshcat()
@@ -59,14 +88,13 @@ def record_models_replay(html_path: str, duration: float = 3.0, fps: int = 30) -
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyContextFromRoot(context)
     ranges = {}
-    for name, instance in instances.items():
-        spec = models.hand_spec(name)
+    for spec, instance in instances.items():
         lower, upper = [], []
         for joint in spec.independent_joint_names:
             j = plant.GetJointByName(joint, instance)
             lower.append(max(j.position_lower_limits()[0], 0.0))
             upper.append(min(j.position_upper_limits()[0], 1.2))
-        ranges[name] = (np.array(lower), np.array(upper))
+        ranges[spec] = (np.array(lower), np.array(upper))
     visualizer = diagram.GetSystems()[-1]
     visualizer.StartRecording()
     tips = []
@@ -74,9 +102,8 @@ def record_models_replay(html_path: str, duration: float = 3.0, fps: int = 30) -
         t = k / fps
         s = 0.5 - 0.5 * np.cos(2 * np.pi * t / duration)  # open -> closed -> open
         context.SetTime(t)
-        for name, instance in instances.items():
-            lower, upper = ranges[name]
-            spec = models.hand_spec(name)
+        for spec, instance in instances.items():
+            lower, upper = ranges[spec]
             kinematics.set_hand_positions(
                 plant, plant_context, spec, instance, lower + s * (upper - lower)
             )
@@ -86,7 +113,7 @@ def record_models_replay(html_path: str, duration: float = 3.0, fps: int = 30) -
         diagram.ForcedPublish(context)
     visualizer.StopRecording()
     visualizer.PublishRecording()
-    corners = [X.translation() + (0, -0.05, -0.05) for X in _LAYOUT.values()]
+    corners = [X.translation() + (0, -0.05, -0.05) for X in layout.values()]
     replay.set_camera_to_fit(
         meshcat, np.vstack(tips + corners), direction=(0.0, -0.4, 1.0)
     )
@@ -94,6 +121,12 @@ def record_models_replay(html_path: str, duration: float = 3.0, fps: int = 30) -
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--hand",
+        action="append",
+        metavar="FILE.yaml",
+        help="a hand description of your own instead of the shipped hands (repeatable)",
+    )
     parser.add_argument("--html", help="write a replay of the hands to this file")
     parser.add_argument(
         "--duration", type=float, default=3.0, help="replay length in s (> 0)"
@@ -105,10 +138,17 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--duration must be > 0 s, got {args.duration}")
     if args.html:
         replay.check_writable(args.html, "--html")
-    for name in models.HAND_NAMES:
-        print(describe(models.hand_spec(name)))
+    hands = None
+    if args.hand:
+        hands = []
+        for path in args.hand:
+            if not str(path).endswith((".yaml", ".yml")):
+                raise ValueError(f"--hand must be a hand description .yaml, got {path}")
+            hands.append(models.load_hand(path))
+    for spec in hands or [models.hand_spec(name) for name in models.HAND_NAMES]:
+        print(describe(spec))
     print(f"objects: {', '.join(models.OBJECT_NAMES)}")
     if args.html:
-        record_models_replay(args.html, args.duration)
+        record_models_replay(args.html, args.duration, hands=hands)
         print(f"wrote {args.html}")
     return 0

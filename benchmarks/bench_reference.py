@@ -18,7 +18,7 @@ from drake_synergy.systems.sphere_to_sipc_reference import SphereToSipcReference
 def step_cost_us(n_calls: int = 5000) -> float:
     spec = models.hand_spec("dlr_hand_ii")
     plant = MultibodyPlant(0.0)
-    instance = models.add_hand(plant, spec.name)
+    instance = models.add_hand(plant, spec)
     plant.Finalize()
     plant_context = plant.CreateDefaultContext()
     kinematics.set_hand_positions(

@@ -23,18 +23,21 @@ GRASP_Q = np.radians([0, 10, 29.5, 0, 20, 62, 0, 10, 29.5, 0, 20, 62])
 PRELOAD = 0.01  # m
 
 
-def realistic_states(n, seed=0):
+def realistic_states(n, seed=0, hand="dlr_hand_ii", grasp_q=GRASP_Q):
     """n hand states near the grasp: joints within ±0.05 rad of it, joint
     speeds of a closing hand (0.3 rad/s standard deviation)."""
-    spec = models.hand_spec("dlr_hand_ii")
+    spec = models.resolve_hand(hand)
     C = kinematics.coupling_matrix(spec)
+    q0 = kinematics.coupling_offsets(spec)
     rng = np.random.default_rng(seed)
-    q_ind = GRASP_Q + rng.uniform(-0.05, 0.05, (n, GRASP_Q.size))
-    v_ind = rng.normal(0.0, 0.3, (n, GRASP_Q.size))
-    return np.hstack((q_ind @ C.T, v_ind @ C.T))
+    q_ind = grasp_q + rng.uniform(-0.05, 0.05, (n, grasp_q.size))
+    v_ind = rng.normal(0.0, 0.3, (n, grasp_q.size))
+    return np.hstack((q_ind @ C.T + q0, v_ind @ C.T))
 
 
-def step_costs_us(n_calls=2000, params=None, control_period=0.004):
+def step_costs_us(
+    n_calls=2000, params=None, control_period=0.004, hand="dlr_hand_ii", grasp_q=None
+):
     """Median wall times of the s-IPC's work, µs.
 
     Args:
@@ -52,23 +55,24 @@ def step_costs_us(n_calls=2000, params=None, control_period=0.004):
         damping_period (= tick when damping_period = 0)}.
     """
     params = SipcParams() if params is None else params
-    spec = models.hand_spec("dlr_hand_ii")
+    spec = models.resolve_hand(hand)
+    grasp_q = GRASP_Q if grasp_q is None else np.asarray(grasp_q, dtype=float)
     controller = SipcController(spec, params)
     context = controller.CreateDefaultContext()
     # References as a grasp sets them: the initial frame, preloaded lengths.
     plant = MultibodyPlant(time_step=1e-3)
-    hand = models.add_hand(plant, "dlr_hand_ii")
+    instance = models.add_hand(plant, spec)
     plant.Finalize()
     plant_context = plant.CreateDefaultContext()
-    kinematics.set_hand_positions(plant, plant_context, spec, hand, GRASP_Q)
+    kinematics.set_hand_positions(plant, plant_context, spec, instance, grasp_q)
     X_WO, distances = controller.CalcVirtualObject(
-        plant.GetPositions(plant_context, hand)
+        plant.GetPositions(plant_context, instance)
     )
     controller.GetInputPort("X_WO_desired").FixValue(context, X_WO)
     controller.GetInputPort("rest_lengths").FixValue(context, distances - PRELOAD)
     state_port = controller.GetInputPort("hand_state")
     actuation = controller.GetOutputPort("actuation")
-    states = realistic_states(n_calls + 1)
+    states = realistic_states(n_calls + 1, hand=spec, grasp_q=grasp_q)
     state_port.FixValue(context, states[-1])
     controller.ExecuteInitializationEvents(context)
     actuation.Eval(context)  # warm-up

@@ -14,7 +14,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from drake_synergy.experiments.salvietti import scenarios
-from drake_synergy.experiments.salvietti.diagram import R_ROBOT_HUMAN, make_diagram
+from drake_synergy.experiments.salvietti.diagram import make_diagram
 from drake_synergy.synergies import basis as synergies
 
 # DESIGN.md, paradigmatic_hand: a (mm) and alpha per finger, base (mm).
@@ -157,7 +157,7 @@ def test_desired_frame_moves_by_k_R_delta_o_h_towards_the_palm():
         reference.GetOutputPort("X_WO_desired").Eval(ref_context).translation()
     )
     R_WP = built.X_WP.rotation().matrix()
-    R_rh = R_ROBOT_HUMAN[scenario.hand].matrix()
+    R_rh = built.spec.R_robot_human.matrix()
     moved_P = R_WP.T @ (x1 - x0)
     expected_P = (r_r / r_h) * R_rh @ delta_o_h
     np.testing.assert_allclose(moved_P, expected_P, atol=1e-6)

@@ -120,9 +120,11 @@ class FingertipKinematics:
 
 
 def coupling_matrix(spec: HandSpec) -> np.ndarray:
-    """C with q = C q_ind (n_joints x n_independent), from the coupler
-    constraints of the model (its ``<mimic>`` elements, which the parser turns
-    into the plant's coupler constraints)."""
+    """C with q = C q_ind + q_0 (n_joints x n_independent; q_0:
+    coupling_offsets), from the hand's couplings (its ``<mimic>`` elements,
+    tendons or equalities, which add_hand makes the plant's coupler
+    constraints), chains resolved to independent leaders."""
+    spec = _resolve(spec)
     independent = spec.independent_joint_names
     C = np.zeros((len(spec.joint_names), len(independent)))
     for j, name in enumerate(spec.joint_names):
@@ -135,6 +137,30 @@ def coupling_matrix(spec: HandSpec) -> np.ndarray:
     return C
 
 
+def coupling_offsets(spec: HandSpec) -> np.ndarray:
+    """q_0 of q = C q_ind + q_0 (n_joints,): each follower's offset (a chain's
+    composed), 0 for the independent joints."""
+    spec = _resolve(spec)
+    q0 = np.zeros(len(spec.joint_names))
+    for mimic in spec.mimics:
+        q0[spec.joint_names.index(mimic.follower)] = mimic.offset
+    return q0
+
+
+def all_positions(spec: HandSpec, q_independent) -> np.ndarray:
+    """Every joint's position (``spec.joint_names`` order) from the
+    independent joints', the followers by their couplings."""
+    return coupling_matrix(spec) @ np.asarray(q_independent, dtype=float) + (
+        coupling_offsets(spec)
+    )
+
+
+def _resolve(hand) -> HandSpec:
+    from drake_synergy.hands import models
+
+    return models.resolve_hand(hand)
+
+
 def set_hand_positions(
     plant: MultibodyPlant,
     context: Context,
@@ -144,14 +170,15 @@ def set_hand_positions(
 ) -> np.ndarray:
     """Sets every joint of the hand from its independent joints (q = C q_ind),
     so that coupled joints start consistent; returns the full q."""
+    spec = _resolve(spec)
     q_ind = np.asarray(q_independent, dtype=float)
-    C = coupling_matrix(spec)
-    if q_ind.shape != (C.shape[1],):
+    n_ind = len(spec.independent_joint_names)
+    if q_ind.shape != (n_ind,):
         raise ValueError(
-            f"q_independent must have shape ({C.shape[1]},) for {spec.name}, "
+            f"q_independent must have shape ({n_ind},) for {spec.name}, "
             f"got {q_ind.shape}"
         )
-    q = C @ q_ind
+    q = all_positions(spec, q_ind)
     for name, value in zip(spec.joint_names, q, strict=True):
         plant.GetJointByName(name, instance).set_angle(context, value)
     return q
@@ -164,7 +191,8 @@ def set_default_hand_positions(
     q_independent: np.ndarray,
 ) -> None:
     """Like set_hand_positions, for the plant's default context."""
-    q = coupling_matrix(spec) @ np.asarray(q_independent, dtype=float)
+    spec = _resolve(spec)
+    q = all_positions(spec, q_independent)
     for name, value in zip(spec.joint_names, q, strict=True):
         plant.GetJointByName(name, instance).set_default_angle(value)
 
@@ -172,24 +200,26 @@ def set_default_hand_positions(
 def fingertip_positions_at(
     spec: HandSpec, q, X_WP: RigidTransform | None = None
 ) -> np.ndarray:
-    """Fingertip positions (n_fingers, 3) in world of the hand ``spec``
-    welded at ``X_WP`` (identity by default) at joint positions ``q``: every
-    joint (``spec.joint_names`` order) or only the independent ones (the
+    """Fingertip positions (n_fingers, 3) in world of the hand ``spec`` (a
+    shipped name, a HandSpec or a hand description file) welded at ``X_WP``
+    (identity by default) at joint positions ``q``: every joint
+    (``spec.joint_names`` order) or only the independent ones (the
     ``<mimic>`` followers then follow). Builds a private plant of the hand;
     inside a diagram, use FingertipKinematics on the simulation plant."""
     from drake_synergy.hands import models
 
+    spec = _resolve(spec)
     q = np.asarray(q, dtype=float)
     n_ind = len(spec.independent_joint_names)
     if q.shape == (n_ind,) and n_ind != len(spec.joint_names):
-        q = coupling_matrix(spec) @ q
+        q = all_positions(spec, q)
     if q.shape != (len(spec.joint_names),):
         raise ValueError(
             f"q must have {len(spec.joint_names)} values (every joint of "
             f"{spec.name}) or {n_ind} (its independent joints), got {q.shape}"
         )
     plant = MultibodyPlant(0.0)
-    instance = models.add_hand(plant, spec.name, X_WP)
+    instance = models.add_hand(plant, spec, X_WP)
     plant.Finalize()
     context = plant.CreateDefaultContext()
     for name, value in zip(spec.joint_names, q, strict=True):

@@ -1,39 +1,62 @@
-"""Hand and object models: package lookup, hand specifications, AddHand/AddObject.
+"""Hand and object models: hand descriptions, AddHand/AddObject.
 
 Models ship in the package's ``urdf/`` folder (package name ``drake_synergy``)
 and are always loaded through the package map, so a non-editable install works.
+A hand is described by a YAML hand description (``hand_description``); the
+shipped hands have theirs beside their models, and ``drake-synergy
+import-hand`` writes one for a third-party model. Every function that takes
+a hand takes a shipped name, a HandSpec or the path of a hand description.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
-import importlib.resources
-import xml.etree.ElementTree as ET
+import weakref
 from pathlib import Path
 
 import numpy as np
 from pydrake.math import RigidTransform
-from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import ModelInstanceIndex
+from pydrake.multibody.tree import FixedOffsetFrame, ModelInstanceIndex
 
+from drake_synergy.hands import hand_description
+from drake_synergy.hands.hand_spec import HAND_NAMES, HandSpec, Mimic, shipped_url
 from drake_synergy.hands.object_definitions import OBJECTS, object_sdf
+from drake_synergy.hands.packages import (
+    PACKAGE_NAME,
+    SCENES_PACKAGE_NAME,
+    data_folder,
+    make_parser,
+    model_path,
+    package_xml,
+)
 from drake_synergy.hands.schunk_s5fh_definition import S5FH_LEADERS, S5FH_S_M
 
-PACKAGE_NAME = "drake_synergy"
-# The shipped scenes (diagrams/*.dmd.yaml) are a second package, so that
-# package://drake_synergy_diagrams/<scene>.dmd.yaml finds them (the models'
-# package, drake_synergy, is the urdf/ folder).
-SCENES_PACKAGE_NAME = "drake_synergy_diagrams"
-HAND_NAMES = ("paradigmatic_hand", "dlr_hand_ii", "schunk_s5fh")
+__all__ = [
+    "HAND_NAMES",
+    "OBJECT_NAMES",
+    "PACKAGE_NAME",
+    "SCENES_PACKAGE_NAME",
+    "HandSpec",
+    "Mimic",
+    "add_hand",
+    "add_object",
+    "add_scene",
+    "filter_self_collisions",
+    "data_folder",
+    "hand_spec",
+    "load_hand",
+    "make_parser",
+    "model_path",
+    "package_xml",
+    "resolve_hand",
+    "scene_names",
+    "scene_url",
+]
+
 OBJECT_NAMES = tuple(OBJECTS)
 
-_FINGERS = {
-    "paradigmatic_hand": ("thumb", "index", "middle", "ring", "little"),
-    "dlr_hand_ii": ("thumb", "index", "middle", "ring"),
-    "schunk_s5fh": ("thumb", "index", "middle", "ring", "little"),
-}
 _S5FH_MOTORS = (
     "thumb_opposition",
     "thumb_flexion",
@@ -45,108 +68,6 @@ _S5FH_MOTORS = (
     "little",
     "spread",
 )
-
-
-@dataclasses.dataclass(frozen=True)
-class Mimic:
-    """q_follower = multiplier * q_leader + offset (a URDF <mimic> element)."""
-
-    follower: str
-    leader: str
-    multiplier: float
-    offset: float = 0.0
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class HandSpec:
-    """What a controller needs to know about a hand model.
-
-    Attributes:
-        name: model name (a folder of ``urdf/``).
-        url: ``package://drake_synergy/<name>/<name>.urdf``.
-        fingers: finger names, thumb first.
-        tip_frames: ``<finger>_tip`` frame names, in finger order.
-        joint_names: every joint of the hand in model order.
-        actuated_joint_names: the joints with an actuator, in model order.
-        mimics: coupled joints (followers of an actuated leader).
-        S_m: for the S5FH the 20 x 9 mechanical synergy matrix (q = S_m m),
-            rows in ``joint_names`` order; else None.
-        motor_names: the S5FH's 9 motors (columns of S_m); else ().
-        motor_joint_names: the actuated leader joint of each motor; else ().
-    """
-
-    name: str
-    url: str
-    fingers: tuple[str, ...]
-    tip_frames: tuple[str, ...]
-    joint_names: tuple[str, ...]
-    actuated_joint_names: tuple[str, ...]
-    mimics: tuple[Mimic, ...]
-    S_m: np.ndarray | None = None
-    motor_names: tuple[str, ...] = ()
-    motor_joint_names: tuple[str, ...] = ()
-
-    @property
-    def num_fingers(self) -> int:
-        return len(self.fingers)
-
-    @property
-    def independent_joint_names(self) -> tuple[str, ...]:
-        followers = {m.follower for m in self.mimics}
-        return tuple(j for j in self.joint_names if j not in followers)
-
-    def finger_index(self, finger: str) -> int:
-        if finger not in self.fingers:
-            raise ValueError(
-                f"finger must be one of {list(self.fingers)} of {self.name}, "
-                f"got {finger!r}"
-            )
-        return self.fingers.index(finger)
-
-
-def data_folder(name: str) -> Path:
-    """An installed data folder of the package (``urdf`` or ``diagrams``)."""
-    installed = Path(str(importlib.resources.files("drake_synergy"))) / name
-    if installed.is_dir():
-        return installed
-    # A source checkout on PYTHONPATH, or an editable install: the top-level
-    # folders that the wheel maps into the package.
-    return Path(__file__).resolve().parents[2] / name
-
-
-def _urdf_root() -> Path:
-    return data_folder("urdf")
-
-
-def package_xml() -> str:
-    """Path of the shipped ``urdf/package.xml`` (package ``drake_synergy``)."""
-    path = _urdf_root() / "package.xml"
-    if not path.exists():
-        raise FileNotFoundError(f"the installed package lacks {path}")
-    return str(path)
-
-
-def model_path(name: str) -> Path:
-    """File path of a shipped hand (URDF) or object (SDF) model."""
-    if name in HAND_NAMES:
-        return _urdf_root() / name / f"{name}.urdf"
-    if name in OBJECT_NAMES:
-        return _urdf_root() / "objects" / f"{name}.sdf"
-    raise ValueError(
-        f"model name must be one of {list(HAND_NAMES + OBJECT_NAMES)}, got {name!r}"
-    )
-
-
-def make_parser(plant: MultibodyPlant) -> Parser:
-    """A Parser whose package map knows ``drake_synergy`` (the models) and
-    ``drake_synergy_diagrams`` (the scenes)."""
-    parser = Parser(plant)
-    package_map = parser.package_map()
-    if not package_map.Contains(PACKAGE_NAME):
-        package_map.AddPackageXml(package_xml())
-    if not package_map.Contains(SCENES_PACKAGE_NAME):
-        package_map.Add(SCENES_PACKAGE_NAME, str(data_folder("diagrams")))
-    return parser
 
 
 def scene_names() -> list[str]:
@@ -170,76 +91,161 @@ def add_scene(plant: MultibodyPlant, name: str) -> list[ModelInstanceIndex]:
     return make_parser(plant).AddModels(url=scene_url(name))
 
 
+def description_path(name: str) -> Path:
+    """The hand description of a shipped hand: urdf/<name>/<name>.hand.yaml."""
+    return model_path(name).with_suffix(".hand.yaml")
+
+
 @functools.cache
 def hand_spec(name: str) -> HandSpec:
-    """The HandSpec of a shipped hand, read from its URDF."""
+    """The HandSpec of a shipped hand, from its hand description."""
     if name not in HAND_NAMES:
         raise ValueError(f"hand name must be one of {list(HAND_NAMES)}, got {name!r}")
-    root = ET.parse(model_path(name)).getroot()
-    joints, mimics = [], []
-    for joint in root.findall("joint"):
-        if joint.get("type") == "fixed":
-            continue
-        joints.append(joint.get("name"))
-        mimic = joint.find("mimic")
-        if mimic is not None:
-            mimics.append(
-                Mimic(
-                    follower=joint.get("name"),
-                    leader=mimic.get("joint"),
-                    multiplier=float(mimic.get("multiplier", "1")),
-                    offset=float(mimic.get("offset", "0")),
-                )
-            )
-    transmitted = {t.find("joint").get("name") for t in root.findall("transmission")}
-    fingers = _FINGERS[name]
-    is_s5fh = name == "schunk_s5fh"
-    return HandSpec(
-        name=name,
-        url=f"package://{PACKAGE_NAME}/{name}/{name}.urdf",
-        fingers=fingers,
-        tip_frames=tuple(f"{f}_tip" for f in fingers),
-        joint_names=tuple(joints),
-        actuated_joint_names=tuple(j for j in joints if j in transmitted),
-        mimics=tuple(mimics),
-        S_m=S5FH_S_M.copy() if is_s5fh else None,
-        motor_names=_S5FH_MOTORS if is_s5fh else (),
-        motor_joint_names=S5FH_LEADERS if is_s5fh else (),
+    spec = load_hand(description_path(name))
+    if Path(spec.url.removeprefix("file://")) != model_path(name).resolve():
+        raise ValueError(f"{spec.source}: field model must be {name}.urdf")
+    # The same file through the package map (a non-editable install works).
+    spec = dataclasses.replace(spec, url=shipped_url(name))
+    if name != "schunk_s5fh":
+        return spec
+    # The S5FH's mechanical synergies (q = S_m m) are not part of a hand
+    # description: its CLIK and servos are this hand's own.
+    return dataclasses.replace(
+        spec,
+        S_m=S5FH_S_M.copy(),
+        motor_names=_S5FH_MOTORS,
+        motor_joint_names=S5FH_LEADERS,
     )
+
+
+def load_hand(path) -> HandSpec:
+    """The HandSpec of a hand description file (checked against its model;
+    a ValueError names the file and the field)."""
+    path = Path(path).expanduser().resolve()
+    return _load_hand(path, path.stat().st_mtime_ns if path.is_file() else 0)
+
+
+@functools.lru_cache(maxsize=32)
+def _load_hand(path: Path, mtime_ns: int) -> HandSpec:
+    from drake_synergy.hands.hand_loading import spec_from_description
+
+    description = hand_description.read_hand_description(path)
+    return spec_from_description(description, path)
+
+
+def resolve_hand(hand, base: Path | None = None) -> HandSpec:
+    """A HandSpec from a shipped name, a HandSpec, or the path of a hand
+    description (.yaml, relative to ``base`` when given)."""
+    if isinstance(hand, HandSpec):
+        return hand
+    if isinstance(hand, str) and hand in HAND_NAMES:
+        return hand_spec(hand)
+    if isinstance(hand, (str, Path)) and str(hand).endswith((".yaml", ".yml")):
+        path = Path(hand)
+        if base is not None and not path.is_absolute():
+            path = Path(base) / path
+        return load_hand(path)
+    raise ValueError(
+        f"hand must be one of {list(HAND_NAMES)}, a HandSpec or a hand description "
+        f"file (.yaml), got {hand!r}"
+    )
+
+
+# The hands that add_hand welded into each plant: [(spec, instance, X_WP)].
+_HANDS_ADDED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def add_hand(
     plant: MultibodyPlant,
-    name: str,
+    hand,
     X_WP: RigidTransform | None = None,
     *,
     model_name: str | None = None,
 ) -> ModelInstanceIndex:
-    """Adds a shipped hand and welds its ``palm`` frame to world at ``X_WP``.
+    """Adds a hand and welds its palm frame to world at ``X_WP``.
+
+    The fingertip frames ``<finger>_tip`` are added where the model has none
+    (a shipped model's own must sit where its description says), and the
+    description's couplings that the model's parser does not make (MJCF
+    tendons and equalities, which Drake drops) become coupler constraints.
 
     Args:
         plant: a plant not yet finalized.
-        name: one of HAND_NAMES.
+        hand: a shipped name (HAND_NAMES), a HandSpec, or a hand description.
         X_WP: pose of the palm in world (identity by default).
-        model_name: instance name, when the same hand is added twice.
+        model_name: instance name, when the same hand is added twice (for a
+            non-shipped hand, a prefix: ``<model_name>::<model's name>``).
     """
-    spec = hand_spec(name)
-    parser = make_parser(plant)
-    if model_name is not None:
+    spec = resolve_hand(hand)
+    if spec.shipped and model_name is not None:
         text = (
-            model_path(name)
+            model_path(spec.name)
             .read_text()
-            .replace(f'<robot name="{name}"', f'<robot name="{model_name}"', 1)
+            .replace(f'<robot name="{spec.name}"', f'<robot name="{model_name}"', 1)
         )
-        (instance,) = parser.AddModelsFromString(text, "urdf")
+        (instance,) = make_parser(plant).AddModelsFromString(text, "urdf")
     else:
+        parser = make_parser(plant, spec.package_xmls, model_name)
         (instance,) = parser.AddModels(url=spec.url)
+    _add_tip_frames(plant, spec, instance)
+    for coupling in spec.couplings:
+        if coupling.follower not in spec.model_followers:
+            # q_follower = multiplier q_leader + offset (Drake's q0 = ρ q1 + Δq).
+            plant.AddCouplerConstraint(
+                joint0=plant.GetJointByName(coupling.follower, instance),
+                joint1=plant.GetJointByName(coupling.leader, instance),
+                gear_ratio=coupling.multiplier,
+                offset=coupling.offset,
+            )
+    X_WP = X_WP if X_WP is not None else RigidTransform()
     plant.WeldFrames(
-        plant.world_frame(),
-        plant.GetFrameByName("palm", instance),
-        X_WP if X_WP is not None else RigidTransform(),
+        plant.world_frame(), plant.GetFrameByName(spec.palm_frame, instance), X_WP
     )
+    _HANDS_ADDED.setdefault(plant, []).append((spec, instance, X_WP))
     return instance
+
+
+def filter_self_collisions(plant, scene_graph, instance) -> None:
+    """Filters every contact between two links of the hand ``instance`` (a
+    hand description's ``self_collisions: false``); its contacts with other
+    bodies (the object) stay."""
+    from pydrake.geometry import CollisionFilterDeclaration
+
+    bodies = [plant.get_body(index) for index in plant.GetBodyIndices(instance)]
+    geometries = plant.CollectRegisteredGeometries(bodies)
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeWithin(geometries)
+    )
+
+
+def _add_tip_frames(plant, spec: HandSpec, instance) -> None:
+    """The ``<finger>_tip`` frames at each tip body's offset."""
+    if spec.tip_offsets is None:
+        return
+    for name, body, offset in zip(
+        spec.tip_frames, spec.tip_bodies, spec.tip_offsets, strict=True
+    ):
+        tip_body = plant.GetBodyByName(body, instance)
+        if plant.HasFrameNamed(name, instance):
+            frame = plant.GetFrameByName(name, instance)
+            X = frame.GetFixedPoseInBodyFrame()
+            if frame.body().name() != body or not np.allclose(
+                X.translation(), offset, atol=1e-9
+            ):
+                raise ValueError(
+                    f"{spec.source or spec.name}: the model's frame {name!r} is on "
+                    f"{frame.body().name()} at {X.translation().tolist()}, the "
+                    f"description puts the tip on {body} at {list(offset)}"
+                )
+            continue
+        plant.AddFrame(
+            FixedOffsetFrame(
+                name,
+                tip_body.body_frame(),
+                RigidTransform(np.asarray(offset)),
+                instance,
+            )
+        )
 
 
 def add_object(
@@ -255,10 +261,10 @@ def add_object(
 ) -> ModelInstanceIndex:
     """Adds a shipped free object; its body is named like the model.
 
-    The object must start clear of the hands already in ``plant`` (the
-    shipped hands added by add_hand, at their default joint positions at
-    this call): a ValueError says how deep it starts inside which link, so
-    that a ball left at the origin (inside the palm) is not simulated
+    The object must start clear of the hands already in ``plant`` (every
+    hand added by add_hand, at its default joint positions at this call):
+    a ValueError says how deep it starts inside which link, so that a ball
+    left at the origin (inside the palm) is not simulated
     silently. ``grasp_poses.grasp_pose(hand)`` gives a documented pose.
 
     Args:
@@ -295,30 +301,6 @@ def add_object(
 _PENETRATION_TOLERANCE = 1e-4
 
 
-def _hands_in(plant: MultibodyPlant) -> list[tuple[str, ModelInstanceIndex]]:
-    """(hand name, instance) of every shipped hand in ``plant``."""
-    hands = []
-    for i in range(plant.num_model_instances()):
-        instance = ModelInstanceIndex(i)
-        name = plant.GetModelInstanceName(instance)
-        if name in HAND_NAMES and plant.HasFrameNamed("palm", instance):
-            hands.append((name, instance))
-    return hands
-
-
-def _palm_weld(plant: MultibodyPlant, instance) -> RigidTransform | None:
-    """X_WP of a palm welded to world by add_hand, else None."""
-    for index in plant.GetJointIndices(instance):
-        joint = plant.get_joint(index)
-        if (
-            joint.type_name() == "weld"
-            and joint.frame_on_parent().index() == plant.world_frame().index()
-            and joint.frame_on_child().name() == "palm"
-        ):
-            return joint.X_FM()
-    return None
-
-
 def _check_clear_of_hands(plant, name: str, X_WO: RigidTransform, scale: float):
     """Raises ValueError when object ``name`` at ``X_WO`` penetrates a hand of
     ``plant`` at its default positions (checked on a private calculator
@@ -326,15 +308,13 @@ def _check_clear_of_hands(plant, name: str, X_WO: RigidTransform, scale: float):
     from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
     from pydrake.systems.framework import DiagramBuilder
 
-    for hand, instance in _hands_in(plant):
-        X_WP = _palm_weld(plant, instance)
-        if X_WP is None:
-            continue
+    for spec, instance, X_WP in _HANDS_ADDED.get(plant, []):
+        hand = spec.name
         builder = DiagramBuilder()
         calc, scene_graph = AddMultibodyPlant(
             MultibodyPlantConfig(time_step=0.0), builder
         )
-        calc_hand = add_hand(calc, hand, X_WP)
+        calc_hand = add_hand(calc, spec, X_WP)
         for j in plant.GetJointIndices(instance):
             joint = plant.get_joint(j)
             if joint.num_positions() == 1:

@@ -197,7 +197,7 @@ def _motor_inertia_and_damping(name):
     """Diagonals of S_m^T M(m = 0) S_m and S_m^T B S_m of the hand model."""
     spec = models.hand_spec(name)
     plant = MultibodyPlant(time_step=0.0)
-    models.add_hand(plant, spec.name)
+    models.add_hand(plant, spec)
     plant.Finalize()
     context = plant.CreateDefaultContext()
     S_q = np.zeros((plant.num_velocities(), spec.S_m.shape[1]))

@@ -87,7 +87,7 @@ def _read_finger_primitives(spec: models.HandSpec) -> list[FingerPrimitive]:
     (read from its proximity geometry; palm and palm_link excluded)."""
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
-    instance = models.add_hand(plant, spec.name)
+    instance = models.add_hand(plant, spec)
     plant.Finalize()
     inspector = scene_graph.model_inspector()
     primitives = []

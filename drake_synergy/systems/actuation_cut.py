@@ -13,9 +13,12 @@ import math
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from drake_synergy.hands import models
+
 
 def finger_actuator_mask(hand, finger, actuator_joint_names=None):
-    """Which actuators belong to a finger: those of joints ``<finger>_*``.
+    """Which actuators belong to a finger: those of the joints that move it
+    alone (``HandSpec.finger_of_joint``).
 
     Args:
         hand: The hand's HandSpec.
@@ -26,7 +29,8 @@ def finger_actuator_mask(hand, finger, actuator_joint_names=None):
     Returns:
         Boolean mask over the actuators, True for the finger's.
     """
-    hand.finger_index(finger)  # raises naming the allowed fingers
+    hand = models.resolve_hand(hand)
+    k = hand.finger_index(finger)  # raises naming the allowed fingers
     names = (
         hand.actuated_joint_names
         if actuator_joint_names is None
@@ -37,7 +41,7 @@ def finger_actuator_mask(hand, finger, actuator_joint_names=None):
         raise ValueError(
             f"actuator_joint_names must be joints of {hand.name}, got {unknown}"
         )
-    mask = np.array([name.startswith(f"{finger}_") for name in names], dtype=bool)
+    mask = np.array([hand.finger_of_joint(name) == k for name in names], dtype=bool)
     if not mask.any():
         raise ValueError(f"finger {finger!r} of {hand.name} has no actuator in {names}")
     return mask

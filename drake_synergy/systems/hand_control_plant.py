@@ -16,6 +16,7 @@ from pydrake.multibody.plant import (
 )
 from pydrake.multibody.tree import JacobianWrtVariable
 
+from drake_synergy.hands import models
 from drake_synergy.hands.fingertip_chains import (
     ClosedFormFingertips,
     chain_prefixes,
@@ -26,7 +27,6 @@ from drake_synergy.hands.fingertip_chains import (
 )
 from drake_synergy.hands.hand_definitions import MODELS
 from drake_synergy.hands.kinematics import coupling_matrix
-from drake_synergy.hands.models import make_parser
 
 # Tolerance of the palm pose check (m and rotation-matrix entries): the weld
 # is the same transform, up to rounding.
@@ -58,10 +58,8 @@ class HandControlPlant:
             MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap"),
             plant,
         )
-        (instance,) = make_parser(plant).AddModels(url=hand.url)
-        plant.WeldFrames(
-            plant.world_frame(), plant.GetFrameByName("palm", instance), X_WP
-        )
+        hand = models.resolve_hand(hand)
+        instance = models.add_hand(plant, hand, X_WP)
         if gravity_vector is not None:
             gravity_vector = np.asarray(gravity_vector, dtype=float)
             if gravity_vector.shape != (3,) or not np.all(np.isfinite(gravity_vector)):
@@ -74,6 +72,7 @@ class HandControlPlant:
         self.plant = plant
         self.instance = instance
         self.X_WP = X_WP
+        self.palm_frame = hand.palm_frame
         # Scratch context of the calculator plant. It carries no state of this
         # system: every use first writes the positions it needs into it.
         self.context = plant.CreateDefaultContext()
@@ -100,7 +99,7 @@ class HandControlPlant:
     def _closed_form_kinematics(self, hand):
         """The compiled closed-form fingertip kinematics of a shipped hand,
         if they agree with this plant's (else None: the plant computes)."""
-        if hand.name not in MODELS:
+        if not hand.shipped or hand.name not in MODELS:
             return None
         try:
             closed_form = ClosedFormFingertips(hand, self.X_WP, coupling_matrix(hand))
@@ -349,7 +348,7 @@ class HandControlPlant:
                 f"plant's actuators of the hand drive {list(theirs)}, the "
                 f"controller expects {list(self.actuator_joint_names)}"
             )
-        X_WP = palm_pose_in_world(plant, hand_instance)
+        X_WP = palm_pose_in_world(plant, hand_instance, self.palm_frame)
         if not X_WP.IsNearlyEqualTo(self.X_WP, _X_WP_TOLERANCE):
             raise ValueError(
                 "X_WP must be the pose of the hand's palm in plant, "
@@ -365,13 +364,13 @@ class HandControlPlant:
             )
 
 
-def palm_pose_in_world(plant, hand_instance):
-    """X_WP of the ``palm`` frame of a hand welded to world in ``plant``.
+def palm_pose_in_world(plant, hand_instance, palm_frame: str = "palm"):
+    """X_WP of the palm frame of a hand welded to world in ``plant``.
 
     Raises:
         ValueError: if the palm can move relative to world.
     """
-    palm = plant.GetFrameByName("palm", hand_instance)
+    palm = plant.GetFrameByName(palm_frame, hand_instance)
     welded = {body.index() for body in plant.GetBodiesWeldedTo(plant.world_body())}
     if palm.body().index() not in welded:
         raise ValueError(

@@ -30,7 +30,7 @@ class _ControlPlant:
 
     def __init__(self, spec: models.HandSpec, X_WP: RigidTransform):
         self.plant = MultibodyPlant(0.0)
-        self.instance = models.add_hand(self.plant, spec.name, X_WP)
+        self.instance = models.add_hand(self.plant, spec, X_WP)
         self.plant.Finalize()
         self.context = self.plant.CreateDefaultContext()
         self.C = kinematics.coupling_matrix(spec)
@@ -73,10 +73,11 @@ class JointReferenceIntegrator(LeafSystem):
 
     def __init__(self, *, hand: models.HandSpec, offset, period: float = 1e-3):
         super().__init__()
+        hand = models.resolve_hand(hand)
         if not period > 0:
             raise ValueError(f"period must be > 0, got {period}")
         plant = MultibodyPlant(0.0)
-        instance = models.add_hand(plant, hand.name)
+        instance = models.add_hand(plant, hand)
         plant.Finalize()
         independent = hand.independent_joint_names
         self._pick = np.array([hand.joint_names.index(n) for n in independent])
@@ -134,6 +135,8 @@ class JointImpedanceController(LeafSystem):
         X_WP: RigidTransform | None = None,
     ):
         super().__init__()
+        hand = models.resolve_hand(hand)
+        hand.check_fully_actuated()
         for name, value in (("kp", kp), ("kd", kd)):
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be > 0, got {value}")

@@ -38,11 +38,9 @@ class PoseToVector(LeafSystem):
 
 
 def finger_of_body(body_name: str, spec: models.HandSpec) -> int | None:
-    """The finger index of a hand link named ``<finger>_...``, else None."""
-    for k, finger in enumerate(spec.fingers):
-        if body_name.startswith(f"{finger}_"):
-            return k
-    return None
+    """The finger index of a hand link that moves one finger alone (the
+    hand's tree between its palm and that fingertip), else None."""
+    return spec.finger_of_body(body_name)
 
 
 class FingerForces:

@@ -54,6 +54,7 @@ class ReplayOverlay(LeafSystem):
         self, *, meshcat, X_WH, hand, X_WP, period, triad_length=0.04, sipc=True
     ):
         super().__init__()
+        hand = models.resolve_hand(hand)
         self._meshcat = meshcat
         self._X_WH = X_WH
         self._n = hand.num_fingers
@@ -65,7 +66,7 @@ class ReplayOverlay(LeafSystem):
         if not sipc:
             return
         self._plant = MultibodyPlant(0.0)
-        instance = models.add_hand(self._plant, hand.name, X_WP)
+        instance = models.add_hand(self._plant, hand, X_WP)
         self._plant.Finalize()
         self._plant_context = self._plant.CreateDefaultContext()
         self._tips = kinematics.FingertipKinematics(self._plant, hand, instance)

@@ -18,7 +18,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from drake_synergy.hands.models import HandSpec
+from drake_synergy.hands import models
 from drake_synergy.linalg_kernels import all_finite
 from drake_synergy.object_mapping.sipc_damping import (
     stiffness_block,
@@ -132,7 +132,8 @@ class SipcController(SipcDampingUpdates, LeafSystem):
     every output reads.
 
     Args:
-        hand: The hand's HandSpec (at least 3 fingers; every independent
+        hand: The hand: a shipped name, a HandSpec or a hand description
+            file (at least 3 fingers; every independent
             joint actuated, one actuator each).
         params: The gains; validated here (ValueError on bad values).
             Default SipcParams().
@@ -143,8 +144,8 @@ class SipcController(SipcDampingUpdates, LeafSystem):
 
     def __init__(self, hand, params=None, X_WP=None, *, gravity_vector=None):
         super().__init__()
-        if not isinstance(hand, HandSpec):
-            raise ValueError(f"hand must be a HandSpec, got {type(hand).__name__}")
+        hand = models.resolve_hand(hand)
+        hand.check_fully_actuated()
         params = SipcParams() if params is None else params
         params.validate(hand.num_fingers)
         X_WP = RigidTransform() if X_WP is None else X_WP
@@ -451,7 +452,7 @@ class SipcController(SipcDampingUpdates, LeafSystem):
             builder: The DiagramBuilder holding ``plant``.
             plant: The finalized simulation MultibodyPlant.
             hand_instance: The hand's model instance in ``plant``.
-            hand: The hand's HandSpec.
+            hand: The hand (a shipped name, a HandSpec or a hand description).
             params: SipcParams (default SipcParams()).
             X_WP: Pose of the palm in world; default: read from ``plant``
                 (the palm must be welded to world), else checked against it.
@@ -462,8 +463,9 @@ class SipcController(SipcDampingUpdates, LeafSystem):
         """
         if not plant.is_finalized():
             raise ValueError("plant must be finalized before AddToBuilder")
+        hand = models.resolve_hand(hand)
         if X_WP is None:
-            X_WP = palm_pose_in_world(plant, hand_instance)
+            X_WP = palm_pose_in_world(plant, hand_instance, hand.palm_frame)
         controller = SipcController(
             hand,
             params,

@@ -103,6 +103,7 @@ class SphereToSipcReference(LeafSystem):
         R_robot_human: RotationMatrix | None = None,
     ):
         super().__init__()
+        hand = models.resolve_hand(hand)
         preload = np.asarray(preload, dtype=float)
         if preload.shape not in ((), (hand.num_fingers,)):
             raise ValueError(
@@ -126,7 +127,7 @@ class SphereToSipcReference(LeafSystem):
         # Private calculator plant of the robot hand at X_WP (fingertips in
         # world at initialization only).
         self._plant = MultibodyPlant(0.0)
-        instance = models.add_hand(self._plant, hand.name, X_WP)
+        instance = models.add_hand(self._plant, hand, X_WP)
         self._plant.Finalize()
         self._plant_context = self._plant.CreateDefaultContext()
         self._tips = kinematics.FingertipKinematics(self._plant, hand, instance)

@@ -43,13 +43,13 @@ class _HandCalculator:
     def __init__(self, spec: models.HandSpec):
         self.spec = spec
         self.plant = MultibodyPlant(time_step=0.0)
-        self.instance = models.add_hand(self.plant, spec.name)
+        self.instance = models.add_hand(self.plant, spec)
         self.plant.Finalize()
         self.context = self.plant.CreateDefaultContext()
         self.C = kinematics.coupling_matrix(spec)
         self._tips = kinematics.FingertipKinematics(self.plant, spec, self.instance)
         self._closed_form = None
-        if spec.name in MODELS:
+        if spec.shipped and spec.name in MODELS:
             self._closed_form = ClosedFormFingertips(spec, C=self.C)
             # The instance's positions (the plant's, from 0) in spec order.
             self._q_of_joint = np.array(
@@ -117,7 +117,8 @@ class VirtualSphereMapper(LeafSystem):
 
     Args:
         synergies: The paradigmatic hand's synergy basis (20 joints).
-        robot: Optional robot HandSpec for the eq. (5) joint-space mapping.
+        robot: Optional robot hand (a shipped name, a HandSpec or a hand
+            description file) for the eq. (5) joint-space mapping.
         R_robot_human: Rotation of the human palm frame in the robot palm frame.
         damping: Relative damping of the pseudo-inverses (>= 0).
     """
@@ -150,7 +151,9 @@ class VirtualSphereMapper(LeafSystem):
         self._support_hint = np.zeros(0, dtype=np.int64)
         self._on_sphere = np.empty(human.num_fingers, dtype=np.int64)
         self._no_hint = self._support_hint
-        self._robot = _HandCalculator(robot) if robot is not None else None
+        self._robot = (
+            _HandCalculator(models.resolve_hand(robot)) if robot is not None else None
+        )
         R = (R_robot_human or RotationMatrix()).matrix()
         # Rotates [o_dot; omega; rdot_rel] from the human to the robot palm.
         self._R_twist = np.eye(7)

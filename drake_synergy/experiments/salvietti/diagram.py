@@ -12,7 +12,7 @@ import dataclasses
 from pathlib import Path
 
 import numpy as np
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer, VectorLogSink, ZeroOrderHold
@@ -28,7 +28,13 @@ from drake_synergy.experiments.salvietti.physics import (
     joint_reference_offset,
     sipc_preload,
 )
-from drake_synergy.experiments.salvietti.scenarios import Scenario, Sipc, validate
+from drake_synergy.experiments.salvietti.scenarios import (
+    Scenario,
+    Sipc,
+    complete_start,
+    scenario_hand,
+    validate,
+)
 from drake_synergy.hands import models
 from drake_synergy.synergies import basis as synergies
 from drake_synergy.synergies.profiles import make_evaluator
@@ -45,15 +51,6 @@ from drake_synergy.systems.sphere_to_sipc_reference import SphereToSipcReference
 from drake_synergy.systems.synergy_sliders import SynergySliders
 from drake_synergy.systems.synergy_source import SynergySource
 from drake_synergy.systems.virtual_sphere_mapper import VirtualSphereMapper
-
-# The paradigmatic hand's fingers point along its palm's +y and flex towards
-# −z; the robot palms' fingers point along +z and flex towards +y (DLR Hand
-# II). This rotation (human palm in robot palm) aligns the two hands.
-R_ROBOT_HUMAN = {
-    "dlr_hand_ii": RotationMatrix.MakeXRotation(np.pi / 2),
-    # S5FH: fingers along +y, flexing towards +z: a half turn about y.
-    "schunk_s5fh": RotationMatrix.MakeYRotation(np.pi),
-}
 
 
 @dataclasses.dataclass
@@ -158,14 +155,19 @@ def make_diagram(
             instead of the scenario's profile; needs ``meshcat``.
     """
     validate(scenario)
+    # What the scenario left to the generic rules (palm_down, grasp start).
+    complete_start(scenario)
     if sliders and meshcat is None:
         raise ValueError("make_diagram: sliders=True needs a meshcat")
     builder = DiagramBuilder()
+    spec = scenario_hand(scenario)
     parts = DiagramParts(
         scenario=scenario,
-        spec=models.hand_spec(scenario.hand),
+        spec=spec,
         X_WP=scenario.X_WP.GetDeterministicValue(),
-        R_rh=R_ROBOT_HUMAN[scenario.hand],
+        # R_rh, the human palm in the robot's, from the hand description's
+        # palm axes (the palms aligned finger along finger, normal along normal).
+        R_rh=spec.R_robot_human,
     )
     # 1. The simulation plant with the hand, the object and its support.
     parts.physics = add_scenario_physics(builder, scenario)

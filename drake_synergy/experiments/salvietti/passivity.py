@@ -32,7 +32,7 @@ from pydrake.systems.primitives import (
 from drake_synergy.experiments.salvietti import scenarios
 from drake_synergy.experiments.salvietti.diagram import make_diagram
 from drake_synergy.experiments.salvietti.runs import initialize_holds
-from drake_synergy.experiments.salvietti.scenarios import Sipc
+from drake_synergy.experiments.salvietti.scenarios import Sipc, scenario_hand
 from drake_synergy.hands import kinematics, models
 from drake_synergy.object_mapping.sipc_damping import (
     joint_damping_matrix,
@@ -75,12 +75,12 @@ def check_passivity(
 ) -> PassivityResult:
     """No object, gravity on, constant references offset from a random
     initial state drawn from ``seed``; E sampled at every plant step."""
-    spec = models.hand_spec(hand)
+    spec = models.resolve_hand(hand)
     rng = np.random.default_rng(seed)
     builder = DiagramBuilder()
     config = MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap")
     plant, _ = AddMultibodyPlant(config, builder)
-    instance = models.add_hand(plant, hand)
+    instance = models.add_hand(plant, spec)
     plant.Finalize()
     controller = SipcController.AddToBuilder(
         builder=builder, plant=plant, hand_instance=instance, hand=spec, params=params
@@ -170,7 +170,7 @@ def deployed_scenario(
     scenario.contact_loss = None
     scenario.disturbances = []
     scenario.joint_noise_std = 0.0
-    spec = models.hand_spec(scenario.hand)
+    spec = scenario_hand(scenario)
     rng = np.random.default_rng(seed)
     if with_object:
         scenario.support_release_time = -1.0
@@ -180,7 +180,7 @@ def deployed_scenario(
         scenario.controller.preload_to_contact = False
         scenario.controller.preload = float(rng.uniform(0.0, 0.01))
         plant = MultibodyPlant(0.0)
-        instance = models.add_hand(plant, scenario.hand)
+        instance = models.add_hand(plant, scenario_hand(scenario))
         plant.Finalize()
         joints = [
             plant.GetJointByName(n, instance) for n in spec.independent_joint_names
@@ -276,10 +276,10 @@ def colgate_numbers(name_or_scenario="sipc_ball_grasp", q_independent=None) -> d
     else:
         scenario = name_or_scenario
     params = scenario.controller.params
-    spec = models.hand_spec(scenario.hand)
+    spec = scenario_hand(scenario)
     plant = MultibodyPlant(0.0)
     instance = models.add_hand(
-        plant, scenario.hand, scenario.X_WP.GetDeterministicValue()
+        plant, scenario_hand(scenario), scenario.X_WP.GetDeterministicValue()
     )
     plant.Finalize()
     context = plant.CreateDefaultContext()

@@ -10,24 +10,16 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_synergy.experiments.salvietti.scenarios import Scenario, Sipc
+from drake_synergy.experiments.salvietti.scenarios import (
+    Scenario,
+    Sipc,
+    object_radius,
+    scenario_hand,
+)
 from drake_synergy.hands import kinematics, models
-from drake_synergy.hands.dh_chains import TIP_RADII
-from drake_synergy.hands.object_definitions import OBJECTS, scaled_size
+from drake_synergy.hands.object_definitions import OBJECTS
 from drake_synergy.systems.monitors import finger_of_body
 from drake_synergy.systems.object_support import ObjectSupport
-
-# Suffixes of the flexion joints among a hand's independent joints.
-FLEXION_SUFFIXES = ("_prox", "_med", "_mcp", "_pip", "_cmc", "_flexion")
-
-
-def object_radius(scenario: Scenario) -> float:
-    """The object's radius (m): a sphere's or a cylinder's, else half the
-    box's smallest extent."""
-    size = scaled_size(scenario.object.name, scenario.object.scale)
-    if OBJECTS[scenario.object.name].shape in ("sphere", "cylinder"):
-        return float(size[0])
-    return 0.5 * float(min(size))
 
 
 def object_start_pose(scenario: Scenario) -> RigidTransform:
@@ -54,9 +46,9 @@ def add_scenario_physics(builder, scenario: Scenario) -> ScenarioPhysics:
     welded at X_WP at its initial positions, the object at its start pose,
     and the object's support and disturbances wired to the plant. The
     plant's actuation input is left for the caller."""
-    spec = models.hand_spec(scenario.hand)
+    spec = scenario_hand(scenario)
     plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
-    hand = models.add_hand(plant, scenario.hand, scenario.X_WP.GetDeterministicValue())
+    hand = models.add_hand(plant, spec, scenario.X_WP.GetDeterministicValue())
     obj = scenario.object
     object_instance = models.add_object(
         plant,
@@ -69,6 +61,8 @@ def add_scenario_physics(builder, scenario: Scenario) -> ScenarioPhysics:
         check_clear=False,
     )
     plant.Finalize()
+    if not spec.self_collisions:
+        models.filter_self_collisions(plant, scene_graph, hand)
     object_body = plant.GetBodyByName(obj.name, object_instance)
     q0 = np.asarray(
         scenario.initial_positions or np.zeros(len(spec.independent_joint_names))
@@ -117,8 +111,8 @@ def flexion_offset(spec: models.HandSpec, angle) -> np.ndarray:
     angles = np.broadcast_to(np.asarray(angle, dtype=float), (spec.num_fingers,))
     offset = np.zeros(len(spec.independent_joint_names))
     for j, name in enumerate(spec.independent_joint_names):
-        finger = finger_of_body(name, spec)
-        if name.endswith(FLEXION_SUFFIXES) and finger is not None:
+        finger = spec.finger_of_joint(name)
+        if name in spec.flexion_joints and finger is not None:
             offset[j] = angles[finger]
     return offset
 
@@ -127,7 +121,7 @@ class _Geometry:
     """A scratch copy of the scenario's physics, for distance queries."""
 
     def __init__(self, scenario: Scenario):
-        self.spec = models.hand_spec(scenario.hand)
+        self.spec = scenario_hand(scenario)
         self.name = scenario.object.name
         builder = DiagramBuilder()
         physics = add_scenario_physics(builder, scenario)
@@ -142,6 +136,20 @@ class _Geometry:
             dtype=float,
         )
 
+    def _object_pairs(self, inspector):
+        """(object geometry, hand geometry) of every collision candidate."""
+        pairs = []
+        for a, b in inspector.GetCollisionCandidates():
+            names = [
+                self.plant.GetBodyFromFrameId(inspector.GetFrameId(g)).name()
+                for g in (a, b)
+            ]
+            if names[0] == self.name:
+                pairs.append((a, b))
+            elif names[1] == self.name:
+                pairs.append((b, a))
+        return pairs
+
     def finger_gaps(self, q_independent=None) -> np.ndarray:
         """Each finger's smallest signed distance (m) between its links and
         the object (inf for a finger with no geometry)."""
@@ -154,14 +162,12 @@ class _Geometry:
         )
         inspector = query.inspector()
         gaps = np.full(self.spec.num_fingers, np.inf)
-        for pair in query.ComputeSignedDistancePairwiseClosestPoints():
-            names = [
-                self.plant.GetBodyFromFrameId(inspector.GetFrameId(g)).name()
-                for g in (pair.id_A, pair.id_B)
-            ]
-            if self.name not in names:
-                continue
-            other = names[1] if names[0] == self.name else names[0]
+        # Only the object's pairs: all pairs would also measure finger
+        # against finger (and some capsule pairs of imported hands take
+        # FCL minutes).
+        for a, b in self._object_pairs(inspector):
+            pair = query.ComputeSignedDistancePairClosestPoints(a, b)
+            other = self.plant.GetBodyFromFrameId(inspector.GetFrameId(b)).name()
             finger = finger_of_body(other, self.spec)
             if finger is not None:
                 gaps[finger] = min(gaps[finger], pair.distance)
@@ -202,15 +208,14 @@ def contact_flexion_offsets(scenario: Scenario, iterations: int = 20) -> np.ndar
             "scenario field controller.preload_to_contact: the joint mapping's "
             f"contact flexion needs a spherical object, got {scenario.object.name}"
         )
-    spec = models.hand_spec(scenario.hand)
+    spec = scenario_hand(scenario)
     plant = MultibodyPlant(0.0)
-    instance = models.add_hand(plant, spec.name)  # in the palm frame
+    instance = models.add_hand(plant, spec)  # in the palm frame
     plant.Finalize()
     context = plant.CreateDefaultContext()
     tips = kinematics.FingertipKinematics(plant, spec, instance)
     C = kinematics.coupling_matrix(spec)
     centre = np.asarray(scenario.object.position_in_palm, dtype=float)
-    reach = object_radius(scenario) + TIP_RADII[spec.name]
     q0 = np.asarray(
         scenario.initial_positions or np.zeros(len(spec.independent_joint_names)),
         dtype=float,
@@ -220,7 +225,7 @@ def contact_flexion_offsets(scenario: Scenario, iterations: int = 20) -> np.ndar
         joints = [
             j
             for j, name in enumerate(spec.independent_joint_names)
-            if finger_of_body(name, spec) == finger
+            if spec.finger_of_joint(name) == finger
         ]
         for _ in range(iterations):
             kinematics.set_hand_positions(plant, context, spec, instance, q)
@@ -228,6 +233,7 @@ def contact_flexion_offsets(scenario: Scenario, iterations: int = 20) -> np.ndar
             distance = float(np.linalg.norm(offset))
             J = (tips.jacobian(context)[3 * finger : 3 * finger + 3] @ C)[:, joints]
             row = (offset / distance) @ J
+            reach = object_radius(scenario) + spec.tip_radii[finger]
             step = -(distance - reach) * row / (row @ row)
             q[joints] += step
             if np.abs(step).max() < 1e-9:
@@ -259,7 +265,7 @@ def joint_reference_offset(scenario: Scenario) -> np.ndarray:
     independent joint): each finger's contact flexion (preload_to_contact),
     else the scenario's preload on every flexion joint."""
     control = scenario.controller
-    spec = models.hand_spec(scenario.hand)
+    spec = scenario_hand(scenario)
     if control.preload_to_contact:
         return contact_flexion_offsets(scenario)
     return flexion_offset(spec, control.preload)

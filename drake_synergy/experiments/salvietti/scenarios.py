@@ -20,6 +20,7 @@ from drake_synergy.experiments.scenario_files import (  # apply_override: --set
 )
 from drake_synergy.experiments.scenario_files import top_level_keys
 from drake_synergy.hands import models
+from drake_synergy.hands.object_definitions import OBJECTS, scaled_size
 from drake_synergy.object_mapping.sipc_params import SipcParams
 from drake_synergy.synergies import profiles
 from drake_synergy.synergies.profiles import Knots, Ramp, Sinusoid
@@ -73,6 +74,11 @@ class JointMapping:
     reference_period: float = 0.01
 
 
+# Where the object starts in a shipped hand's palm when a scenario does not
+# say (m): the DLR Hand II's ball grasp (sipc_ball_grasp).
+SHIPPED_HAND_OBJECT_POSITION = (0.0, 0.0924, 0.074)
+
+
 @dataclasses.dataclass
 class GraspedObject:
     """The object and where it starts."""
@@ -81,10 +87,12 @@ class GraspedObject:
     name: str = "ball"
     # Lengths scaled by this, mass by its cube (> 0).
     scale: float = 1.0
-    # Position of the object centre in the robot palm frame (m).
-    position_in_palm: list[float] = dataclasses.field(
-        default_factory=lambda: [0.0, 0.0924, 0.074]
-    )
+    # Position of the object centre in the robot palm frame (m). Empty: for
+    # a shipped hand SHIPPED_HAND_OBJECT_POSITION (the DLR Hand II's ball
+    # grasp); for a hand of your own, with initial_positions empty too, the
+    # generic grasp start (experiments/salvietti/grasp_start.py), which
+    # prints what it chose.
+    position_in_palm: list[float] = dataclasses.field(default_factory=list)
     # Coulomb friction of the object (>= 0); None keeps the model's.
     friction: float | None = None
     # Mass of the object (kg, > 0); None: the model's, scaled with its size.
@@ -133,12 +141,19 @@ class Visualization:
 class Scenario:
     """One run of the synergy → virtual sphere → hand-controller pipeline."""
 
-    # The robot hand (one of models.HAND_NAMES, not the paradigmatic hand).
+    # The robot hand: a shipped hand (dlr_hand_ii, schunk_s5fh) or a hand
+    # description file (.yaml, relative to the scenario file; drake-synergy
+    # import-hand writes one for a third-party model).
     hand: str = "dlr_hand_ii"
     # Pose of the robot palm in world.
     X_WP: Transform = dataclasses.field(default_factory=Transform)
-    # Independent joint positions of the robot hand at t = 0 (rad); empty:
-    # all zero.
+    # True: X_WP's rotation is replaced by the palm facing down (its hand
+    # description's palm_normal along world -z, the fingers along +x), so
+    # that gravity pulls the object out of the hand; its translation stays.
+    palm_down: bool = False
+    # Independent joint positions of the robot hand at t = 0 (rad). Empty:
+    # all zero for a shipped hand; for a hand of your own (with
+    # object.position_in_palm empty too) the generic grasp start.
     initial_positions: list[float] = dataclasses.field(default_factory=list)
     # The simulation plant (SAP with point contact: the hands have coupled
     # joints, which SAP supports).
@@ -231,6 +246,7 @@ def load_scenario(name: str, *, text: str | None = None) -> Scenario:
             Scenario, name=name, filename=_file_of(name)
         )
     validate(scenario)
+    complete_start(scenario)
     return scenario
 
 
@@ -243,7 +259,9 @@ def load_scenario_file(path: str | Path, name: str | None = None) -> Scenario:
         raise ValueError(f"scenario file {path} does not exist")
     child = _scenario_files.resolve_name(path, name, Scenario)
     scenario = _scenario_files.load_typed(Scenario, name=child, filename=path)
+    _hand_relative_to(scenario, path)
     validate(scenario)
+    complete_start(scenario)
     return scenario
 
 
@@ -254,6 +272,73 @@ def scenario_descriptions() -> dict[str, str]:
     for path in scenario_files():
         found.update(_scenario_files.descriptions(path))
     return {name: found.get(name, "") for name in scenario_names()}
+
+
+def object_radius(scenario: Scenario) -> float:
+    """The object's radius (m): a sphere's or a cylinder's, else half the
+    box's smallest extent."""
+    size = scaled_size(scenario.object.name, scenario.object.scale)
+    if OBJECTS[scenario.object.name].shape in ("sphere", "cylinder"):
+        return float(size[0])
+    return 0.5 * float(min(size))
+
+
+def complete_start(scenario: Scenario, log=None) -> None:
+    """Fills what a scenario left to the rules, in place: the palm facing
+    down (palm_down); an empty object.position_in_palm of a shipped hand
+    (SHIPPED_HAND_OBJECT_POSITION); for a hand of your own, when both
+    initial_positions and object.position_in_palm are empty, the generic
+    grasp start (printed to stderr, or to ``log``, so that it can be pinned
+    in the file)."""
+    import sys
+
+    from drake_synergy.experiments.salvietti import grasp_start
+
+    spec = scenario_hand(scenario)
+    if scenario.palm_down:
+        from pydrake.math import RigidTransform, RotationMatrix
+
+        X_WP = scenario.X_WP.GetDeterministicValue()
+        R_WP = RotationMatrix(grasp_start.palm_down_rotation(spec))
+        scenario.X_WP = Transform(RigidTransform(R_WP, X_WP.translation()))
+    obj = scenario.object
+    if obj.position_in_palm:
+        return
+    if spec.shipped:
+        obj.position_in_palm = list(SHIPPED_HAND_OBJECT_POSITION)
+        return
+    if scenario.initial_positions:
+        _fail(
+            "object.position_in_palm",
+            "3 values when initial_positions is given (or leave both out for "
+            "the generic grasp start)",
+            obj.position_in_palm,
+        )
+    start = grasp_start.grasp_start(spec, object_radius(scenario))
+    if not start.reached:
+        raise ValueError(
+            "scenario fields initial_positions and object.position_in_palm: the "
+            f"generic grasp start cannot surround the {obj.name} with "
+            f"{spec.name}'s fingertips; the closest it got: "
+            + start.summary(spec).split(": ", 1)[1]
+            + "; give both fields"
+        )
+    scenario.initial_positions = [float(v) for v in start.q_independent]
+    obj.position_in_palm = [float(v) for v in start.position_in_palm]
+    (log or (lambda line: print(line, file=sys.stderr)))(start.summary(spec))
+
+
+def scenario_hand(scenario: Scenario) -> models.HandSpec:
+    """The scenario's robot hand (a relative description path was made
+    absolute, relative to its scenario file, when the file was loaded)."""
+    return models.resolve_hand(scenario.hand)
+
+
+def _hand_relative_to(scenario: Scenario, path: Path) -> None:
+    """A relative hand description path, made relative to the scenario file."""
+    hand = str(scenario.hand)
+    if hand.endswith((".yaml", ".yml")) and not Path(hand).is_absolute():
+        scenario.hand = str((path.parent / hand).resolve())
 
 
 def _fail(field: str, allowed: str, got) -> None:
@@ -269,9 +354,15 @@ def validate(scenario: Scenario) -> None:
     if not (_finite(scenario.log_period) and scenario.log_period > 0):
         _fail("log_period", "> 0 (s)", scenario.log_period)
     robots = [h for h in models.HAND_NAMES if h != "paradigmatic_hand"]
-    if scenario.hand not in robots:
-        _fail("hand", f"one of {robots}", scenario.hand)
-    spec = models.hand_spec(scenario.hand)
+    if scenario.hand not in robots and not str(scenario.hand).endswith(
+        (".yaml", ".yml")
+    ):
+        _fail("hand", f"one of {robots} or a hand description (.yaml)", scenario.hand)
+    try:
+        spec = scenario_hand(scenario)
+        spec.check_fully_actuated()
+    except ValueError as error:
+        raise ValueError(f"scenario field hand: {error}") from None
     n_ind = len(spec.independent_joint_names)
     if scenario.initial_positions and len(scenario.initial_positions) != n_ind:
         _fail(
@@ -293,8 +384,14 @@ def validate(scenario: Scenario) -> None:
         _fail("object.name", f"one of {list(models.OBJECT_NAMES)}", obj.name)
     if not (_finite(obj.scale) and obj.scale > 0):
         _fail("object.scale", "> 0", obj.scale)
-    if len(obj.position_in_palm) != 3 or not all(map(_finite, obj.position_in_palm)):
-        _fail("object.position_in_palm", "3 finite values (m)", obj.position_in_palm)
+    if obj.position_in_palm and (
+        len(obj.position_in_palm) != 3 or not all(map(_finite, obj.position_in_palm))
+    ):
+        _fail(
+            "object.position_in_palm",
+            "3 finite values (m), or empty (the generic grasp start)",
+            obj.position_in_palm,
+        )
     if obj.friction is not None and not (_finite(obj.friction) and obj.friction >= 0):
         _fail("object.friction", ">= 0", obj.friction)
     if obj.mass is not None and not (_finite(obj.mass) and obj.mass > 0):

@@ -18,9 +18,8 @@ from scipy.optimize import least_squares
 from drake_synergy.experiments import trial_runner
 from drake_synergy.experiments.salvietti import runs, scenarios
 from drake_synergy.experiments.salvietti.passivity import check_deployed_passivity
-from drake_synergy.experiments.salvietti.scenarios import Sipc
+from drake_synergy.experiments.salvietti.scenarios import Sipc, scenario_hand
 from drake_synergy.hands import kinematics, models
-from drake_synergy.hands.dh_chains import TIP_RADII
 
 # The ranges of the variants.
 SCALE_RANGE = (0.8, 1.2)  # object size factor
@@ -61,7 +60,7 @@ def draw_variant(scenario: scenarios.Scenario, seed: int, index: int) -> Variant
     if scenario.contact_loss is not None:
         # Any finger but the thumb: without the opposing thumb no hand keeps
         # a ball between fingers that are all on one side of it.
-        fingers = models.hand_spec(scenario.hand).fingers[1:]
+        fingers = scenario_hand(scenario).fingers[1:]
         finger = str(fingers[int(rng.integers(len(fingers)))])
         time = float(rng.uniform(*LOSS_TIME_RANGE))
     return Variant(index, scale, offset, friction, noise, finger, time)
@@ -74,7 +73,7 @@ def opening_posture(spec, q_start, center_P, radius, gap=START_GAP) -> np.ndarra
     from pydrake.multibody.plant import MultibodyPlant
 
     plant = MultibodyPlant(0.0)
-    instance = models.add_hand(plant, spec.name)
+    instance = models.add_hand(plant, spec)
     plant.Finalize()
     context = plant.CreateDefaultContext()
     tips = kinematics.FingertipKinematics(plant, spec, instance)
@@ -86,7 +85,7 @@ def opening_posture(spec, q_start, center_P, radius, gap=START_GAP) -> np.ndarra
         kinematics.set_hand_positions(plant, context, spec, instance, q)
         p = tips.positions(context)
         distance = np.linalg.norm(p - center_P, axis=1) - (
-            radius + TIP_RADII[spec.name] + gap
+            radius + spec.tip_radii + gap
         )
         return np.concatenate(
             [distance, 3 * (p.mean(axis=0) - center_P), 0.01 * (q - q_start)]
@@ -111,12 +110,21 @@ def apply_variant(scenario: scenarios.Scenario, variant: Variant) -> scenarios.S
         varied.contact_loss = scenarios.ContactLoss(
             finger=variant.loss_finger, time=variant.loss_time
         )
-    if varied.object.name in ("ball", "small_sphere") and scenario.initial_positions:
+    spec = scenario_hand(scenario)
+    if varied.object.name in ("ball", "small_sphere") and not spec.shipped:
+        # A hand of your own: the generic grasp start for the varied ball,
+        # offset by the variant (the rule the scenario itself started by).
+        from drake_synergy.experiments.salvietti.grasp_start import grasp_start
+
+        start = grasp_start(spec, scenarios.object_radius(varied))
+        varied.initial_positions = start.q_independent.tolist()
+        varied.object.position_in_palm = list(start.position_in_palm + variant.offset)
+    elif varied.object.name in ("ball", "small_sphere") and scenario.initial_positions:
         from drake_synergy.hands.object_definitions import scaled_size
 
         (radius,) = scaled_size(varied.object.name, varied.object.scale)
         varied.initial_positions = opening_posture(
-            models.hand_spec(scenario.hand),
+            scenario_hand(scenario),
             np.asarray(scenario.initial_positions),
             np.asarray(varied.object.position_in_palm),
             radius,
