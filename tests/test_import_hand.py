@@ -102,7 +102,8 @@ def test_shadow_hand_imports_with_tendon_couplings(shadow):
     fingers = [f["name"] for f in description["fingers"]]
     assert fingers == ["thumb", "index", "middle", "ring", "little"]
     assert description["fingers"][0]["tip_body"] == "robot0:thdistal"
-    assert description["fingers"][0]["tip_offset"] == [0.0, 0.0, 0.0275]
+    # The capsule end-cap centre (the site S_thtip sits 1.5 mm past it).
+    assert description["fingers"][0]["tip_offset"] == [0.0, 0.0, 0.026]
     # The distal joints follow the middle joints (tendons T_*J1c).
     couplings = {c["follower"]: c for c in description["couplings"]}
     for finger in ("FF", "MF", "RF", "LF"):

@@ -166,3 +166,14 @@ def test_paper_ones_grasp_holds_on_third_party_hands(third_party_scenarios, hand
     _, control = _run(third_party_scenarios, f"{hand}_no_synergy")
     assert not control.metrics["object_held"]
     assert control.metrics["grip_force_n"] < metrics["min_grip_force_n"]
+
+
+def test_controllers_take_the_description_file(scenario_file):
+    from drake_synergy.systems import JointImpedanceController, SipcController
+
+    hand = scenario_file.parent / "hands/three_finger_hand.yaml"
+    sipc = SipcController(str(hand))
+    assert sipc.hand.source == str(hand.resolve())
+    assert sipc.GetOutputPort("actuation").size() == 5
+    impedance = JointImpedanceController(hand=hand, kp=3.0, kd=0.05)
+    assert impedance.GetOutputPort("actuation").size() == 5

@@ -15,6 +15,10 @@
 
 # The Shadow hand (gymnasium-robotics, MJCF): Fig. 6's grasp with the DLR's
 # timing: synergy 1 ramps from 0.2 s to 1.2 s, the support lets go at 1.5 s.
+# The ball at 0.9 scale (63 mm): the Shadow is a human-sized hand, and around
+# the 70 mm ball its little and ring fingers' middle links touch the ball
+# before their tips, pushing it out of the palm; the synergy-2 swing then
+# loses it (README, "Your own hand").
 shadow_grasp: &shadow_grasp
   hand: hands/shadow_hand.yaml
   palm_down: true
@@ -22,6 +26,7 @@ shadow_grasp: &shadow_grasp
     translation: [0.0, 0.0, 0.3]
   object:
     name: ball
+    scale: 0.9
   profile: !Ramp
     start_time: 0.2
     duration: 1.0
@@ -73,6 +78,8 @@ shadow_joint_mapping:
 allegro_grasp: &allegro_grasp
   <<: *shadow_grasp
   hand: hands/allegro_hand.yaml
+  object:
+    name: ball
   profile: !Ramp
     start_time: 0.2
     duration: 4.0

@@ -199,6 +199,16 @@ def tip_geometry(plant, scene_graph, context, body_name: str, site):
         if best is None or reach > best[0]:
             best = (reach, centre + (extent - radius) * d, radius, kind)
     radius, kind = (best[2], best[3]) if best else (DEFAULT_RADIUS, "default")
+    if best is not None and kind.startswith(("sphere", "capsule")):
+        # The tip is the centre of the round end that touches: the point the
+        # contact radius measures from. (A tip site may sit on or past the
+        # surface: the Shadow's S_*tip sites are 1.5-2 mm past its capsules'
+        # end-cap centres, which would put the modelled pad outside the real
+        # one.)
+        rule = f"centre of the {kind.split()[0]}'s far end"
+        if site is not None:
+            rule += f" (site {site[0]} at {vector(site[1])} not used)"
+        return best[1], radius, rule, kind
     if site is not None:
         return np.array(site[1]), radius, f"site {site[0]}", kind
     if best is None:
