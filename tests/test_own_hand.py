@@ -6,6 +6,7 @@ the ball so that it stays held; without the synergy it falls."""
 
 import textwrap
 
+import browser
 import numpy as np
 import pytest
 from hand_fixtures import allegro_model, shadow_model, write_three_finger_urdf
@@ -177,3 +178,45 @@ def test_controllers_take_the_description_file(scenario_file):
     assert sipc.GetOutputPort("actuation").size() == 5
     impedance = JointImpedanceController(hand=hand, kp=3.0, kd=0.05)
     assert impedance.GetOutputPort("actuation").size() == 5
+
+
+def test_the_replay_draws_an_imported_hand(scenario_file, tmp_path):
+    from pydrake.math import RigidTransform
+
+    from drake_synergy import replay
+    from drake_synergy.systems.replay_overlay import ReplayOverlay
+
+    hand = scenario_file.parent / "hands/three_finger_hand.yaml"
+    overlay = ReplayOverlay(
+        meshcat=replay.make_meshcat(),
+        X_WH=RigidTransform(),
+        hand=hand,
+        X_WP=RigidTransform(),
+        period=0.05,
+    )
+    # The springs' hand state: every joint's position and velocity.
+    assert overlay.GetInputPort("hand_state").size() == 18
+
+
+@pytest.mark.skipif(browser.CHROMIUM is None, reason="chromium is not installed")
+def test_the_replay_of_an_imported_hand_opens_in_chromium(scenario_file, tmp_path):
+    from drake_synergy import replay
+
+    page = tmp_path / "grasp.html"
+    scenario = scenarios.load_scenario_file(scenario_file, "grasp")
+    scenario.duration = 0.3
+    result = runs.run_scenario(scenario, name="grasp", html=str(page))
+    info = browser.probe(page, tmp_path)
+    assert info["errors"] == []
+    # The hand is in view: against an empty scene with the same camera, at
+    # least 2 % of the pixels differ.
+    empty = replay.make_meshcat()
+    replay.set_camera_for_scene(empty, result.built, result.scenario)
+    empty_page = tmp_path / "empty.html"
+    replay.export_html(empty, empty_page)
+    a = browser.image(info)
+    b = browser.image(browser.probe(empty_page, tmp_path))
+    changed = np.any(
+        np.abs(a[..., :3].astype(int) - b[..., :3].astype(int)) > 16, axis=2
+    )
+    assert changed.mean() > 0.02
