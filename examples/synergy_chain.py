@@ -17,7 +17,7 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
@@ -38,10 +38,9 @@ from drake_synergy.systems import (
 
 # The palm faces down, 0.3 m above the world origin.
 X_WP = RigidTransform(RollPitchYaw(np.radians([-90.0, 0.0, 0.0])), [0.0, 0.0, 0.3])
-# The paradigmatic hand's fingers point along its palm's +y and flex towards
-# -z; the DLR Hand II's along +z, flexing towards +y: this rotation (human
-# palm in robot palm) aligns the two hands' motions.
-R_ROBOT_HUMAN = RotationMatrix.MakeXRotation(np.pi / 2)
+# The hand: a shipped name, or the path of your own hand description (see
+# the README's "Your own hand"; then also give the ball's place).
+HAND = "dlr_hand_ii"
 # The gains of diagrams/sipc.scenarios.yaml (sipc_ball_grasp).
 PARAMS = SipcParams(K_t=[1000.0] * 3, K_r=[0.05] * 3, K_hc=[300.0])
 
@@ -53,9 +52,14 @@ def build(*, ramp_start=0.05, ramp_duration=0.3, release_time=0.4, meshcat=None)
         MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap"),
         builder,
     )
-    spec = models.hand_spec("dlr_hand_ii")
+    spec = models.resolve_hand(HAND)
+    # The paradigmatic hand's fingers point along its palm's +y and flex
+    # towards -z; R_rh (human palm in robot palm) aligns them with the
+    # description's finger_direction and palm_normal (the DLR Hand II's: +z,
+    # flexing towards +y).
+    R_robot_human = spec.R_robot_human
     pose = grasp_poses.grasp_pose("dlr_hand_ii")
-    hand = models.add_hand(plant, "dlr_hand_ii", X_WP)
+    hand = models.add_hand(plant, spec, X_WP)
     kinematics.set_default_hand_positions(plant, spec, hand, pose.q_independent)
     ball_instance = models.add_object(plant, pose.object, pose.X_WO(X_WP))
     plant.Finalize()
@@ -72,7 +76,7 @@ def build(*, ramp_start=0.05, ramp_duration=0.3, release_time=0.4, meshcat=None)
     )
     mapper = builder.AddNamedSystem(
         "virtual_sphere_mapper",
-        VirtualSphereMapper(synergies=synergies, R_robot_human=R_ROBOT_HUMAN),
+        VirtualSphereMapper(synergies=synergies, R_robot_human=R_robot_human),
     )
     builder.Connect(source.GetOutputPort("z"), mapper.GetInputPort("z"))
     builder.Connect(source.GetOutputPort("zdot"), mapper.GetInputPort("zdot"))
@@ -87,7 +91,7 @@ def build(*, ramp_start=0.05, ramp_duration=0.3, release_time=0.4, meshcat=None)
             alpha=0.2,
             preload=0.03,
             period=0.02,
-            R_robot_human=R_ROBOT_HUMAN,
+            R_robot_human=R_robot_human,
         ),
     )
     for port in ("sphere", "sphere_twist"):
