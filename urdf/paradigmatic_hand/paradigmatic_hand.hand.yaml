@@ -49,8 +49,8 @@ joints:
   - little_mcp
   - little_pip
   - little_dip
-# None: the paradigmatic hand is kinematic (its URDF's effort limits are 0,
-# so Drake makes no actuators).
+# Empty: the model's own (its 20 <transmission>s; the paradigmatic hand is
+# used kinematically, its joints are never driven).
 actuated: []
 couplings: []
 # The joints that close a finger (a grasp's closing preload).
