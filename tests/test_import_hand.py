@@ -303,3 +303,33 @@ def test_sdf_model_imports(tmp_path):
     description, _, plant, warnings = _load(result.yaml_path)
     assert warnings == [] and set(_efforts(plant).values()) == {2.0}
     assert description["fingers"][0]["tip_offset"] == [0.0, 0.0, 0.02]
+
+
+def test_a_palm_below_an_arm_and_a_mimic_named_without_its_prefix(tmp_path):
+    # The hand hangs on an arm by a fixed joint, and a <mimic> names its
+    # leader without the model's prefix (as the Alex humanoid's Ability hands
+    # in example-robot-data do): the arm and the palm's joint to it go, the
+    # leader is read as the one joint named so.
+    text = hand_fixtures.three_finger_urdf()
+    text = text.replace('<joint name="index_med"', '<joint name="L_index_med"')
+    arm = (
+        '<link name="arm"><inertial><mass value="1"/><inertia ixx="1e-3" '
+        'iyy="1e-3" izz="1e-3" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        '<joint name="arm_to_hand" type="fixed"><parent link="arm"/>'
+        '<child link="base"/></joint>'
+    )
+    model = tmp_path / "arm_hand.urdf"
+    model.write_text(text.replace("</robot>", arm + "</robot>"))
+    lines: list[str] = []
+    result = import_hand(
+        model, tmp_path / "out", name="arm_hand", palm="base", log=lines.append
+    )
+    description = yaml.safe_load(result.yaml_path.read_text())
+    couplings = {c["follower"]: c for c in description["couplings"]}
+    assert couplings["index_dist"]["leader"] == "L_index_med"
+    assert any("read as L_index_med" in line for line in lines)
+    assert "arm_to_hand" not in result.model_path.read_text()
+    from drake_synergy.hands import models
+
+    spec = models.load_hand(result.yaml_path)
+    assert "L_index_med" in spec.independent_joint_names

@@ -67,7 +67,9 @@ def cut_to_palm(
     dropped_links = [b for b in tree.order if b not in kept]
     dropped_joints = set()
     for joint in root.findall("joint"):
-        if joint.find("child").get("link") not in kept:
+        # Also the palm's own joint to its (dropped) parent.
+        ends = (joint.find("child").get("link"), joint.find("parent").get("link"))
+        if not all(end in kept for end in ends):
             dropped_joints.add(joint.get("name"))
             root.remove(joint)
     for link in root.findall("link"):
@@ -107,9 +109,22 @@ def couplings_and_transmissions(
         if mimic is None:
             continue
         leader = mimic.get("joint")
+        if leader not in moving and leader not in dropped:
+            # A leader named without the model's prefix (the Alex humanoid's
+            # Ability hands name index_q1 for Left_index_q1): the one moving
+            # joint of the hand whose name ends in it, if there is exactly one.
+            matches = [j for j in moving if j.endswith(f"_{leader}") and j != name]
+            if len(matches) == 1:
+                record.warn(
+                    f"{name} mimics {leader}, which is no joint of the model: "
+                    f"read as {matches[0]}, the one joint of the hand named so"
+                )
+                leader = matches[0]
+                mimic.set("joint", leader)
         if leader not in moving:
             joint.remove(mimic)
-            record.warn(f"{name} mimics {leader}, which was dropped: now independent")
+            why = "was dropped" if leader in dropped else "is no joint of the hand"
+            record.warn(f"{name} mimics {leader}, which {why}: now independent")
             continue
         coupling = Coupling(
             name,
