@@ -64,3 +64,23 @@ def image(info: dict):
 
     data = base64.b64decode(info["image"].split(",", 1)[1])
     return np.asarray(Image.open(io.BytesIO(data)).convert("RGB"))
+
+
+def changed_against_empty_scene(info: dict, result, tmp_path: Path) -> float:
+    """The fraction of a replay's pixels (``info`` of ``probe``) that differ
+    from an empty Meshcat scene under the same camera as ``result``'s
+    (a runs.RunResult): whether the hands are in view."""
+    import numpy as np
+
+    from drake_synergy import replay
+
+    empty = replay.make_meshcat()
+    replay.set_camera_for_scene(empty, result.built, result.scenario)
+    empty_page = tmp_path / "empty.html"
+    replay.export_html(empty, empty_page)
+    a = image(info)
+    b = image(probe(empty_page, tmp_path))
+    changed = np.any(
+        np.abs(a[..., :3].astype(int) - b[..., :3].astype(int)) > 16, axis=2
+    )
+    return float(changed.mean())

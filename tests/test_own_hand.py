@@ -200,8 +200,6 @@ def test_the_replay_draws_an_imported_hand(scenario_file, tmp_path):
 
 @pytest.mark.skipif(browser.CHROMIUM is None, reason="chromium is not installed")
 def test_the_replay_of_an_imported_hand_opens_in_chromium(scenario_file, tmp_path):
-    from drake_synergy import replay
-
     page = tmp_path / "grasp.html"
     scenario = scenarios.load_scenario_file(scenario_file, "grasp")
     scenario.duration = 0.3
@@ -210,13 +208,4 @@ def test_the_replay_of_an_imported_hand_opens_in_chromium(scenario_file, tmp_pat
     assert info["errors"] == []
     # The hand is in view: against an empty scene with the same camera, at
     # least 2 % of the pixels differ.
-    empty = replay.make_meshcat()
-    replay.set_camera_for_scene(empty, result.built, result.scenario)
-    empty_page = tmp_path / "empty.html"
-    replay.export_html(empty, empty_page)
-    a = browser.image(info)
-    b = browser.image(browser.probe(empty_page, tmp_path))
-    changed = np.any(
-        np.abs(a[..., :3].astype(int) - b[..., :3].astype(int)) > 16, axis=2
-    )
-    assert changed.mean() > 0.02
+    assert browser.changed_against_empty_scene(info, result, tmp_path) > 0.02

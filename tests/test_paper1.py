@@ -7,7 +7,6 @@ import browser  # tests/browser.py
 import numpy as np
 import pytest
 
-from drake_synergy import replay
 from drake_synergy.apps import main as cli
 from drake_synergy.experiments.salvietti import runs, scenarios
 
@@ -169,16 +168,7 @@ def test_replay_opens_in_chromium(grasp_run, tmp_path):
     assert info["duration"] == pytest.approx(result.scenario.duration, abs=0.1)
     # The hands are in view: against an empty Meshcat scene with the same
     # camera, at least 2 % of the pixels differ.
-    empty = replay.make_meshcat()
-    replay.set_camera_for_scene(empty, result.built, result.scenario)
-    empty_page = tmp_path / "empty.html"
-    replay.export_html(empty, empty_page)
-    a = browser.image(info)
-    b = browser.image(browser.probe(empty_page, tmp_path))
-    changed = np.any(
-        np.abs(a[..., :3].astype(int) - b[..., :3].astype(int)) > 16, axis=2
-    )
-    assert changed.mean() > 0.02
+    assert browser.changed_against_empty_scene(info, result, tmp_path) > 0.02
 
 
 def test_cli_lists_scenarios_and_rejects_unknown_names(capsys):
