@@ -4,6 +4,7 @@ from its hand description (``hand_description``, ``hand_loading``)."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
@@ -143,17 +144,16 @@ class HandSpec:
 
     def finger_of_body(self, body_name: str) -> int | None:
         """The finger a body moves alone (None: the palm or a shared link)."""
-        return self._finger_maps()[0].get(body_name)
+        return self._finger_of_body.get(body_name)
 
     def finger_of_joint(self, joint_name: str) -> int | None:
         """The finger a joint moves alone (None: a joint shared by fingers)."""
-        return self._finger_maps()[1].get(joint_name)
+        return self._finger_of_joint.get(joint_name)
 
-    def _finger_maps(self):
-        maps = self.__dict__.get("_maps")
-        if maps is None:
-            bodies = {b: k for k, names in enumerate(self.finger_bodies) for b in names}
-            joints = {j: k for k, names in enumerate(self.finger_joints) for j in names}
-            maps = (bodies, joints)
-            object.__setattr__(self, "_maps", maps)
-        return maps
+    @functools.cached_property
+    def _finger_of_body(self) -> dict[str, int]:
+        return {b: k for k, names in enumerate(self.finger_bodies) for b in names}
+
+    @functools.cached_property
+    def _finger_of_joint(self) -> dict[str, int]:
+        return {j: k for k, names in enumerate(self.finger_joints) for j in names}

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
@@ -124,35 +126,39 @@ def coupling_matrix(spec: HandSpec) -> np.ndarray:
     coupling_offsets), from the hand's couplings (its ``<mimic>`` elements,
     tendons or equalities, which add_hand makes the plant's coupler
     constraints), chains resolved to independent leaders."""
-    spec = _resolve(spec)
+    return _coupling(_resolve(spec))[0].copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _coupling(spec: HandSpec) -> tuple[np.ndarray, np.ndarray]:
+    """(C, q_0) of a hand, computed once (a HandSpec hashes by identity);
+    read-only."""
     independent = spec.independent_joint_names
     C = np.zeros((len(spec.joint_names), len(independent)))
     for j, name in enumerate(spec.joint_names):
         if name in independent:
             C[j, independent.index(name)] = 1.0
+    q0 = np.zeros(len(spec.joint_names))
     for mimic in spec.mimics:
-        C[spec.joint_names.index(mimic.follower), independent.index(mimic.leader)] = (
-            mimic.multiplier
-        )
-    return C
+        row = spec.joint_names.index(mimic.follower)
+        C[row, independent.index(mimic.leader)] = mimic.multiplier
+        q0[row] = mimic.offset
+    C.setflags(write=False)
+    q0.setflags(write=False)
+    return C, q0
 
 
 def coupling_offsets(spec: HandSpec) -> np.ndarray:
     """q_0 of q = C q_ind + q_0 (n_joints,): each follower's offset (a chain's
     composed), 0 for the independent joints."""
-    spec = _resolve(spec)
-    q0 = np.zeros(len(spec.joint_names))
-    for mimic in spec.mimics:
-        q0[spec.joint_names.index(mimic.follower)] = mimic.offset
-    return q0
+    return _coupling(_resolve(spec))[1].copy()
 
 
 def all_positions(spec: HandSpec, q_independent) -> np.ndarray:
     """Every joint's position (``spec.joint_names`` order) from the
     independent joints', the followers by their couplings."""
-    return coupling_matrix(spec) @ np.asarray(q_independent, dtype=float) + (
-        coupling_offsets(spec)
-    )
+    C, q0 = _coupling(_resolve(spec))
+    return C @ np.asarray(q_independent, dtype=float) + q0
 
 
 def _resolve(hand) -> HandSpec:

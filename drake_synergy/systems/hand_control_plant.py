@@ -25,7 +25,6 @@ from drake_synergy.hands.fingertip_chains import (
     hand_terms_shared_kernel,
     link_chains,
 )
-from drake_synergy.hands.hand_definitions import MODELS
 from drake_synergy.hands.kinematics import coupling_matrix
 
 # Tolerance of the palm pose check (m and rotation-matrix entries): the weld
@@ -99,7 +98,7 @@ class HandControlPlant:
     def _closed_form_kinematics(self, hand):
         """The compiled closed-form fingertip kinematics of a shipped hand,
         if they agree with this plant's (else None: the plant computes)."""
-        if not hand.shipped or hand.name not in MODELS:
+        if not hand.shipped:
             return None
         try:
             closed_form = ClosedFormFingertips(hand, self.X_WP, coupling_matrix(hand))

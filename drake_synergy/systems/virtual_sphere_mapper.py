@@ -13,7 +13,6 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_synergy.hands import kinematics, models
 from drake_synergy.hands.fingertip_chains import ClosedFormFingertips
-from drake_synergy.hands.hand_definitions import MODELS
 from drake_synergy.object_mapping import virtual_sphere as mapping
 from drake_synergy.object_mapping.minimum_sphere import minimum_sphere_kernel
 from drake_synergy.synergies.basis import SynergyBasis
@@ -49,7 +48,7 @@ class _HandCalculator:
         self.C = kinematics.coupling_matrix(spec)
         self._tips = kinematics.FingertipKinematics(self.plant, spec, self.instance)
         self._closed_form = None
-        if spec.shipped and spec.name in MODELS:
+        if spec.shipped:
             self._closed_form = ClosedFormFingertips(spec, C=self.C)
             # The instance's positions (the plant's, from 0) in spec order.
             self._q_of_joint = np.array(

@@ -79,12 +79,14 @@ class GraspStart:
 
     # The independent joints' start posture.
     q_independent: np.ndarray
-    # The ball's centre: the fingertips' minimum enclosing sphere's centre.
+    # The ball's centre o.
     position_in_palm: np.ndarray
     # Each tip's surface gap to the ball at the start.
     tip_gaps: np.ndarray
-    # False: some tip's gap is outside [gap / 2, 2 gap].
+    # The start counts (step 3): every gap within [gap / 2, 2 gap] and the
+    # ball clear of the links.
     reached: bool
+    # The closing's iterations, or the least squares' evaluations.
     iterations: int
 
     def summary(self, spec: models.HandSpec) -> str:
@@ -131,6 +133,15 @@ def grasp_start(hand, object_radius: float, gap: float = START_GAP) -> GraspStar
     clearance = _LinkClearance(plant, scene_graph, root, spec, instance, probe, gap)
     normal = np.asarray(spec.palm_normal, dtype=float)
 
+    def evaluate(q, o, iterations) -> GraspStart:
+        """Step 3 at posture q with the ball at o."""
+        kinematics.set_hand_positions(plant, context, spec, instance, q)
+        x = tips.positions(context)
+        gaps = np.linalg.norm(x - o, axis=1) - object_radius - spec.tip_radii
+        reached = bool(np.all((gaps >= 0.5 * gap) & (gaps <= 2.0 * gap)))
+        clear = clearance.distance(o) >= 0.0
+        return GraspStart(q, np.asarray(o), gaps, reached and clear, iterations)
+
     def close(centre_of):
         """Step 2 with o = centre_of(the tips' positions)."""
         q = q0.copy()
@@ -155,12 +166,7 @@ def grasp_start(hand, object_radius: float, gap: float = START_GAP) -> GraspStar
                 break  # stalled at the joint limits or a singularity
             q = q_next
         kinematics.set_hand_positions(plant, context, spec, instance, q)
-        x = tips.positions(context)
-        centre = centre_of(x)
-        gaps = np.linalg.norm(x - centre, axis=1) - object_radius - spec.tip_radii
-        reached = bool(np.all((gaps >= 0.5 * gap) & (gaps <= 2.0 * gap)))
-        clear = clearance.distance(centre) >= 0.0
-        return GraspStart(q, np.asarray(centre), gaps, reached and clear, iterations)
+        return evaluate(q, centre_of(tips.positions(context)), iterations)
 
     def fit():
         """Step 1: least squares over (q, o)."""
@@ -188,12 +194,7 @@ def grasp_start(hand, object_radius: float, gap: float = START_GAP) -> GraspStar
             bounds=(np.concatenate([lower, -free]), np.concatenate([upper, free])),
         )
         q, o = solution.x[:n_q], solution.x[n_q:]
-        kinematics.set_hand_positions(plant, context, spec, instance, q)
-        x = tips.positions(context)
-        gaps = np.linalg.norm(x - o, axis=1) - object_radius - spec.tip_radii
-        reached = bool(np.all((gaps >= 0.5 * gap) & (gaps <= 2.0 * gap)))
-        clear = clearance.distance(o) >= 0.0
-        return GraspStart(q, o, gaps, reached and clear, int(solution.nfev))
+        return evaluate(q, o, int(solution.nfev))
 
     start = fit()
     if start.reached:

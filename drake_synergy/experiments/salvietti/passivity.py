@@ -180,7 +180,7 @@ def deployed_scenario(
         scenario.controller.preload_to_contact = False
         scenario.controller.preload = float(rng.uniform(0.0, 0.01))
         plant = MultibodyPlant(0.0)
-        instance = models.add_hand(plant, scenario_hand(scenario))
+        instance = models.add_hand(plant, spec)
         plant.Finalize()
         joints = [
             plant.GetJointByName(n, instance) for n in spec.independent_joint_names
@@ -278,9 +278,7 @@ def colgate_numbers(name_or_scenario="sipc_ball_grasp", q_independent=None) -> d
     params = scenario.controller.params
     spec = scenario_hand(scenario)
     plant = MultibodyPlant(0.0)
-    instance = models.add_hand(
-        plant, scenario_hand(scenario), scenario.X_WP.GetDeterministicValue()
-    )
+    instance = models.add_hand(plant, spec, scenario.X_WP.GetDeterministicValue())
     plant.Finalize()
     context = plant.CreateDefaultContext()
     q = np.asarray(

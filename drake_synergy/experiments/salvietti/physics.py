@@ -227,13 +227,13 @@ def contact_flexion_offsets(scenario: Scenario, iterations: int = 20) -> np.ndar
             for j, name in enumerate(spec.independent_joint_names)
             if spec.finger_of_joint(name) == finger
         ]
+        reach = object_radius(scenario) + spec.tip_radii[finger]
         for _ in range(iterations):
             kinematics.set_hand_positions(plant, context, spec, instance, q)
             offset = tips.positions(context)[finger] - centre
             distance = float(np.linalg.norm(offset))
             J = (tips.jacobian(context)[3 * finger : 3 * finger + 3] @ C)[:, joints]
             row = (offset / distance) @ J
-            reach = object_radius(scenario) + spec.tip_radii[finger]
             step = -(distance - reach) * row / (row @ row)
             q[joints] += step
             if np.abs(step).max() < 1e-9:

@@ -124,7 +124,7 @@ def apply_variant(scenario: scenarios.Scenario, variant: Variant) -> scenarios.S
 
         (radius,) = scaled_size(varied.object.name, varied.object.scale)
         varied.initial_positions = opening_posture(
-            scenario_hand(scenario),
+            spec,
             np.asarray(scenario.initial_positions),
             np.asarray(varied.object.position_in_palm),
             radius,
