@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from drake_synergy import progress, replay
+from drake_synergy import outputs, progress
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -24,16 +24,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if args.json:
-        replay.check_writable(args.json, "--json")
+        outputs.check_writable(args.json, "--json")
     from drake_synergy.benchmarks import suite
 
-    # The suite's stages: per-step costs, closed loop, V*.
-    stages = progress.StageBar(3, desc="bench", enabled=progress.wanted(args.quiet))
+    # The suite's stages: per-step costs, closed loop, V*, start-up.
+    stages = progress.StageBar(4, desc="bench", enabled=progress.wanted(args.quiet))
     try:
         results = suite.run(quick=args.quick, progress=stages)
     finally:
         stages.close()
     print(suite.format_table(results))
     if args.json:
-        replay.write_atomically(args.json, json.dumps(results, indent=2) + "\n")
+        outputs.write_atomically(args.json, json.dumps(results, indent=2) + "\n")
     return 0

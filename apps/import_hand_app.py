@@ -7,8 +7,6 @@ from __future__ import annotations
 
 import argparse
 
-from drake_synergy.hands.importer import import_hand
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("model", help="the model file (.urdf, .sdf or MJCF .xml)")
@@ -32,6 +30,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Here, not at the top: --help and a mistyped option answer at once.
+    from drake_synergy.hands.importer import import_hand
+
     fingertips = None
     if args.fingertips is not None:
         fingertips = [t.strip() for t in args.fingertips.split(",") if t.strip()]

@@ -7,25 +7,30 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
-from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
-from pydrake.systems.framework import DiagramBuilder
-
-from drake_synergy import replay
-from drake_synergy.hands import kinematics, models
-
-# Palm poses that put the three hands side by side, 0.3 m apart, fingers
-# along +y (the DLR Hand II's fingers point along its palm's z).
-_LAYOUT = {
-    "paradigmatic_hand": RigidTransform([-0.3, 0.0, 0.0]),
-    "dlr_hand_ii": RigidTransform(RotationMatrix.MakeXRotation(-np.pi / 2), [0, 0, 0]),
-    "schunk_s5fh": RigidTransform([0.3, 0.0, 0.0]),
-}
+# Light imports only (numpy, pydrake and the hands come with run): --help and
+# a mistyped option answer at once.
+from drake_synergy import outputs
 
 
-def describe(spec: models.HandSpec) -> str:
+def _shipped_layout() -> dict:
+    """Palm poses that put the three hands side by side, 0.3 m apart,
+    fingers along +y (the DLR Hand II's fingers point along its palm's z)."""
+    import numpy as np
+    from pydrake.math import RigidTransform, RotationMatrix
+
+    return {
+        "paradigmatic_hand": RigidTransform([-0.3, 0.0, 0.0]),
+        "dlr_hand_ii": RigidTransform(
+            RotationMatrix.MakeXRotation(-np.pi / 2), [0, 0, 0]
+        ),
+        "schunk_s5fh": RigidTransform([0.3, 0.0, 0.0]),
+    }
+
+
+def describe(spec) -> str:
+    """The hand (a models.HandSpec) in a few lines."""
+    import numpy as np
+
     lines = [f"{spec.name}  ({spec.url})"]
     lines.append(f"  fingers: {', '.join(spec.fingers)}")
     lines.append(f"  tip frames: {', '.join(spec.tip_frames)}")
@@ -52,8 +57,13 @@ def describe(spec: models.HandSpec) -> str:
 def _layout(hands) -> dict:
     """{spec: X_WP}: the shipped hands side by side as _LAYOUT, your own 0.3 m
     apart along x, fingers along +y (rotated by their palm axes)."""
+    import numpy as np
+    from pydrake.math import RigidTransform, RotationMatrix
+
+    from drake_synergy.hands import models
+
     if hands is None:
-        return {models.hand_spec(name): X for name, X in _LAYOUT.items()}
+        return {models.hand_spec(name): X for name, X in _shipped_layout().items()}
     layout = {}
     for k, spec in enumerate(hands):
         # Fingers along world +y, palm normal along world -z.
@@ -70,6 +80,14 @@ def record_models_replay(
 ) -> None:
     """Records the hands (the shipped ones, or the HandSpecs ``hands``)
     closing and opening, written to ``html_path``."""
+    import numpy as np
+    from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+    from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+    from pydrake.systems.framework import DiagramBuilder
+
+    from drake_synergy import replay
+    from drake_synergy.hands import kinematics, models
+
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
     layout = _layout(hands)
@@ -137,7 +155,9 @@ def run(args: argparse.Namespace) -> int:
     if args.duration <= 0:
         raise ValueError(f"--duration must be > 0 s, got {args.duration}")
     if args.html:
-        replay.check_writable(args.html, "--html")
+        outputs.check_writable(args.html, "--html")
+    from drake_synergy.hands import models
+
     hands = None
     if args.hand:
         hands = []
@@ -150,5 +170,6 @@ def run(args: argparse.Namespace) -> int:
     print(f"objects: {', '.join(models.OBJECT_NAMES)}")
     if args.html:
         record_models_replay(args.html, args.duration, hands=hands)
+        outputs.commit()  # the replay goes into place before it is announced
         print(f"wrote {args.html}")
     return 0

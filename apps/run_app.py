@@ -10,10 +10,9 @@ from __future__ import annotations
 import argparse
 import json
 
-from drake_synergy import progress
-from drake_synergy.experiments import scenario_files
-from drake_synergy.experiments.ficuciello import scenarios as s5fh_scenarios
-from drake_synergy.experiments.salvietti import runs, scenarios
+# Light imports only: the experiments (pydrake, scipy) are imported by run
+# itself, so that --help, list and a mistyped option answer at once.
+from drake_synergy import outputs, progress
 
 DEFAULT_SCENARIO = "sipc_ball_manipulation"
 # Longest interactive session without --duration (s of simulated time).
@@ -26,12 +25,14 @@ def add_list_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_list(args: argparse.Namespace) -> int:
     del args
+    from drake_synergy.experiments import catalogue
+
     print("Salvietti et al. scenarios (drake-synergy run NAME):")
     rows = [
         (f"{name}{'  (default)' if name == DEFAULT_SCENARIO else ''}", text)
-        for name, text in scenarios.scenario_descriptions().items()
+        for name, text in catalogue.salvietti_descriptions().items()
     ]
-    rows_s5fh = list(s5fh_scenarios.scenario_descriptions().items())
+    rows_s5fh = list(catalogue.s5fh_descriptions().items())
     width = max(len(name) for name, _ in rows + rows_s5fh)
     for name, text in rows:
         print(f"  {name:{width}s}  {text}")
@@ -81,6 +82,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="no progress bar (there is none either when stderr is no terminal)",
     )
     parser.add_argument(
+        "--verbose",
+        action="store_true",
+        help="also show Drake's own log lines (e.g. where Meshcat listens)",
+    )
+    parser.add_argument(
         "--interactive",
         action="store_true",
         help="drive the synergies from Meshcat sliders, at real time, until the "
@@ -92,13 +98,30 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _scenario_label(argument: str) -> str:
     """The name a run reports: the scenario's, for FILE.yaml[:NAME] its NAME
     (or the file's only scenario, or the file's stem for a bare one)."""
+    from drake_synergy.experiments import scenario_files
+    from drake_synergy.experiments.salvietti import scenarios
+
     if not scenario_files.is_file_reference(argument):
         return argument
     path, name = scenario_files.split_file_reference(argument)
     return scenario_files.resolve_name(path, name, scenarios.Scenario) or path.stem
 
 
+def _check_outputs(args: argparse.Namespace) -> None:
+    """One line for an output path that cannot be written, before any work
+    (run_scenario checks them again, for its other callers)."""
+    if args.html:
+        outputs.check_writable(args.html, "--html")
+    if args.metrics:
+        outputs.check_writable(args.metrics, "--metrics")
+    if args.plots:
+        outputs.check_writable_folder(args.plots, "--plots")
+
+
 def run(args: argparse.Namespace) -> int:
+    _check_outputs(args)
+    from drake_synergy.experiments.salvietti import runs, scenarios
+
     scenario = scenarios.load_scenario(args.name)
     label = _scenario_label(args.name)
     for assignment in args.set:
@@ -128,10 +151,14 @@ def run(args: argparse.Namespace) -> int:
         host=args.host,
         interactive=args.interactive,
         on_meshcat=announce if args.interactive else None,
+        verbose=args.verbose,
     )
     print(json.dumps(result.metrics, indent=2))
-    outputs = (("replay", args.html), ("plots", args.plots), ("metrics", args.metrics))
-    for label, path in outputs:
+    # The last step that may be cut: the outputs, all complete, go into place
+    # together, and only then are they announced.
+    outputs.commit()
+    written = (("replay", args.html), ("plots", args.plots), ("metrics", args.metrics))
+    for label, path in written:
         if path:
             print(f"wrote {label}: {path}")
     return 0

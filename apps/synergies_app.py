@@ -19,10 +19,15 @@ import os
 import time
 from pathlib import Path
 
-import numpy as np
+from drake_synergy import outputs
+from drake_synergy.lazy import lazy_module
 
-from drake_synergy.s5fh import grasp_library
-from drake_synergy.synergies import default_synergies, grasp_tasks
+# Imported on first use (pydrake, scipy): --help and a mistyped option
+# answer at once.
+np = lazy_module("numpy")
+grasp_library = lazy_module("drake_synergy.s5fh.grasp_library")
+default_synergies = lazy_module("drake_synergy.synergies.default_synergies")
+grasp_tasks = lazy_module("drake_synergy.synergies.grasp_tasks")
 
 WHICH = ("paradigmatic", "s5fh")
 
@@ -37,7 +42,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--output-dir",
         default=".",
-        help="folder for the data files (default: the current folder)",
+        help="folder for the data files, created if missing (default: the "
+        "current folder)",
     )
 
 
@@ -45,13 +51,37 @@ def run(args: argparse.Namespace) -> int:
     if args.which not in WHICH:
         raise ValueError(f"which must be one of {list(WHICH)}, got {args.which!r}")
     folder = Path(args.output_dir or ".")
-    if not folder.is_dir():
-        raise ValueError(f"--output-dir: folder {folder} does not exist")
+    created = _make_folder(folder)
+    if created:
+        outputs.made_folder(folder)  # taken back too if the files never come
+    try:
+        if args.which == "s5fh":
+            return _run_s5fh(folder)
+        return _run_paradigmatic(folder)
+    except BaseException:
+        # A folder made for files that never came is taken back, so that a
+        # failed or interrupted run leaves nothing behind.
+        if created and not any(folder.iterdir()):
+            folder.rmdir()
+        raise
+
+
+def _make_folder(folder: Path) -> bool:
+    """Checks that ``folder`` is a writable folder, creating it (and its
+    parents) when missing, before any work; True if it was created."""
+    if folder.exists() and not folder.is_dir():
+        raise ValueError(f"--output-dir: {folder} is a file, not a folder")
+    created = not folder.exists()
+    if created:
+        try:
+            folder.mkdir(parents=True)
+        except OSError as error:
+            raise ValueError(
+                f"--output-dir: cannot create folder {folder} ({error.strerror})"
+            ) from None
     if not os.access(folder, os.W_OK):
         raise ValueError(f"--output-dir: folder {folder} is not writable")
-    if args.which == "s5fh":
-        return _run_s5fh(folder)
-    return _run_paradigmatic(folder)
+    return created
 
 
 def describe_differences(paths, shipped_folder: Path | None = None) -> list[str]:
@@ -102,6 +132,8 @@ def _print_variance(variance) -> None:
 def _run_paradigmatic(folder: Path) -> int:
     start = time.perf_counter()
     result = default_synergies.write_default_synergies(folder)
+    # The files go into place (together) before they are announced and read.
+    outputs.commit()
     elapsed = time.perf_counter() - start
     print(
         f"solved {len(result.tasks)} grasp postures in {elapsed:.1f} s; "
@@ -116,6 +148,7 @@ def _run_paradigmatic(folder: Path) -> int:
 
 def _run_s5fh(folder: Path) -> int:
     result = grasp_library.write_s5fh_synergies(folder)
+    outputs.commit()
     transform = result.transform
     print(
         f"mapped {len(result.library)} grasps onto the S5FH in "

@@ -26,12 +26,18 @@ import textwrap
 import time
 from pathlib import Path
 
-import numpy as np
+from drake_synergy import outputs as output_files
+from drake_synergy import progress
+from drake_synergy.experiments import catalogue, trial_runner
+from drake_synergy.lazy import lazy_module
 
-from drake_synergy import progress, replay
-from drake_synergy.experiments import parallel
-from drake_synergy.experiments.ficuciello import scenarios, trials
-from drake_synergy.hands import models
+# Imported on first use (pydrake, scipy): --help and a mistyped option
+# answer at once.
+np = lazy_module("numpy")
+parallel = lazy_module("drake_synergy.experiments.parallel")
+scenarios = lazy_module("drake_synergy.experiments.ficuciello.scenarios")
+trials = lazy_module("drake_synergy.experiments.ficuciello.trials")
+models = lazy_module("drake_synergy.hands.models")
 
 # The documented fields of every JSON row (with their types); each row
 # also carries the run's other metrics (measurement.grasp_metrics).
@@ -59,14 +65,29 @@ ROW_FIELDS = {
     "pinch_offset_mm": "float | null: lateral thumb-index contacts' offset"
     " across the plate (mm; a pinch needs <= mu x thickness)",
 }
+# What every column of the trials summary means (printed under it).
 SUMMARY_LEGEND = (
-    "held: trials whose object stayed (moved < held_tolerance after the "
-    "release, >= 2 fingers on). allC: trials with every employed finger "
-    "pressing at the end; allC@rel: the same just before the stand's release "
-    "(what the closing made, before the hold). feas: V* on the feasible "
-    "branch. ratio: V*(centroid) / V*(gradient) per trial (both laws see the "
-    "same perturbation), median [IQR]."
+    (
+        "held",
+        "trials whose object stayed (moved < held_tolerance after the release, "
+        ">= 2 fingers on)",
+    ),
+    ("allC", "trials with every employed finger pressing at the end"),
+    (
+        "allC@rel",
+        "the same just before the stand's release (what the closing made, "
+        "before the hold)",
+    ),
+    ("feas", "V* on the feasible branch"),
+    ("release", "trials per release rule (frozen: all_frozen, timeout)"),
+    (
+        "ratio",
+        "V*(centroid) / V*(gradient) per trial (both laws see the same "
+        "perturbation), median [IQR]",
+    ),
 )
+# The printed tables and their legends fit a terminal this wide.
+LINE_WIDTH = 100
 TRIALS_RANGE = (1, 1000)
 SEED_RANGE = (0, 2**32 - 1)
 WORKERS_RANGE = (1, 64)
@@ -117,7 +138,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--laws",
         nargs="+",
         metavar="LAW",
-        help=f"control laws to run (default: both, {' '.join(scenarios.LAWS)})",
+        help=f"control laws to run (default: both, {' '.join(catalogue.S5FH_LAWS)})",
     )
     parser.add_argument(
         "--set",
@@ -153,66 +174,120 @@ def _format(value, fmt):
 _TRIPOD = ("thumb", "index", "middle")
 # Printed under the table: what every column means.
 LEGEND = (
-    "V*: force-closure cost min_y V of the final grasp, SynGrasp-style (one "
-    "contact per employed finger at its closest point to the object, the "
-    "object's normals, synergy-limited internal forces, w = 0; 1/N^2; smaller "
-    "is better; - with < 2 contacts). regime: feasible = every contact force "
-    "within [f_min, f_max] and inside its friction cone (V* = sum 1/(2 "
-    "sigma^2)), violated = some constraint is not met (V* ~ 1.5e8 per N^2 "
-    "short). margin: the worst constraint's margin (N; < 0 when violated). "
-    "held: moved < held_tolerance after the release, >= 2 fingers on. area: "
-    "tripodal thumb-index-middle triangle (mm^2; – when one of them does not "
-    "touch). line: bipodal object centre to thumb-index line (mm). pinch: "
-    "lateral thumb-index contacts' offset across the plate (mm; a two-finger "
-    "pinch needs <= mu x thickness). V* Drake: "
-    "V* at the simulation's contacts. release: the stand's release, once "
-    "every employed finger froze (all_frozen) or at the time-out (timeout)."
+    (
+        "V*",
+        "force-closure cost min_y V of the final grasp, SynGrasp-style (one "
+        "contact per employed finger at its closest point to the object, the "
+        "object's normals, synergy-limited internal forces, w = 0); 1/N^2, "
+        "smaller is better; - with < 2 contacts",
+    ),
+    (
+        "regime",
+        "feasible: every contact force within [f_min, f_max] and inside its "
+        "friction cone (V* = sum 1/(2 sigma^2)); violated: some constraint is "
+        "not met (V* ~ 1.5e8 per N^2 short)",
+    ),
+    ("margin N", "the worst constraint's margin (N; < 0 when violated)"),
+    ("held", "moved < held_tolerance after the release, >= 2 fingers on"),
+    (
+        "touching",
+        "the fingers pressing on the object at the end, by initial: Thumb "
+        "Index Middle Ring Little (· for one that does not)",
+    ),
+    (
+        "shape",
+        "area: the tripodal thumb-index-middle contact triangle (mm2; – when "
+        "one of them does not touch); line: the bipodal object centre to the "
+        "thumb-index line (mm); pinch: the lateral thumb-index contacts' offset "
+        "across the plate (mm; a two-finger pinch needs <= mu x thickness)",
+    ),
+    ("V* Drake", "V* at the simulation's contacts"),
+    (
+        "release",
+        "the stand's release: once every employed finger froze (all_frozen) "
+        "or at the time-out (timeout)",
+    ),
 )
 
 
-def _area_mm2(row: dict) -> str:
-    """The tripod area column: "–" when a tripod finger does not touch."""
+def format_legend(entries, width: int = LINE_WIDTH) -> list[str]:
+    """A legend as lines of at most ``width`` characters: each term, then its
+    meaning wrapped under a hanging indent."""
+    indent = max(len(term) for term, _ in entries) + 2
+    lines = []
+    for term, text in entries:
+        lines.extend(
+            textwrap.wrap(
+                text,
+                width=width,
+                initial_indent=f"{term:{indent}s}",
+                subsequent_indent=" " * indent,
+            )
+        )
+    return lines
+
+
+def _shape(row: dict) -> str:
+    """The grasp-shape measure of the row's grasp type: the tripod area ("–"
+    when a tripod finger does not touch), the bipodal line distance or the
+    lateral pinch offset; "-" for none."""
+    measures = []
     area = row.get("area_mm2")
-    if area is None:
-        return _format(None, "9.1f")
-    if not all(f in row.get("fingers_in_contact", []) for f in _TRIPOD):
-        return "–".rjust(9)
-    return format(area, "9.1f")
+    if area is not None:
+        touching = row.get("fingers_in_contact", [])
+        whole = all(f in touching for f in _TRIPOD)
+        measures.append(f"area {area:.1f} mm2" if whole else "area –")
+    for key, kind in (("line_distance_mm", "line"), ("pinch_offset_mm", "pinch")):
+        if row.get(key) is not None:
+            measures.append(f"{kind} {row[key]:.2f} mm")
+    return "; ".join(measures) or "-"
 
 
-def _in_hand_order(row: dict) -> list[str]:
-    """The row's fingers in contact, thumb first."""
+def _touching(row: dict) -> str:
+    """The fingers in contact as the initials of the hand's fingers, in hand
+    order, "·" for one that does not touch (one fixed-width column)."""
+    touching = row.get("fingers_in_contact", [])
     order = models.hand_spec(scenarios.HAND_NAME).fingers
-    return sorted(row.get("fingers_in_contact", []), key=order.index)
+    return "".join(f[0].upper() if f in touching else "·" for f in order)
+
+
+def _by_grasp(rows: list[dict], key: str = "scenario"):
+    """(grasp, its consecutive rows) in the rows' order."""
+    groups: list[tuple[str, list[dict]]] = []
+    for row in rows:
+        if not groups or groups[-1][0] != row[key]:
+            groups.append((row[key], []))
+        groups[-1][1].append(row)
+    return groups
+
+
+def table_lines(rows: list[dict]) -> list[str]:
+    """Table II as lines of at most LINE_WIDTH characters (for the shipped
+    grasps): a line per grasp, under it a line per law (V* with its regime
+    and margin, held, the fingers touching, the grasp's shape measure, the
+    Drake-contact V*, the release rule), then the legend."""
+    header = (
+        f"{'grasp / law':18s} {'V* 1/N^2':>9s} {'regime':8s} {'margin N':>8s} "
+        f"{'held':>5s} {'touching':8s} {'shape':15s} {'V* Drake':>8s} release"
+    )
+    lines = [header, "-" * len(header)]
+    for grasp, group in _by_grasp(rows):
+        lines.append(grasp)
+        for row in group:
+            lines.append(
+                f"  {row['law']:16s} {_format(row['v_star'], '9.3g')} "
+                f"{row.get('branch') or '-':8s} "
+                f"{_format(row.get('margin_n'), '8.2f')} {str(row['held']):>5s} "
+                f"{_touching(row):8s} {_shape(row):15s} "
+                f"{_format(row.get('v_star_contacts'), '8.3g')} "
+                f"{row.get('release_rule') or '-'}"
+            )
+    return [*lines, "", *format_legend(LEGEND)]
 
 
 def print_table(rows: list[dict]) -> None:
-    """Table II: one line per grasp and law (V* with its regime and margin,
-    held, the fingers in contact, area mm², line mm, pinch mm, the
-    Drake-contact V*, the release rule), then the legend."""
-    fingers = [",".join(_in_hand_order(row)) or "-" for row in rows]
-    width = max([len("fingers in contact"), *map(len, fingers)])
-    header = (
-        f"{'grasp':22s} {'law':17s} {'V* (1/N^2)':>10s} {'regime':9s} "
-        f"{'margin N':>8s} {'held':>5s} {'fingers in contact':{width}s} "
-        f"{'area mm2':>9s} {'line mm':>8s} {'pinch mm':>8s} {'V* Drake':>10s} "
-        f"{'release':>10s}"
-    )
-    print(header)
-    print("-" * len(header))
-    for row, touching in zip(rows, fingers, strict=True):
-        margin = row.get("margin_n")
-        print(
-            f"{row['scenario']:22s} {row['law']:17s} "
-            f"{_format(row['v_star'], '10.3g')} {row.get('branch') or '-':9s} "
-            f"{_format(margin, '8.2f')} {str(row['held']):>5s} "
-            f"{touching:{width}s} {_area_mm2(row)} "
-            f"{_format(row.get('line_distance_mm'), '8.2f')} "
-            f"{_format(row.get('pinch_offset_mm'), '8.2f')} "
-            f"{_format(row.get('v_star_contacts'), '10.3g')} "
-            f"{row.get('release_rule', '-'):>10s}"
-        )
-    print(textwrap.fill(LEGEND, width=max(len(header), 72)))
+    """Prints table_lines(rows)."""
+    print("\n".join(table_lines(rows)))
 
 
 def _quartiles(q, fmt="9.3g"):
@@ -224,44 +299,56 @@ def _quartiles(q, fmt="9.3g"):
     )
 
 
-def print_summary(summary: list[dict]) -> None:
-    """Per grasp and law: median V* [IQR], held, all employed fingers in
-    contact at the end and at the release, feasible, release rules; per
-    grasp the paired ratio [IQR] and the shape win rates."""
-    print(
-        f"{'grasp':22s} {'law':17s} {'median V* [IQR]':>32s} {'held':>6s} "
-        f"{'allC':>6s} {'allC@rel':>8s} {'feas':>6s}  release rules"
-    )
+# The release rules as the summary counts them.
+_RULES = {"all_frozen": "frozen", "timeout": "timeout"}
+
+
+def summary_lines(summary: list[dict]) -> list[str]:
+    """Per grasp, and under it per law: median V* [IQR], held, all employed
+    fingers in contact at the end and at the release, feasible, the release
+    rules; per grasp the paired ratio [IQR] and the shape win rates; then the
+    legend. Lines of at most LINE_WIDTH characters (for < 100 trials)."""
+    lines = [
+        f"{'grasp / law':18s} {'median V* [IQR]':>29s} {'held':>6s} "
+        f"{'allC':>6s} {'allC@rel':>8s} {'feas':>6s} release"
+    ]
     for entry in summary:
+        lines.append(entry["scenario"])
         for law, s in entry["laws"].items():
             n = s["n"]
-            print(
-                f"{entry['scenario']:22s} {law:17s} {_quartiles(s['v_star']):>32s} "
-                f"{s['held']:>2d}/{n:<3d} {s['all_employed_in_contact']:>2d}/{n:<3d} "
-                f"{s['all_employed_in_contact_at_release']:>4d}/{n:<3d} "
-                f"{s['feasible']:>2d}/{n:<3d}  {s['release_rules']}"
+            rules = ", ".join(
+                f"{_RULES.get(rule, rule)} {count}"
+                for rule, count in s["release_rules"].items()
             )
-        wins = ""
+            lines.append(
+                f"  {law:16s} {_quartiles(s['v_star'], '.3g'):>29s} "
+                f"{s['held']:>3d}/{n:<2d} {s['all_employed_in_contact']:>3d}/{n:<2d} "
+                f"{s['all_employed_in_contact_at_release']:>5d}/{n:<2d} "
+                f"{s['feasible']:>3d}/{n:<2d} {rules}"
+            )
+        ratio = _quartiles(entry["ratio"], ".3g")
+        lines.append(f"  {'ratio V*(centroid)/V*(gradient)':33s} {ratio}")
         for key, text in (
             ("area_mm2", "tripod area larger"),
             ("line_distance_mm", "bipod line smaller"),
             ("pinch_offset_mm", "lateral pinch offset smaller"),
         ):
             if f"{key}_gradient_wins" in entry:
-                wins += (
-                    f"; {text} with gradient {entry[f'{key}_gradient_wins']}"
+                lines.append(
+                    f"  {text} with gradient {entry[f'{key}_gradient_wins']}"
                     f"/{entry[f'{key}_pairs']}"
                 )
-        print(
-            f"{'':22s} ratio V*(centroid)/V*(gradient) "
-            f"{_quartiles(entry['ratio'])}{wins}"
-        )
-    print(textwrap.fill(SUMMARY_LEGEND, width=72))
+    return [*lines, "", *format_legend(SUMMARY_LEGEND)]
+
+
+def print_summary(summary: list[dict]) -> None:
+    """Prints summary_lines(summary)."""
+    print("\n".join(summary_lines(summary)))
 
 
 def _check_folder(folder, field):
-    if folder and not Path(folder).is_dir():
-        replay.check_writable(folder, field)
+    if folder:
+        output_files.check_writable_folder(folder, field)
 
 
 def write_plots(folder: Path, outputs, laws, args) -> list[Path]:
@@ -334,10 +421,17 @@ def _jsonable(value):
 
 
 def run(args: argparse.Namespace) -> int:
+    # Every input is checked before the first simulation; the output paths
+    # and the cluster extra first, before the experiments load.
+    if args.json:
+        output_files.check_writable(args.json, "--json")
+    _check_folder(args.plots, "--plots")
+    _check_folder(args.html, "--html")
+    if args.scheduler:
+        trial_runner.require_dask()
     path = args.scenarios
     names = args.grasps or scenarios.scenario_names(path)
     laws = args.laws or list(scenarios.LAWS)
-    # Every input is checked before the first simulation.
     for law in laws:
         if law not in scenarios.LAWS:
             raise ValueError(
@@ -350,10 +444,6 @@ def run(args: argparse.Namespace) -> int:
     n_trials = _integer(args.trials, "--trials", TRIALS_RANGE)
     seed = _integer(args.seed, "--seed", SEED_RANGE)
     args.workers_n = _integer(args.workers, "--workers", WORKERS_RANGE)
-    if args.json:
-        replay.check_writable(args.json, "--json")
-    _check_folder(args.plots, "--plots")
-    _check_folder(args.html, "--html")
 
     start = time.perf_counter()
     outputs = trials.run_table2(
@@ -374,19 +464,21 @@ def run(args: argparse.Namespace) -> int:
         print()
         print_summary(trials.summarize(rows))
     print(f"{len(rows)} runs in {time.perf_counter() - start:.1f} s wall time")
+    # The outputs stay temporary (a new folder a temporary one) until the
+    # command ends: then they go into place together (drake_synergy.outputs).
     if args.html:
-        Path(args.html).mkdir(parents=True, exist_ok=True)
+        folder = output_files.staged_folder(args.html)
         for out in outputs:
             if "html" in out:
                 row = out["row"]
-                path = Path(args.html) / f"{row['scenario']}_{row['law']}.html"
-                replay.write_atomically(path, out["html"])
+                path = folder / f"{row['scenario']}_{row['law']}.html"
+                output_files.write_atomically(path, out["html"])
     if args.plots:
-        Path(args.plots).mkdir(parents=True, exist_ok=True)
-        write_plots(Path(args.plots), outputs, laws, args)
+        write_plots(output_files.staged_folder(args.plots), outputs, laws, args)
     if args.json:
         document = {"rows": rows}
         if n_trials > 1:
             document["summary"] = _jsonable(trials.summarize(rows))
-        replay.write_atomically(args.json, json.dumps(document, indent=2) + "\n")
+        text = json.dumps(document, indent=2) + "\n"
+        output_files.write_atomically(args.json, text)
     return 0

@@ -7,10 +7,19 @@ from __future__ import annotations
 import os
 import platform
 import subprocess
+import textwrap
 
 # The targets: per-step costs (µs; the s-IPC's with its damping redesign
 # amortised), closed-loop overhead over the physics alone, real-time factor
-# of every experiment, V* solve (ms).
+# of every experiment, V* solve (ms). They are the project's goals for its
+# 2-core reference machine (set in its issue 15, "Compiled control
+# kernels"); benchmarks/README.md, "What the missed targets run into",
+# measures what keeps the missed ones from them.
+TARGETS_FROM = (
+    "targets: the project's goals on its 2-core reference machine; what keeps "
+    'the missed ones from them: benchmarks/README.md, "What the missed targets '
+    "run into\" (figures move up to 2x with the machine's load)"
+)
 TARGETS_US = {
     "VirtualSphereMapper": 30.0,
     "SipcController": 40.0,
@@ -20,6 +29,8 @@ TARGETS_US = {
 TARGET_OVERHEAD = 1.3
 TARGET_REAL_TIME_FACTOR = 3.0
 TARGET_VSTAR_MS = 0.15
+# drake-synergy --help, median wall time (s): issue 24's "answers in <= 0.5 s".
+TARGET_STARTUP_S = 0.5
 
 
 def machine() -> dict:
@@ -59,6 +70,7 @@ def run(quick: bool = False, progress=print) -> dict:
         bench_s5fh,
         bench_s5fh_closed_loop,
         bench_sipc,
+        bench_startup,
         bench_vstar,
     )
     from drake_synergy.experiments.salvietti import scenarios
@@ -122,8 +134,10 @@ def run(quick: bool = False, progress=print) -> dict:
         record(f"s5fh_tripodal_{law}", result, details)
     progress("V* ...")
     vstar_ms, v_star = bench_vstar.solve_ms(20 if quick else 200)
+    progress("start-up ...")
+    startup = bench_startup.help_seconds(3 if quick else 7)
     at_start["load_average_at_end"] = list(os.getloadavg())
-    return {
+    results = {
         "step_cost_us": step,
         "overhead_ratio": ratios,
         "overhead_ratio_min_max": ratio_ranges,
@@ -132,39 +146,84 @@ def run(quick: bool = False, progress=print) -> dict:
         "repeats": repeats,
         "vstar_solve_ms": vstar_ms,
         "vstar_value": v_star,
+        "cli_startup_s": startup,
         "targets_us": TARGETS_US,
         "machine": at_start,
     }
+    results["targets"] = target_checks(results)
+    return results
+
+
+def target_checks(results: dict) -> list[dict]:
+    """Every figure that has a target, in the table's order: {figure, value,
+    target, better ("<=" or ">="), met}."""
+    checks = []
+
+    def check(figure, value, target, better):
+        met = value <= target if better == "<=" else value >= target
+        checks.append(
+            {
+                "figure": figure,
+                "value": value,
+                "target": target,
+                "better": better,
+                "met": bool(met),
+            }
+        )
+
+    for name, value in results["step_cost_us"].items():
+        if name in TARGETS_US:
+            check(f"{name} (µs/step)", value, TARGETS_US[name], "<=")
+    for name, value in results["overhead_ratio"].items():
+        check(f"overhead ratio {name}", value, TARGET_OVERHEAD, "<=")
+    for name, value in results["real_time_factor"].items():
+        check(f"real-time factor {name}", value, TARGET_REAL_TIME_FACTOR, ">=")
+    check(VSTAR_LABEL, results["vstar_solve_ms"], TARGET_VSTAR_MS, "<=")
+    startup = results.get("cli_startup_s")
+    if startup is not None:
+        check(STARTUP_LABEL, startup["median"], TARGET_STARTUP_S, "<=")
+    return checks
+
+
+VSTAR_LABEL = "V* solve (ms), 5 contacts, 4 synergies"
+STARTUP_LABEL = "drake-synergy --help (s), median"
+# How the table shows the side of a target that meets it.
+_SIDE = {"<=": "≤", ">=": "≥"}
 
 
 def format_table(results: dict) -> str:
+    """The figures, one a line: value, target (with the side that meets it)
+    and met / missed, the closed loops' (min-max); then how many targets
+    were met, where the targets come from, and the machine."""
+    checks = {c["figure"]: c for c in target_checks(results)}
     width = 48
-    lines = [f"{'figure':{width}s} {'value':>9s} {'target':>8s}"]
+    lines = [f"{'figure':{width}s} {'value':>9s} {'target':>8s}  result"]
+
+    def line(label, value, fmt, extra=""):
+        c = checks.get(label)
+        target = f"{_SIDE[c['better']]} {c['target']:g}" if c else ""
+        verdict = ("met" if c["met"] else "missed") if c else ""
+        text = f"{label:{width}s} {value:9{fmt}} {target:>8s}  {verdict:6s}{extra}"
+        lines.append(text.rstrip())
+
     for name, value in results["step_cost_us"].items():
-        target = TARGETS_US.get(name)
-        label = f"{name} (µs/step)"
-        lines.append(
-            f"{label:{width}s} {value:9.1f} "
-            f"{'' if target is None else f'{target:8.0f}'}"
-        )
-    for name, value in results["overhead_ratio"].items():
-        low, high = results["overhead_ratio_min_max"][name]
-        label = "overhead ratio " + name
-        lines.append(
-            f"{label:{width}s} {value:9.2f} {TARGET_OVERHEAD:8.1f}  "
-            f"({low:.2f}-{high:.2f})"
-        )
-    for name, value in results["real_time_factor"].items():
-        low, high = results["real_time_factor_min_max"][name]
-        label = "real-time factor " + name
-        lines.append(
-            f"{label:{width}s} {value:9.2f} {TARGET_REAL_TIME_FACTOR:8.1f}  "
-            f"({low:.2f}-{high:.2f})"
-        )
-    label = "V* solve (ms), 5 contacts, 4 synergies"
-    lines.append(
-        f"{label:{width}s} {results['vstar_solve_ms']:9.2f} {TARGET_VSTAR_MS:8.2f}"
-    )
+        line(f"{name} (µs/step)", value, ".1f")
+    for kind, key in (
+        ("overhead ratio", "overhead_ratio"),
+        ("real-time factor", "real_time_factor"),
+    ):
+        for name, value in results[key].items():
+            low, high = results[f"{key}_min_max"][name]
+            line(f"{kind} {name}", value, ".2f", f"  ({low:.2f}-{high:.2f})")
+    line(VSTAR_LABEL, results["vstar_solve_ms"], ".2f")
+    startup = results.get("cli_startup_s")
+    if startup is not None:
+        low, high, runs = startup["min"], startup["max"], startup["runs"]
+        spread = f"  ({low:.2f}-{high:.2f}, {runs} runs)"
+        line(STARTUP_LABEL, startup["median"], ".2f", spread)
+    met = sum(c["met"] for c in checks.values())
+    lines.append(f"{met} of {len(checks)} targets met ({len(checks) - met} missed)")
+    lines.extend(textwrap.wrap(TARGETS_FROM, width=100))
     lines.append(
         f"medians of {results['repeats']} alternating closed-loop / replay "
         "pairs, (min-max)"

@@ -71,9 +71,11 @@ joint_mapping_ball_grasp: &joint_mapping_ball_grasp
     # `--set controller.preload_to_contact=false` restores it.)
     preload_to_contact: true
 
-# The grasp, with the index finger losing its actuation at t = 2 s. With
-# the grip coming from the synergy alone (2.2 N) the s-IPC drops the ball;
-# the joint mapping keeps it in 13 of 20 paired variants (README).
+# The grasp, with the index finger losing its actuation at t = 2 s (a limp
+# finger, not the paper's still-controlled one). With the grip coming from
+# the synergy alone (2.2 N) the s-IPC drops the ball; the joint mapping,
+# squeezing 19 N, keeps it in 13 of 20 paired variants. At a matched grip
+# neither keeps a limp finger's grasp (drake-synergy robustness, README).
 sipc_ball_grasp_contact_loss:
   <<: *sipc_ball_grasp
   contact_loss:
@@ -88,3 +90,29 @@ joint_mapping_ball_grasp_contact_loss:
     finger: index
     time: 2.0
   duration: 3.5
+
+# The robustness table's task (drake-synergy robustness): the grasp of
+# Fig. 6, released at 1.5 s, then one swing of synergy 2 (the paper's
+# manipulation) while a perturbation strikes at 2.0-2.5 s. The ball must
+# stay held and follow the mapped motion. Unperturbed, the s-IPC keeps it
+# in 19 of 20 variants; with a finger pulled off the ball, in 8 of 20 at
+# this grip and 20 of 20 at alpha = 0.6 (README).
+sipc_ball_hold_and_swing: &sipc_ball_hold_and_swing
+  <<: *sipc_ball_grasp
+  profile: !Knots
+    times: [0.0, 0.2, 1.2, 2.0, 2.5, 3.0, 3.5]
+    values: [[0, 0], [0, 0], [1, 0], [1, 0], [1, 0.3], [1, -0.3], [1, 0]]
+    # Local: a perturbation of the swing (drake-synergy robustness's
+    # "reach") leaves the profile before 2.0 s as it is.
+    interpolation: pchip
+  duration: 4.0
+
+# The baseline on the same task. Preloaded only to contact it squeezes
+# ~25 N; at the s-IPC's grip (controller.contact_preload ~ -0.21 rad,
+# robustness.match_grip) its swing loses the ball in 17 of 20 variants.
+joint_mapping_ball_hold_and_swing:
+  <<: *sipc_ball_hold_and_swing
+  controller: !JointMapping
+    kp: 3.0
+    kd: 0.05
+    preload_to_contact: true

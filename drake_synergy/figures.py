@@ -20,12 +20,16 @@ def new_figure(rows: int):
     return plt, figure, np.atleast_1d(axes)
 
 
-def save_figure(plt, figure, path: Path, metadata: dict | None = None) -> Path:
+def save_figure(
+    plt, figure, path: Path, metadata: dict | None = None, rect=None
+) -> Path:
     """Writes ``figure`` as a PNG atomically; ``metadata`` (e.g. Title,
-    Description) goes into the PNG's text chunks."""
+    Description) goes into the PNG's text chunks; ``rect`` (left, bottom,
+    right, top in figure fractions) is where the axes go, leaving the rest
+    for text placed on the figure."""
     import io
 
-    figure.tight_layout()
+    figure.tight_layout(rect=rect)
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=110, metadata=metadata)
     plt.close(figure)

@@ -2,19 +2,28 @@
 
 from __future__ import annotations
 
+import logging
 import os
-import tempfile
 import warnings
 from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatParams
 
+# Output files are written whole (and, inside a command, renamed together at
+# its end): drake_synergy.outputs.
+from drake_synergy.outputs import check_writable, write_atomically  # noqa: F401
 
-def make_meshcat(host: str = "localhost", port: int | None = None) -> Meshcat:
+
+def make_meshcat(
+    host: str = "localhost", port: int | None = None, *, announce: bool = False
+) -> Meshcat:
     """A fresh Meshcat bound to ``host`` (localhost unless asked otherwise).
 
     Drake's default binds every interface; a replay server has no reason to.
+    ``announce``: let Drake log "Meshcat listening for connections at ..."
+    (INFO); without it that line is held back, since a replay written to a
+    file serves no one.
     """
     if host not in ("localhost", "127.0.0.1", "::1"):
         warnings.warn(
@@ -25,38 +34,16 @@ def make_meshcat(host: str = "localhost", port: int | None = None) -> Meshcat:
     params = MeshcatParams(host=host)
     if port is not None:
         params.port = port
-    return Meshcat(params)
-
-
-def check_writable(path: str | os.PathLike, field: str = "path") -> Path:
-    """The output path, after checking its folder exists and is writable."""
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if path.is_dir():
-        raise ValueError(f"{field} must be a file path, got the folder {path}")
-    if not folder.is_dir():
-        raise ValueError(f"{field}: folder {folder} does not exist")
-    if not os.access(folder, os.W_OK):
-        raise ValueError(f"{field}: folder {folder} is not writable")
-    return path
-
-
-def write_atomically(path: str | os.PathLike, data: str | bytes) -> Path:
-    """Writes to a temporary file beside ``path``, then renames it over."""
-    path = Path(path)
-    mode = "wb" if isinstance(data, bytes) else "w"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent or ".")
+    if announce:
+        return Meshcat(params)
+    # pydrake sends Drake's log through Python's logger "drake".
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(max(level, logging.WARNING))
     try:
-        with os.fdopen(fd, mode) as f:
-            f.write(data)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+        return Meshcat(params)
+    finally:
+        logger.setLevel(level)
 
 
 def set_camera_to_fit(

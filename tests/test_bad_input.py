@@ -193,3 +193,210 @@ def test_s5fh_clik_refuses_a_non_finite_motor_reading():
         NonFiniteCommandError, match=r"my_clik\.motor_positions.*t = 0\.5000"
     ):
         dut.EvalUniquePeriodicDiscreteUpdate(context)
+
+
+# --- Scenario files: every bad input one line naming the file, the scenario
+# and the field, before any simulation.
+
+# A scenario of one's own (the README's), with one line to spoil.
+GOOD_SCENARIO = """\
+mine:
+  hand: dlr_hand_ii
+  initial_positions: [0.0, 0.061, 0.567, 0.138, 0.231, 1.094,
+                      0.0, -0.048, 0.679, -0.138, 0.231, 1.094]
+  object: { name: ball, position_in_palm: [0.0, 0.0924, 0.074] }
+  duration: 0.1
+"""
+
+
+@pytest.fixture
+def no_simulation(monkeypatch):
+    """Fails a test whose command reaches a simulation."""
+    from drake_synergy.experiments.ficuciello import grasp_run
+    from drake_synergy.experiments.salvietti import runs
+
+    def simulated(*args, **kwargs):
+        raise AssertionError("simulated despite a bad input")
+
+    monkeypatch.setattr(runs, "run_scenario", simulated)
+    monkeypatch.setattr(grasp_run, "run_grasp", simulated)
+
+
+def _one_line_error(argv, capsys) -> str:
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    return err
+
+
+@pytest.mark.parametrize(
+    "old, new, field, value",
+    [
+        ("0.061, 0.567", ".nan, 0.567", "initial_positions[1]", "nan"),
+        ("0.0924, 0.074]", "0.0924, .inf]", "object.position_in_palm[2]", "inf"),
+        ("duration: 0.1", "duration: 0.1\n  log_period: .nan", "log_period", "nan"),
+        (
+            "duration: 0.1",
+            "duration: 0.1\n  X_WP: { translation: [0, -.inf, 0.3] }",
+            "X_WP.translation[1]",
+            "-inf",
+        ),
+        (
+            "duration: 0.1",
+            "duration: 0.1\n  controller: !Sipc { params: { K_t: [1, .nan, 1] } }",
+            "controller.params.K_t[1]",
+            "nan",
+        ),
+        (
+            "duration: 0.1",
+            "duration: 0.1\n  disturbances: [{ force: [0, 0, .nan], end: 1.0 }]",
+            "disturbances[0].force[2]",
+            "nan",
+        ),
+    ],
+    ids=["initial_positions", "position", "log_period", "X_WP", "K_t", "disturbance"],
+)
+def test_non_finite_field_in_a_file(
+    old, new, field, value, tmp_path, capsys, no_simulation
+):
+    path = tmp_path / "mine.yaml"
+    path.write_text(GOOD_SCENARIO.replace(old, new, 1))
+    err = _one_line_error(["run", str(path), "--quiet"], capsys)
+    assert f"{path}: scenario 'mine': scenario field {field} must be a finite" in err
+    assert f"got {value}" in err
+
+
+def test_non_finite_value_of_set_names_the_shipped_file(capsys, no_simulation):
+    argv = ["run", "sipc_ball_grasp", "--set", "profile.end=[.nan, 0]"]
+    err = _one_line_error(argv, capsys)
+    assert "sipc.scenarios.yaml: scenario 'sipc_ball_grasp': " in err
+    assert "scenario field profile.end[0] must be a finite number" in err
+
+
+@pytest.mark.parametrize("value", ["inf", "nan"])
+def test_duration_inf_has_its_own_message(value, capsys, no_simulation):
+    err = _one_line_error(["run", "sipc_ball_grasp", "--duration", value], capsys)
+    assert f"scenario field duration must be a finite time (s), got {value}" in err
+    assert "--interactive" in err and "> 0" not in err
+
+
+def test_field_errors_name_the_file_and_the_scenario(tmp_path, capsys, no_simulation):
+    path = tmp_path / "x.yaml"
+    path.write_text("foo:\n  object: { name: ball, mass: -1.0 }\n")
+    err = _one_line_error(["run", str(path)], capsys)
+    assert err == (
+        f"drake-synergy run: error: {path}: scenario 'foo': scenario field "
+        "object.mass must be > 0 (kg), got -1.0\n"
+    )
+    # A bare scenario (the file is the scenario): the file alone.
+    path.write_text("duration: -1.0\n")
+    err = _one_line_error(["run", str(path)], capsys)
+    assert f"error: {path}: scenario field duration must be > 0" in err
+
+
+@pytest.mark.parametrize(
+    "text, key, lines",
+    [
+        ("mine:\n  duration: 0.1\nmine:\n  duration: 0.2\n", "mine", (1, 3)),
+        (
+            "mine:\n  hand: dlr_hand_ii\n  duration: 0.1\n  duration: 0.2\n",
+            "mine.duration",
+            (3, 4),
+        ),
+        (
+            "mine:\n  object:\n    name: ball\n    mass: 1\n    mass: 2\n",
+            "mine.object.mass",
+            (4, 5),
+        ),
+    ],
+    ids=["top level", "in a scenario", "nested"],
+)
+def test_duplicate_key_names_both_lines(
+    text, key, lines, tmp_path, capsys, no_simulation
+):
+    path = tmp_path / "dup.yaml"
+    path.write_text(text)
+    err = _one_line_error(["run", f"{path}:mine"], capsys)
+    first, again = lines
+    assert f"{path}:{again}: duplicate key {key} (first at line {first})" in err
+
+
+def test_merge_keys_are_no_duplicates(tmp_path):
+    # YAML's way to reuse a scenario (the shipped files do it) is no repeat.
+    path = tmp_path / "anchors.yaml"
+    path.write_text(
+        GOOD_SCENARIO.replace("mine:", "mine: &mine", 1)
+        + "longer:\n  <<: *mine\n  duration: 0.2\n"
+    )
+    assert scenarios.load_scenario(f"{path}:longer").duration == pytest.approx(0.2)
+
+
+@pytest.mark.parametrize(
+    "text", ["", "\n# only a comment\n"], ids=["empty", "comments"]
+)
+def test_empty_scenario_file(text, tmp_path, capsys, no_simulation):
+    path = tmp_path / "empty.yaml"
+    path.write_text(text)
+    err = _one_line_error(["run", str(path)], capsys)
+    assert f"{path} is empty: a scenario file holds named scenarios" in err
+    assert "0 scenarios" not in err
+
+
+def test_a_file_of_shared_settings_only(tmp_path, capsys, no_simulation):
+    path = tmp_path / "base.yaml"
+    path.write_text("_base: &base\n  duration: 0.1\n")
+    err = _one_line_error(["run", str(path)], capsys)
+    assert f"{path} holds no scenario, only shared settings (_base" in err
+
+
+@pytest.mark.parametrize("name", ["folder", "folder.yaml"])
+def test_a_directory_given_as_scenario_file(name, tmp_path, capsys, no_simulation):
+    folder = tmp_path / name
+    folder.mkdir()
+    (folder / "mine.yaml").write_text(GOOD_SCENARIO)
+    err = _one_line_error(["run", str(folder)], capsys)
+    assert f"scenario file {folder} is a directory, not a file" in err
+    assert "the YAML files in it: mine.yaml" in err and "unknown scenario" not in err
+
+
+S5FH_GRASP = "g:\n  grasp_type: tripodal\n  object: { name: sphere }\n"
+
+
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        (
+            S5FH_GRASP.replace("sphere }", "sphere, position_offset: [0, .inf, 0] }"),
+            ["scenario 'g': scenario field object.position_offset[1] must be a finite"],
+        ),
+        (
+            S5FH_GRASP + "  clik: { k: .nan }\n",
+            ["scenario 'g': scenario field clik.k must be a finite", "got nan"],
+        ),
+        (
+            S5FH_GRASP + "  law: centroid\n  law: centroid_quality\n",
+            [":5: duplicate key g.law (first at line 4)"],
+        ),
+        (S5FH_GRASP + "  duration: -1\n", ["scenario 'g': scenario field"]),
+        ("", ["is empty"]),
+    ],
+    ids=["inf", "nan", "duplicate", "field", "empty"],
+)
+def test_table2_scenario_files(text, words, tmp_path, capsys, no_simulation):
+    path = tmp_path / "grasps.yaml"
+    path.write_text(text)
+    err = _one_line_error(["table2", "--scenarios", str(path), "--quiet"], capsys)
+    assert str(path) in err
+    for word in words:
+        assert word in err, err
+
+
+def test_table2_scenarios_directory(tmp_path, capsys, no_simulation):
+    err = _one_line_error(["table2", "--scenarios", str(tmp_path)], capsys)
+    assert f"--scenarios: scenario file {tmp_path} is a directory" in err
+
+
+def test_table2_field_error_of_set_names_the_shipped_file(capsys, no_simulation):
+    argv = ["table2", "--grasps", "bipodal", "--set", "object.scale=-1"]
+    err = _one_line_error(argv, capsys)
+    assert "s5fh.scenarios.yaml: scenario 'bipodal': scenario field object.scale" in err

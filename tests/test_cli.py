@@ -100,3 +100,47 @@ def test_bench_quick_writes_the_documented_figures(tmp_path, capsys):
         assert low <= data["overhead_ratio"][name] <= high
     assert len(data["machine"]["load_average"]) == 3
     assert "SipcController" in capsys.readouterr().out
+
+
+def test_bench_marks_each_target_met_or_missed_and_says_where_they_come_from():
+    from drake_synergy.benchmarks import suite
+
+    results = {
+        "step_cost_us": {"VirtualSphereMapper": 32.2, "SphereToSipcReference": 36.0},
+        "overhead_ratio": {"sipc_ball_manipulation": 1.25},
+        "overhead_ratio_min_max": {"sipc_ball_manipulation": [1.2, 1.3]},
+        "real_time_factor": {"sipc_ball_manipulation": 2.5},
+        "real_time_factor_min_max": {"sipc_ball_manipulation": [2.4, 2.6]},
+        "repeats": 5,
+        "vstar_solve_ms": 0.04,
+        "machine": {"cores": 2},
+    }
+    met = {c["figure"]: c["met"] for c in suite.target_checks(results)}
+    assert met == {
+        "VirtualSphereMapper (µs/step)": False,  # 32.2 > 30
+        "overhead ratio sipc_ball_manipulation": True,  # 1.25 <= 1.3
+        "real-time factor sipc_ball_manipulation": False,  # 2.5 < 3
+        suite.VSTAR_LABEL: True,
+    }
+    lines = suite.format_table(results).splitlines()
+    assert lines[1].split()[-3:] == ["≤", "30", "missed"]
+    assert lines[2].split() == ["SphereToSipcReference", "(µs/step)", "36.0"]
+    assert "≥ 3  missed" in lines[4] and lines[5].endswith("≤ 0.15  met")
+    text = "\n".join(lines)
+    assert "2 of 4 targets met (2 missed)" in text
+    assert "benchmarks/README.md" in text and "reference machine" in text
+
+
+@pytest.mark.parametrize("verbose", [False, True])
+def test_meshcats_listening_line_only_with_verbose(verbose, tmp_path, caplog):
+    """A replay written to a file serves no one: Drake's "Meshcat listening
+    for connections" INFO line shows only with --verbose (or --interactive)."""
+    import logging
+
+    caplog.set_level(logging.INFO, logger="drake")
+    argv = ["run", "sipc_ball_grasp", "--duration", "0.05", "--quiet"]
+    argv += ["--html", str(tmp_path / "x.html")] + (["--verbose"] if verbose else [])
+    assert cli.main(argv) == 0
+    listening = [r for r in caplog.records if "Meshcat listening" in r.getMessage()]
+    assert bool(listening) == verbose
+    assert (tmp_path / "x.html").stat().st_size > 0

@@ -147,22 +147,40 @@ def test_bad_task_raises(field, value):
 
 
 def test_regenerating_gives_the_shipped_files(tmp_path, capsys):
-    args = argparse.Namespace(which="paradigmatic", output_dir=str(tmp_path))
+    # --output-dir is created when missing, parents too.
+    folder = tmp_path / "new" / "data"
+    args = argparse.Namespace(which="paradigmatic", output_dir=str(folder))
     assert synergies_app.run(args) == 0
     out = capsys.readouterr().out
     for name in FILES:
-        assert (tmp_path / name).read_bytes() == (DATA / name).read_bytes(), name
+        assert (folder / name).read_bytes() == (DATA / name).read_bytes(), name
     variance = default_paradigmatic(3).explained_variance
     assert f"1-2 {100 * variance[:2].sum():.1f} %" in out
     assert f"1-3 {100 * variance.sum():.1f} %" in out
     assert "max contact residual" in out
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(FILES)  # no temp
+    assert sorted(p.name for p in folder.iterdir()) == sorted(FILES)  # no temp
 
 
-def test_app_rejects_a_missing_folder(tmp_path):
-    args = argparse.Namespace(which="paradigmatic", output_dir=str(tmp_path / "no"))
-    with pytest.raises(ValueError, match="--output-dir"):
+def test_app_rejects_an_output_dir_it_cannot_make(tmp_path):
+    a_file = tmp_path / "notes.txt"
+    a_file.write_text("")
+    for folder, words in ((a_file, "is a file"), (a_file / "sub", "cannot create")):
+        args = argparse.Namespace(which="paradigmatic", output_dir=str(folder))
+        with pytest.raises(ValueError, match=f"--output-dir: .*{words}"):
+            synergies_app.run(args)
+
+
+def test_app_takes_back_the_folder_it_made_when_interrupted(tmp_path, monkeypatch):
+    def interrupted(folder):
+        assert folder.is_dir()  # made before the work
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(synergies_app, "_run_paradigmatic", interrupted)
+    folder = tmp_path / "new"
+    args = argparse.Namespace(which="paradigmatic", output_dir=str(folder))
+    with pytest.raises(KeyboardInterrupt):
         synergies_app.run(args)
+    assert not folder.exists()
 
 
 def test_solver_reproduces_the_shipped_postures(solved):

@@ -31,9 +31,7 @@ def test_synergies_writes_to_the_current_folder_by_default(tmp_path):
     assert lines[0].startswith(f"{name}: 1 of {len(rows)} lines differ")
     assert lines[1].startswith("  - ") and lines[2] == f"  + {rows[1]}"
     with pytest.raises(ValueError, match="--output-dir"):
-        synergies_app.run(
-            argparse.Namespace(which="s5fh", output_dir=str(tmp_path / "no"))
-        )
+        synergies_app.run(argparse.Namespace(which="s5fh", output_dir=str(copy)))
 
 
 def _row(**fields):
@@ -77,24 +75,35 @@ def test_table2_table_explains_itself(capsys):
         ]
     )
     lines = capsys.readouterr().out.splitlines()
+    # Every line fits a 100-column terminal, the legend included.
+    assert max(map(len, lines)) <= table2_app.LINE_WIDTH == 100
     header = lines[0]
-    for column in ("V* (1/N^2)", "regime", "margin N", "fingers in contact"):
+    for column in ("V* 1/N^2", "regime", "margin N", "touching", "shape"):
         assert column in header
-    assert "area mm2" in header and "pinch mm" in header and "release" in header
-    tripod_without_middle, tripod, bipodal = lines[2:5]
-    # No middle finger: no triangle, "–" instead of an area; fingers thumb
-    # first.
+    assert "V* Drake" in header and "release" in header
+    # A line per grasp, under it a line per law.
+    assert lines[2] == "tripodal" and lines[5] == "bipodal"
+    tripod_without_middle, tripod, bipodal = lines[3], lines[4], lines[6]
+    assert tripod_without_middle.startswith("  centroid ")
+    # No middle finger: no triangle, "–" instead of an area; the fingers
+    # by initial, in hand order (thumb, index, middle, ring, little).
     assert "feasible" in tripod_without_middle
-    assert "thumb,index " in tripod_without_middle
-    assert tripod_without_middle.split()[-5] == "–"
-    assert "violated" in tripod and "thumb,index,middle" in tripod
-    assert tripod.split()[-5] == "150.0"
-    assert bipodal.split()[2] == "-"  # no V* with < 2 contacts
-    assert bipodal.split()[-4] == "2.50"
-    assert bipodal.split()[-3] == "-"  # the pinch: lateral grasps only
-    legend = " ".join(lines[5:])
-    assert legend.startswith("V*: force-closure cost") and "1/N^2" in legend
-    assert "–" in legend and "feasible" in legend and "violated" in legend
+    assert " TI··· " in tripod_without_middle
+    assert " area – " in tripod_without_middle
+    assert "violated" in tripod and " TIM·· " in tripod
+    assert " area 150.0 mm2 " in tripod
+    assert bipodal.split()[1] == "-"  # no V* with < 2 contacts
+    assert " line 2.50 mm " in bipodal and "pinch" not in bipodal
+    legend = " ".join(lines[8:])
+    assert lines[7] == "" and legend.startswith("V*") and "force-closure cost" in legend
+    assert "1/N^2" in legend and "–" in legend
+    assert "feasible" in legend and "violated" in legend and "Little" in legend
+
+
+def test_table2_legend_wraps_under_a_hanging_indent():
+    lines = table2_app.format_legend((("V*", "word " * 40), ("held", "short")), 30)
+    assert lines[0].startswith("V*    word") and lines[1].startswith("      word")
+    assert lines[-1] == "held  short" and max(map(len, lines)) <= 30
 
 
 class _RecordingMeshcat:

@@ -99,9 +99,13 @@ def test_regenerating_gives_the_shipped_files(regenerated):
     assert "scale 1.1467" in out
 
 
-def test_app_rejects_a_missing_folder(tmp_path):
-    args = argparse.Namespace(which="s5fh", output_dir=str(tmp_path / "no"))
-    with pytest.raises(ValueError, match="--output-dir"):
+def test_app_rejects_a_folder_it_cannot_make(tmp_path):
+    # A missing --output-dir is made (test_default_synergies); one under a
+    # file cannot be.
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    args = argparse.Namespace(which="s5fh", output_dir=str(blocker / "no"))
+    with pytest.raises(ValueError, match="--output-dir: cannot create folder"):
         synergies_app.run(args)
     with pytest.raises(ValueError, match="output_dir"):
         grasp_library.write_s5fh_synergies(tmp_path / "no")

@@ -113,12 +113,36 @@ def test_summary_counts_the_grasps_complete_at_the_release(capsys):
     assert counts["all_employed_in_contact_at_release"] == 2
     assert counts["all_employed_in_contact"] == 0
     table2_app.print_summary(summary)
-    out = capsys.readouterr().out
-    header, line = out.splitlines()[:2]
+    lines = capsys.readouterr().out.splitlines()
+    header, grasp, line = lines[:3]
+    assert grasp == "tripodal" and line.startswith("  centroid ")
     assert "allC@rel" in header and " 0/3 " in line and " 2/3 " in line
-    assert "allC@rel: the same just before the stand's release" in " ".join(
-        out.splitlines()
+    assert line.endswith(" frozen 3")
+    assert any(
+        row.startswith("allC@rel") and "the same just before the stand's release" in row
+        for row in lines
     )
+    assert max(map(len, lines)) <= table2_app.LINE_WIDTH
+
+
+def test_summary_fits_100_columns_with_wide_numbers_and_both_release_rules(capsys):
+    rows = [
+        _row(
+            "cylinder_five_finger",
+            law,
+            trial,
+            v_star * (1 + trial),
+            release_rule=("all_frozen", "timeout")[trial % 2],
+            pinch_offset_mm=1.0 + trial,
+        )
+        for trial in range(40)
+        for law, v_star in (("centroid", 1.3e7), ("centroid_quality", 2.2e-5))
+    ]
+    table2_app.print_summary(trials.summarize(rows))
+    lines = capsys.readouterr().out.splitlines()
+    assert "frozen 20, timeout 20" in lines[2]
+    assert "e+08" in lines[2] and "0.000" in lines[3]
+    assert max(map(len, lines)) <= table2_app.LINE_WIDTH
 
 
 def test_summary_counts_smaller_lateral_pinch_offsets_as_gradient_wins():
@@ -158,6 +182,14 @@ def test_trials_json_rows_follow_the_contract(tmp_path, capsys):
     assert summary["pairs"] == 2
 
 
+def test_fig7_freeze_labels_merge_simultaneous_freezes_and_never_overlap():
+    # Motors 2 and 4 freeze 0.1 % of the axis apart: one label; motor 6
+    # 2 % after them would overlap it, so it goes a row lower.
+    labels = plots.freeze_labels([(1.002, 3), (1.0, 1), (1.04, 5), (1.5, 0)], 2.0)
+    assert labels == [(1.0, "m2,4", 0), (1.04, "m6", 1), (1.5, "m1", 0)]
+    assert plots.freeze_labels([], 2.0) == []
+
+
 def test_figure_writers(tmp_path):
     t = np.linspace(0.0, 1.0, 101)
     sigma = np.column_stack([np.sin(t), np.cos(t), t])
@@ -191,7 +223,10 @@ def test_plots_write_the_grasp_pictures(tmp_path, capsys):
     ]
     picture = folder / "fig9_11_lateral.png"
     image = np.asarray(Image.open(picture).convert("RGB"))
-    # Two renders side by side under a caption strip, neither blank.
-    assert image.shape[1] == 2 * 640 and image.shape[0] == 480 + 24
-    for half in (image[24:, :640], image[24:, 640:]):
+    # Two renders side by side under a caption strip, neither blank, above
+    # the legend strip of the contact forces' green.
+    assert image.shape[1] == 2 * 640 and image.shape[0] == 24 + 480 + 20
+    for half in (image[24:504, :640], image[24:504, 640:]):
         assert half.std() > 10.0
+    legend = image[504:]
+    assert (legend == (0, 255, 0)).all(axis=2).sum() > 100  # the swatch

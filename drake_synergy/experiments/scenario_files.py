@@ -1,16 +1,20 @@
 """What the experiments' scenario files share: the named scenarios of a file,
 their one-line descriptions, a user's own file given as ``FILE.yaml[:NAME]``,
 and loading with ``yaml_load_typed`` whose errors name the file (a YAML
-syntax error its line and column too) in one line."""
+syntax error its line and column too) in one line. A duplicate key, an empty
+file or a directory is refused before loading, and the checks of a loaded
+scenario name where it came from (``set_origin``, ``errors_from``)."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import math
+import numbers
 import re
 from pathlib import Path
 
 import yaml
-from pydrake.common.yaml import yaml_load_typed
 
 _SUFFIXES = (".yaml", ".yml")
 
@@ -55,14 +59,38 @@ def is_file_reference(argument: str) -> bool:
 
 def split_file_reference(argument: str) -> tuple[Path, str | None]:
     """``FILE.yaml[:NAME]`` as (path, NAME or None); ValueError for a file
-    that does not exist."""
+    that does not exist or is a directory."""
     path, name = argument, None
     if not argument.endswith(_SUFFIXES) and ":" in argument:
         path, name = argument.rsplit(":", 1)
     path = Path(path)
+    check_is_file(path)
+    return path, (name or None)
+
+
+def check_is_file(path: Path) -> None:
+    """ValueError unless ``path`` is a file: a directory is named as one
+    (with the scenario files in it), anything else as missing."""
+    path = Path(path)
+    if path.is_dir():
+        inside = sorted(p.name for p in path.iterdir() if p.name.endswith(_SUFFIXES))
+        hint = f"; the YAML files in it: {', '.join(inside)}" if inside else ""
+        raise ValueError(f"scenario file {path} is a directory, not a file{hint}")
     if not path.is_file():
         raise ValueError(f"scenario file {path} does not exist")
-    return path, (name or None)
+
+
+def shown(path: Path) -> str:
+    """``path`` as errors show it: relative to the working directory when it
+    lies under it (a shipped file of a source checkout), else unchanged."""
+    path = Path(path)
+    try:
+        here = Path.cwd()
+    except OSError:  # the working directory was removed
+        return str(path)
+    if path.is_absolute() and path.is_relative_to(here):
+        return str(path.relative_to(here))
+    return str(path)
 
 
 def _field_names(schema) -> list[str]:
@@ -82,6 +110,62 @@ def _yaml_error(where: str, error: yaml.MarkedYAMLError) -> ValueError:
     return ValueError(f"{where}{position}: YAML syntax error: {problem}")
 
 
+def check_text(text: str, where: str) -> None:
+    """ValueError, one line naming ``where``, for YAML text that holds
+    nothing or repeats a key within one mapping: PyYAML keeps the last
+    of two equal keys silently, so a scenario would quietly lose a setting.
+    Merge keys (``<<: *anchor``) are YAML's way to override and are not
+    counted."""
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.MarkedYAMLError as error:
+        raise _yaml_error(where, error) from None
+    except yaml.YAMLError as error:
+        raise ValueError(f"{where}: YAML error: {error}") from None
+    if root is None:
+        raise ValueError(
+            f"{where} is empty: a scenario file holds named scenarios (NAME: "
+            "with the scenario's fields indented below it)"
+        )
+    duplicate = _first_duplicate_key(root, "", set())
+    if duplicate is not None:
+        key, first, again = duplicate
+        raise ValueError(
+            f"{where}:{again}: duplicate key {key} (first at line {first}); "
+            "YAML would keep only the last one, remove one of the two"
+        )
+
+
+def _first_duplicate_key(node, where: str, seen: set[int]):
+    """(dotted key, first line, repeated line) of the first key given twice in
+    one mapping of the node tree below ``where`` (its dotted key), or None.
+    ``seen`` holds the nodes walked already: an anchored node is reached
+    again through each of its aliases."""
+    if id(node) in seen:
+        return None
+    seen.add(id(node))
+    if isinstance(node, yaml.SequenceNode):
+        children = [(f"{where}[{k}]", item) for k, item in enumerate(node.value)]
+    elif isinstance(node, yaml.MappingNode):
+        lines: dict[str, int] = {}
+        children = []
+        for key_node, value_node in node.value:
+            key = str(key_node.value) if isinstance(key_node, yaml.ScalarNode) else "?"
+            dotted = f"{where}.{key}" if where else key
+            line = key_node.start_mark.line + 1
+            if key in lines and key != "<<":
+                return dotted, lines[key], line
+            lines[key] = line
+            children.append((dotted, value_node))
+    else:
+        return None
+    for dotted, child in children:
+        found = _first_duplicate_key(child, dotted, seen)
+        if found:
+            return found
+    return None
+
+
 def load_typed(
     schema,
     *,
@@ -92,32 +176,113 @@ def load_typed(
     """``yaml_load_typed(schema, filename or data, child_name=name)`` over
     the schema's defaults; every error is one ValueError line naming the file
     (or "scenario text"), with the line and column of a YAML syntax error."""
+    # pydrake on demand: drake-synergy list reads this module's names and
+    # descriptions without it (and answers at once).
+    from pydrake.common.yaml import yaml_load_typed
+
     where = str(filename) if filename is not None else "scenario text"
-    source = {"filename": str(filename)} if filename is not None else {"data": text}
+    if filename is not None:
+        text = _read(Path(filename))
+    check_text(text, where)
     try:
         return yaml_load_typed(
-            schema=schema, child_name=name, defaults=schema(), **source
+            schema=schema, child_name=name, defaults=schema(), data=text
         )
     except yaml.MarkedYAMLError as error:
         raise _yaml_error(where, error) from None
     except yaml.YAMLError as error:
         raise ValueError(f"{where}: YAML error: {error}") from None
     except RuntimeError as error:
-        label = f" scenario {name!r}" if name else ""
         message = " ".join(str(error).split())
-        raise ValueError(f"{where}{label}: {message}") from None
+        raise ValueError(f"{origin(where, name)}: {message}") from None
+
+
+def _read(path: Path) -> str:
+    check_is_file(path)
+    try:
+        return path.read_text()
+    except (OSError, UnicodeDecodeError) as error:
+        raise ValueError(f"scenario file {path}: cannot read it ({error})") from None
+
+
+def origin(where: str, name: str | None) -> str:
+    """How an error names a scenario: ``FILE: scenario 'NAME'`` (``FILE``
+    for a file that is one bare scenario)."""
+    return f"{where}: scenario {name!r}" if name else where
+
+
+# The attribute of a loaded scenario that holds its origin (set_origin).
+_ORIGIN = "_scenario_origin"
+
+
+def set_origin(scenario, where: str, name: str | None) -> None:
+    """Records on a loaded scenario where it came from, so that its checks
+    (run again after --set and the like) name the file and the scenario."""
+    setattr(scenario, _ORIGIN, origin(where, name))
+
+
+def origin_of(scenario) -> str | None:
+    """The origin recorded by set_origin (None for a scenario built in code,
+    or one copied with dataclasses.replace)."""
+    return getattr(scenario, _ORIGIN, None)
+
+
+@contextlib.contextmanager
+def errors_from(where: str | None):
+    """Prefixes the one-line ValueError raised in the block with ``where``
+    (a file and scenario: "x.yaml: scenario 'foo': scenario field ..."),
+    unless it names it already."""
+    try:
+        yield
+    except ValueError as error:
+        message = str(error)
+        if where is None or message.startswith(f"{where}:"):
+            raise
+        raise ValueError(f"{where}: {message}") from None
+
+
+def non_finite_field(value, field: str = "") -> tuple[str, float] | None:
+    """(field path, value) of the first NaN or infinite number in a scenario
+    (a dataclass or a Drake schema struct, with the lists, arrays and nested
+    structs in it), or None when every number is finite. Drake's SceneGraph
+    would otherwise stop the run with a traceback at the first pose."""
+    if isinstance(value, numbers.Real):
+        return None if math.isfinite(value) else (field, float(value))
+    if hasattr(value, "tolist"):  # a numpy array (Drake's vector fields)
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        for k, item in enumerate(value):
+            found = non_finite_field(item, f"{field}[{k}]")
+            if found:
+                return found
+        return None
+    names = _field_names(value)
+    # A Drake variant holder (schema Rotation) keeps its choice in "value",
+    # which its YAML does not spell out (rotation: !Rpy {deg: ...}).
+    hidden = names == ["value"]
+    for name in names:
+        path = field if hidden else (f"{field}.{name}" if field else name)
+        found = non_finite_field(getattr(value, name), path)
+        if found:
+            return found
+    return None
 
 
 def resolve_name(path: Path, name: str | None, schema) -> str | None:
     """The scenario of file ``path`` to load: ``name`` if the file has it;
     without a name, the file's only scenario, or None for a file that is one
     bare scenario (its top-level keys are fields of ``schema``). Keys
-    starting with "_" hold shared settings (YAML anchors), not scenarios."""
-    try:
-        keys = top_level_keys(path)
-    except (OSError, UnicodeDecodeError) as error:
-        raise ValueError(f"scenario file {path}: cannot read it ({error})") from None
+    starting with "_" hold shared settings (YAML anchors), not scenarios.
+    A file that cannot be read, is empty or repeats a key is refused first
+    (check_text)."""
+    check_text(_read(Path(path)), str(path))
+    keys = top_level_keys(path)
     named = [k for k in keys if not k.startswith("_")]
+    if keys and not named and name is None:
+        raise ValueError(
+            f"{path} holds no scenario, only shared settings ({', '.join(keys)}: "
+            "keys starting with '_'); add NAME: with a scenario's fields"
+        )
     if name is not None:
         if name not in named:
             raise ValueError(

@@ -12,13 +12,15 @@ to exactly what an uninterrupted one does.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
+import signal
 import sys
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-from drake_synergy import progress
+from drake_synergy import outputs, progress
 
 # A TCP connection to the scheduler's address must open within this long
 # (s), and the Dask handshake complete within SCHEDULER_TIMEOUT_S: a wrong
@@ -37,11 +39,19 @@ def normalized(trial: dict) -> dict:
 
 
 class TrialLog:
-    """The JSON-lines file of finished trials of one set of arguments."""
+    """The JSON-lines file of finished trials of one set of arguments.
+    ``kept`` counts the finished trials in it, which an interrupted command
+    reports as kept for resume (outputs.note_kept)."""
 
-    def __init__(self, path, key: dict):
+    def __init__(self, path, key: dict, unit: str | None = None):
         self.path = Path(path)
         self.key = normalized(key)
+        # What a line is, for the interruption message: the robustness
+        # table's lines are paired variants (its key names the command).
+        if unit is None:
+            unit = "variant" if self.key.get("command") == "robustness" else "trial"
+        self.unit = unit
+        self.kept = 0
 
     def load(self) -> dict[int, dict]:
         """The finished trials by index (the first of duplicates). Drops a
@@ -73,15 +83,22 @@ class TrialLog:
                     f"line {number}, this run is {self.key}): use another --out"
                 )
             trials.setdefault(int(record["trial"]["index"]), record["trial"])
+        self.kept = len(trials)
+        outputs.note_kept(self.path, self.kept, self.unit)
         return trials
 
     def append(self, trial: dict) -> None:
         """Appends one finished trial (one line, flushed to disk)."""
         line = json.dumps({**self.key, "trial": trial}) + "\n"
-        with open(self.path, "a") as file:
-            file.write(line)
-            file.flush()
-            os.fsync(file.fileno())
+        # Whole line and count together: the interruption message counts
+        # exactly the lines on disk.
+        with outputs.shielded():
+            with open(self.path, "a") as file:
+                file.write(line)
+                file.flush()
+                os.fsync(file.fileno())
+            self.kept += 1
+            outputs.note_kept(self.path, self.kept, self.unit)
 
 
 def progress_bar(total: int, initial: int, quiet: bool, desc: str | None = None):
@@ -104,11 +121,29 @@ def run_serially(job: Callable, indices: Iterable[int], finished: Callable) -> N
         finished(job(index))
 
 
+def _ignore_ctrl_c() -> None:
+    """A worker's start: Ctrl-C (sent to the whole process group by a
+    terminal) is the parent's to handle, which stops the workers."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _stop_workers(pool) -> None:
+    """Ends a pool at once: the queued trials cancelled, the running ones'
+    processes terminated (their trials are not kept)."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join(timeout=5)
+
+
 def run_in_processes(
     job: Callable, indices: list[int], workers: int, finished: Callable
 ) -> None:
     """Runs ``job(index)`` in ``workers`` local processes; when a worker dies
     (the pool breaks), the trials not finished yet run again in a new pool.
+    On Ctrl-C (or any error) the workers stop at once.
     """
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
@@ -118,13 +153,18 @@ def run_in_processes(
     while pending:
         progressed = False
         try:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
+            pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_ctrl_c)
+            try:
                 futures = {pool.submit(job, index): index for index in sorted(pending)}
                 for future in as_completed(futures):
                     trial = future.result()
                     pending.discard(futures[future])
                     progressed = True
                     finished(trial)
+            except BaseException:
+                _stop_workers(pool)
+                raise
+            pool.shutdown()
         except BrokenProcessPool:
             broken_in_a_row = 0 if progressed else broken_in_a_row + 1
             if broken_in_a_row >= MAX_BROKEN_POOLS:
@@ -138,10 +178,32 @@ def _unreachable(scheduler: str, reason: str) -> ValueError:
     return ValueError(f"cannot reach the Dask scheduler at {scheduler!r}: {reason}")
 
 
+# What --scheduler needs and where it comes from (pyproject.toml's extra).
+DASK_MISSING = (
+    "--scheduler needs dask.distributed: install the cluster extra: "
+    "pip install 'drake_synergy[cluster]'"
+)
+
+
+def require_dask() -> None:
+    """A one-line ValueError unless dask.distributed can be imported (found,
+    not imported: that takes seconds)."""
+    for name in ("dask", "distributed"):
+        try:
+            found = importlib.util.find_spec(name) is not None
+        except (ImportError, ValueError):  # a None in sys.modules, a bad parent
+            found = False
+        if not found:
+            raise ValueError(DASK_MISSING)
+
+
 def probe_scheduler(scheduler: str) -> None:
-    """A one-line ValueError within PROBE_TIMEOUT_S unless a TCP connection
-    to ``scheduler`` ([tcp://]host:port) opens."""
+    """A one-line ValueError unless dask.distributed is installed and,
+    within PROBE_TIMEOUT_S, a TCP connection to ``scheduler``
+    ([tcp://]host:port) opens."""
     import socket
+
+    require_dask()
     from urllib.parse import urlsplit
 
     text = scheduler if "://" in scheduler else f"tcp://{scheduler}"
@@ -167,9 +229,7 @@ def connect(scheduler: str):
     try:
         from dask.distributed import Client
     except ImportError:
-        raise ValueError(
-            '--scheduler needs dask.distributed: pip install "drake_synergy[cluster]"'
-        ) from None
+        raise ValueError(DASK_MISSING) from None
     probe_scheduler(scheduler)
     try:
         return Client(scheduler, timeout=SCHEDULER_TIMEOUT_S)
@@ -192,3 +252,43 @@ def run_on_dask(
         futures = client.map(job, indices, pure=True, retries=2)
         for future in as_completed(futures):
             finished(future.result())
+
+
+def run_logged(
+    job: Callable,
+    todo: list[int],
+    done: dict[int, dict],
+    *,
+    total: int,
+    log: TrialLog | None = None,
+    workers: int = 1,
+    scheduler: str | None = None,
+    quiet: bool = True,
+) -> None:
+    """Runs ``job(index)`` for every index of ``todo``: serially, in
+    ``workers`` local processes, or on the Dask ``scheduler``. Each finished
+    result (a dict with its "index") is kept in ``done`` (the first of a
+    re-run's duplicates), appended to ``log`` and counted on a progress bar
+    of ``total`` (unless ``quiet``)."""
+    bar = progress_bar(total, total - len(todo), quiet)
+
+    def finished(result):
+        result = normalized(result)
+        if result["index"] in done:
+            return  # a re-run of a job taken already
+        done[result["index"]] = result
+        if log is not None:
+            log.append(result)
+        bar.update()
+
+    try:
+        if not todo:
+            pass
+        elif scheduler is not None:
+            run_on_dask(job, todo, scheduler, finished)
+        elif workers > 1:
+            run_in_processes(job, todo, workers, finished)
+        else:
+            run_serially(job, todo, finished)
+    finally:
+        bar.close()

@@ -6,9 +6,12 @@ from __future__ import annotations
 
 import importlib.resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import MultibodyPlant
+# pydrake on demand: data_folder serves drake-synergy list, which needs none.
+if TYPE_CHECKING:
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import MultibodyPlant
 
 PACKAGE_NAME = "drake_synergy"
 # The shipped scenes (diagrams/*.dmd.yaml) are a second package, so that
@@ -59,6 +62,8 @@ def make_parser(
     """A Parser whose package map knows ``drake_synergy`` (the models),
     ``drake_synergy_diagrams`` (the scenes) and the packages of
     ``package_xmls`` (a hand description's)."""
+    from pydrake.multibody.parsing import Parser
+
     parser = (
         Parser(plant)
         if model_name_prefix is None

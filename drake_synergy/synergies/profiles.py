@@ -20,7 +20,7 @@ import math
 import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
-_KNOT_INTERPOLATIONS = ("cubic", "linear")
+_KNOT_INTERPOLATIONS = ("cubic", "linear", "pchip")
 _RAMP_SHAPES = ("smooth", "linear")
 
 
@@ -35,7 +35,11 @@ class Knots:
     # "cubic": the C2 cubic spline with zero velocity at the first and last
     # knot (PiecewisePolynomial.CubicWithContinuousSecondDerivatives with
     # clamped ends), so z and zdot stay continuous when the profile holds
-    # its end values; "linear": piecewise linear (FirstOrderHold).
+    # its end values; "linear": piecewise linear (FirstOrderHold); "pchip":
+    # the shape-preserving cubic (PiecewisePolynomial.CubicShapePreserving,
+    # zero velocity at the ends), C1 and local: a knot's value changes only
+    # the two segments beside it (the C2 spline changes them all), so two
+    # profiles that differ from some knot on are equal before it.
     interpolation: str = "cubic"
 
 
@@ -196,6 +200,10 @@ class _KnotsEvaluator:
         samples = np.array(profile.values, dtype=float).T
         if profile.interpolation == "linear":
             self._z = PiecewisePolynomial.FirstOrderHold(times, samples)
+        elif profile.interpolation == "pchip":
+            self._z = PiecewisePolynomial.CubicShapePreserving(
+                times, samples, zero_end_point_derivatives=True
+            )
         else:
             rest = np.zeros((n_z, 1))
             self._z = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(

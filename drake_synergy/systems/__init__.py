@@ -5,19 +5,24 @@ Salvietti et al.: SynergySource (or SynergySliders) → VirtualSphereMapper →
 SphereToSipcReference → SipcController; the eq. (5) baseline
 JointReferenceIntegrator → JointImpedanceController. Ficuciello et al.:
 S5fhSynergyClik → ReferenceRamp → S5fhMotorServo / S5fhLinearMotorServo.
-Shared: ActuationCut, JointSensorNoise, ObjectSupport, SignalRecorder,
-PoseToVector, ReplayOverlay.
+Shared: ActuationCut, ContactNormalPower, FingertipPull, JointSensorNoise,
+ObjectSupport, SignalRecorder, PoseToVector, ReplayOverlay.
 """
 
 from pydrake.systems.framework import LeafSystem
 
 from drake_synergy.systems.actuation_cut import ActuationCut
+from drake_synergy.systems.fingertip_pull import FingertipPull
 from drake_synergy.systems.joint_impedance import (
     JointImpedanceController,
     JointReferenceIntegrator,
 )
 from drake_synergy.systems.joint_noise import JointSensorNoise
-from drake_synergy.systems.monitors import FingerForces, PoseToVector
+from drake_synergy.systems.monitors import (
+    ContactNormalPower,
+    FingerForces,
+    PoseToVector,
+)
 from drake_synergy.systems.object_support import ObjectSupport
 from drake_synergy.systems.recorder import SignalRecorder
 from drake_synergy.systems.reference_ramp import ReferenceRamp
@@ -35,7 +40,9 @@ from drake_synergy.systems.virtual_sphere_mapper import VirtualSphereMapper
 
 __all__ = [
     "ActuationCut",
+    "ContactNormalPower",
     "FingerForces",
+    "FingertipPull",
     "JointImpedanceController",
     "JointReferenceIntegrator",
     "JointSensorNoise",

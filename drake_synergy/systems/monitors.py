@@ -99,3 +99,46 @@ class FingerForces:
                 else:
                     forces[finger] += math.hypot(*f)
         return np.array(forces)
+
+
+class ContactNormalPower(LeafSystem):
+    """The power of the contacts' normal forces on the bodies they separate.
+
+    .. pydrake_system::
+
+        name: ContactNormalPower
+        input_ports:
+        - contact_results
+        output_ports:
+        - power
+
+    ``power`` = [Σ f_n v_sep, Σ max(f_n v_sep, 0)] (W) over the point
+    contacts of ``contact_results`` (a discrete plant's: the forces of its
+    last step with the separation speeds they produced), f_n >= 0 the
+    normal force and v_sep the separation speed (> 0 separating). Times the
+    time step, the second entry is the energy the contacts gave back to the
+    bodies in that step: the release of what SAP's compliant contact had
+    stored, which run_energy_balance allows for (its H does not hold it).
+    """
+
+    def __init__(self):
+        super().__init__()
+        self._results = self.DeclareAbstractInputPort(
+            "contact_results", AbstractValue.Make(ContactResults())
+        )
+        self.DeclareVectorOutputPort("power", 2, self._calc)
+
+    def _calc(self, context, output):
+        results = self._results.Eval(context)
+        total = released = 0.0
+        # At every plant step: plain floats cost less than numpy's calls.
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            # f_Bc on B; the pair's normal points from B into A.
+            f, n = info.contact_force(), info.point_pair().nhat_BA_W
+            f_n = -(f[0] * n[0] + f[1] * n[1] + f[2] * n[2])
+            power = float(f_n * info.separation_speed())
+            total += power
+            released += power if power > 0.0 else 0.0
+        output.SetAtIndex(0, total)
+        output.SetAtIndex(1, released)

@@ -177,9 +177,20 @@ def scenario_names(path=None) -> list[str]:
     in file order (keys starting with "_" hold shared settings, not
     scenarios)."""
     path = _scenario_file() if path is None else Path(path)
-    if not path.is_file():
-        raise ValueError(f"--scenarios: scenario file {path} does not exist")
-    return [n for n in top_level_keys(path) if not n.startswith("_")]
+    try:
+        scenario_files.check_is_file(path)
+        scenario_files.check_text(path.read_text(), str(path))
+    except (OSError, UnicodeDecodeError) as error:
+        raise ValueError(f"--scenarios: {path}: cannot read it ({error})") from None
+    except ValueError as error:
+        raise ValueError(f"--scenarios: {error}") from None
+    names = [n for n in top_level_keys(path) if not n.startswith("_")]
+    if not names:
+        raise ValueError(
+            f"--scenarios: {path} holds no scenario, only shared settings (keys "
+            "starting with '_'); add NAME: with a grasp's fields"
+        )
+    return names
 
 
 def scenario_descriptions() -> dict[str, str]:
@@ -215,6 +226,7 @@ def load_grasp_scenario(
     if law is not None and law not in LAWS:
         raise ValueError(f"law must be one of {list(LAWS)}, got {law!r}")
     scenario = scenario_files.load_typed(S5fhGraspScenario, name=name, filename=path)
+    scenario_files.set_origin(scenario, scenario_files.shown(path), name)
     if law is not None:
         scenario.law = law
     for assignment in overrides:
@@ -224,11 +236,19 @@ def load_grasp_scenario(
 
 
 def validate(scenario: S5fhGraspScenario) -> None:
-    """Raises ValueError naming the first field out of its range."""
+    """Raises ValueError naming the first field out of its range, after the
+    file and scenario the scenario was loaded from (if it was)."""
+    with scenario_files.errors_from(scenario_files.origin_of(scenario)):
+        _validate_fields(scenario)
 
+
+def _validate_fields(scenario: S5fhGraspScenario) -> None:
     def fail(field, allowed, got):
         raise ValueError(f"scenario field {field} must be {allowed}, got {got!r}")
 
+    non_finite = scenario_files.non_finite_field(scenario)
+    if non_finite is not None:
+        fail(non_finite[0], "a finite number (not NaN or infinity)", non_finite[1])
     if scenario.grasp_type not in GRASP_TYPES:
         fail("grasp_type", f"one of {list(GRASP_TYPES)}", scenario.grasp_type)
     if scenario.law not in LAWS:

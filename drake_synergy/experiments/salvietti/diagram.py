@@ -9,6 +9,7 @@ the same SceneGraph.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +27,7 @@ from drake_synergy.experiments.salvietti.physics import (
     add_scenario_physics,
     check_object_clear_of_hand,
     joint_reference_offset,
+    lock_finger,
     sipc_preload,
 )
 from drake_synergy.experiments.salvietti.scenarios import (
@@ -44,13 +46,21 @@ from drake_synergy.systems.joint_impedance import (
     JointReferenceIntegrator,
 )
 from drake_synergy.systems.joint_noise import JointSensorNoise
-from drake_synergy.systems.monitors import FingerForces
+from drake_synergy.systems.monitors import (
+    ContactNormalPower,
+    FingerForces,
+    PoseToVector,
+)
 from drake_synergy.systems.recorder import SignalRecorder
 from drake_synergy.systems.sipc_controller import SipcController
 from drake_synergy.systems.sphere_to_sipc_reference import SphereToSipcReference
 from drake_synergy.systems.synergy_sliders import SynergySliders
 from drake_synergy.systems.synergy_source import SynergySource
 from drake_synergy.systems.virtual_sphere_mapper import VirtualSphereMapper
+
+# The period (s) at which the joint mapping's observer integrates the mapped
+# object frame: the s-IPC's default reference_period.
+SIPC_REFERENCE_PERIOD = Sipc().reference_period
 
 
 @dataclasses.dataclass
@@ -64,8 +74,10 @@ class BuiltDiagram:
     object_body: object
     spec: models.HandSpec
     X_WP: RigidTransform
-    # The logs: object_state, hand_state, z, sphere, finger_forces,
-    # finger_normal_forces, and for the s-IPC: X_WO, X_WO_desired (as
+    # The logs: object_state, hand_state, z, sphere, sphere_twist,
+    # finger_forces, finger_normal_forces, for the joint mapping
+    # joint_references and mapped_X_WO (the eq. (4) frame the mapping
+    # intends, as [x, y, z, qw, qx, qy, qz]), and for the s-IPC: X_WO, X_WO_desired (as
     # [x, y, z, qw, qx, qy, qz]), rest_lengths, sphere_integrals,
     # connection_forces, object_wrench, potential_energy.
     recorder: SignalRecorder
@@ -77,6 +89,13 @@ class BuiltDiagram:
     # With make_diagram(record_energy=True): {"hand_state", "object_state",
     # "V_d"} VectorLogSinks sampled at every plant step.
     energy_logs: dict | None = None
+    # Changes of the simulation's context at given times, [(time,
+    # action(root_context))], in time order: e.g. a finger_block's joint
+    # lock. runs.advance_to applies them; a Simulator advanced otherwise
+    # misses them.
+    timed_actions: list = dataclasses.field(default_factory=list)
+    # How many timed actions each context (by id) has had applied.
+    actions_done: dict = dataclasses.field(default_factory=dict)
 
     def logs(self, root_context) -> dict:
         """{name: (times (k,), samples (k, n))} of a simulation's context."""
@@ -197,6 +216,16 @@ def make_diagram(
 
     diagram = builder.Build()
     physics = parts.physics
+    timed_actions = []
+    if scenario.finger_block is not None:
+        lock = functools.partial(
+            lock_finger,
+            physics.plant,
+            spec,
+            physics.hand_instance,
+            scenario.finger_block.finger,
+        )
+        timed_actions.append((scenario.finger_block.time, lock))
     check_object_clear_of_hand(diagram, physics.plant, physics.scene_graph, scenario)
     return BuiltDiagram(
         diagram=diagram,
@@ -211,6 +240,7 @@ def make_diagram(
         meshcat=meshcat,
         actuation_log=actuation_log,
         energy_logs=energy_logs,
+        timed_actions=timed_actions,
     )
 
 
@@ -345,6 +375,39 @@ def _add_joint_mapping(builder, parts: DiagramParts) -> None:
         references.GetOutputPort("joint_references"),
         controller.GetInputPort("joint_references"),
     )
+    parts.recorder.record(
+        builder, references.GetOutputPort("joint_references"), "joint_references"
+    )
+    # The object motion the mapping intends, the same eq. (4) frame the
+    # s-IPC tracks, integrated by an observer: the metrics judge both
+    # controllers against the same intended motion.
+    observer = builder.AddNamedSystem(
+        "mapped_object_pose",
+        SphereToSipcReference(
+            hand=spec,
+            X_WP=parts.X_WP,
+            period=SIPC_REFERENCE_PERIOD,
+            R_robot_human=parts.R_rh,
+        ),
+    )
+    # Its own human-side mapper: the baseline's mapper scales by the robot
+    # hand, which it initializes after the observer reads the sphere.
+    human = builder.AddNamedSystem(
+        "mapped_object_sphere",
+        VirtualSphereMapper(
+            synergies=load_basis(parts.scenario), R_robot_human=parts.R_rh
+        ),
+    )
+    for port in ("z", "zdot"):
+        builder.Connect(parts.source.GetOutputPort(port), human.GetInputPort(port))
+    builder.Connect(human.GetOutputPort("sphere"), observer.GetInputPort("sphere"))
+    builder.Connect(
+        human.GetOutputPort("sphere_twist"), observer.GetInputPort("sphere_twist")
+    )
+    builder.Connect(parts.true_hand_state, observer.GetInputPort("hand_state"))
+    parts.recorder.record(
+        builder, observer.GetOutputPort("X_WO_desired"), "mapped_X_WO"
+    )
     parts.controller = controller
 
 
@@ -376,7 +439,11 @@ def _add_actuation_path(builder, parts: DiagramParts, record_actuation: bool):
             ),
         )
         builder.Connect(actuation, cut.GetInputPort("actuation_in"))
+        # The evidence that the cut acts: what the controller commands and
+        # what the plant receives.
+        parts.recorder.record(builder, actuation, "actuation_command")
         actuation = cut.GetOutputPort("actuation")
+        parts.recorder.record(builder, actuation, "actuation")
     builder.Connect(
         actuation, physics.plant.get_actuation_input_port(physics.hand_instance)
     )
@@ -402,6 +469,7 @@ def _record_signals(builder, parts: DiagramParts) -> None:
     recorder.record(builder, parts.true_hand_state, "hand_state")
     recorder.record(builder, parts.source.GetOutputPort("z"), "z")
     recorder.record(builder, parts.mapper.GetOutputPort("sphere"), "sphere")
+    recorder.record(builder, parts.mapper.GetOutputPort("sphere_twist"), "sphere_twist")
     for name, normal in (("finger_forces", False), ("finger_normal_forces", True)):
         FingerForces(
             plant=plant,
@@ -413,8 +481,28 @@ def _record_signals(builder, parts: DiagramParts) -> None:
 
 
 def _add_energy_logs(builder, parts: DiagramParts) -> dict:
-    """VectorLogSinks at every plant step (each sees the state before that
-    step) of the hand's and the object's states and the s-IPC's V_d."""
+    """VectorLogSinks, at every plant step but where said (each sample
+    sees the context before that step, i.e. what the step uses), of what
+    a run's energy balance needs (passivity.run_energy_balance):
+
+    * hand_state, object_state: the true states;
+    * actuation: what the plant's actuation input receives, and
+      actuation_command: what the controller's (held) output commands,
+      when an ActuationCut sits between them;
+    * measured_hand_state: what the controllers read, with sensor noise;
+    * pull_forces: each fingertip pull's world force (FingertipPull);
+    * contact_power: the contacts' normal power on the bodies, total and
+      separating only (systems.monitors.ContactNormalPower; a discrete plant's
+      contact results are its last step's, so sample k shows step k − 1's);
+    * for the s-IPC: V_d (its potential_energy at the current state and
+      references), and at the references' own period (they change only
+      then) X_WO_desired ([x, y, z, qw, qx, qy, qz]) and rest_lengths.
+
+    Their cost on the s-IPC's 4 s task: ~35 % more CPU than the run
+    without them (1.2 s → 1.65 s): V_d ~0.15 s (it evaluates the controller
+    at every plant step, not at its ticks only), the contacts' power
+    ~0.1 s (a Python system, ~25 µs a step), the rest ~0.1 s.
+    """
     physics = parts.physics
     plant = physics.plant
     sources = {
@@ -423,13 +511,43 @@ def _add_energy_logs(builder, parts: DiagramParts) -> dict:
             physics.object_body.model_instance()
         ),
     }
+    # What the plant's actuation input receives, found from the wiring, and
+    # the command upstream of an actuation cut.
+    connections = builder.connection_map()
+    actuation_input = plant.get_actuation_input_port(physics.hand_instance)
+    system, index = connections[(plant, actuation_input.get_index())]
+    sources["actuation"] = system.get_output_port(index)
+    if isinstance(system, ActuationCut):
+        upstream, index = connections[
+            (system, system.GetInputPort("actuation_in").get_index())
+        ]
+        sources["actuation_command"] = upstream.get_output_port(index)
+    if parts.hand_state is not parts.true_hand_state:
+        sources["measured_hand_state"] = parts.hand_state
+    if physics.fingertip_pull is not None:
+        sources["pull_forces"] = physics.fingertip_pull.GetOutputPort("applied_forces")
+    # The contacts' normal power (of the step before each sample).
+    contact = builder.AddNamedSystem("energy_contact_power", ContactNormalPower())
+    builder.Connect(plant.get_contact_results_output_port(), contact.get_input_port())
+    sources["contact_power"] = contact.get_output_port()
     if parts.reference is not None:
         sources["V_d"] = parts.controller.GetOutputPort("potential_energy")
+    periods = dict.fromkeys(sources, parts.scenario.plant_config.time_step)
+    if parts.reference is not None:
+        pose = builder.AddNamedSystem("energy_X_WO_desired_vector", PoseToVector())
+        builder.Connect(
+            parts.reference.GetOutputPort("X_WO_desired"), pose.get_input_port()
+        )
+        sources["X_WO_desired"] = pose.get_output_port()
+        sources["rest_lengths"] = parts.reference.GetOutputPort("rest_lengths")
+        # Sampled when they update: the sample at t_i shows the references
+        # of the plant steps since the previous update.
+        period = parts.scenario.controller.reference_period
+        periods["X_WO_desired"] = periods["rest_lengths"] = period
     logs = {}
     for key, port in sources.items():
         sink = builder.AddNamedSystem(
-            f"energy_log_{key}",
-            VectorLogSink(port.size(), parts.scenario.plant_config.time_step),
+            f"energy_log_{key}", VectorLogSink(port.size(), periods[key])
         )
         builder.Connect(port, sink.get_input_port())
         logs[key] = sink

@@ -50,9 +50,10 @@ METRIC_FIELDS = {
     "scenario": "name of the scenario",
     "object_held": "the a-priori criterion (held_verdict): after release the "
     "object centre never strays more than held_tolerance_m from its grasped "
-    "position moved by the intended motion (the desired s-IPC frame's; none "
-    "for the other controllers), palm frame; at least 3 fingers touch it at "
-    "the end; grip_force_n >= min_grip_force_n; no NaN (bool)",
+    "position moved by the intended motion (eq. (4)'s frame: the desired "
+    "s-IPC frame's, or the joint mapping's observer's), palm frame; at "
+    "least 3 fingers touch it at the end; grip_force_n >= min_grip_force_n; "
+    "no NaN (bool)",
     "held_tolerance_m": "0.25 x the object's radius (m)",
     "max_deviation_m": "largest distance of the object centre from its grasped "
     "position moved by the intended motion, after release (m)",
@@ -143,6 +144,11 @@ def compute_metrics(
     )
     moved = p_P[-1] - p_P[0]
     has_sipc = isinstance(scenario.controller, Sipc) and "X_WO_desired" in logs
+    if not has_sipc and "mapped_X_WO" in logs:
+        # The joint mapping: the same eq. (4) frame, from its observer.
+        _, mapped = logs["mapped_X_WO"]
+        m_P = (built.X_WP.rotation().matrix().T @ mapped[:, :3].T).T
+        intended = m_P[after] - m_P[i0]
     if has_sipc:
         _, desired = logs["X_WO_desired"]
         d_P = (built.X_WP.rotation().matrix().T @ desired[:, :3].T).T

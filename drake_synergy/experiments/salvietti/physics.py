@@ -18,6 +18,7 @@ from drake_synergy.experiments.salvietti.scenarios import (
 )
 from drake_synergy.hands import kinematics, models
 from drake_synergy.hands.object_definitions import OBJECTS
+from drake_synergy.systems.fingertip_pull import FingertipPull, Pull
 from drake_synergy.systems.monitors import finger_of_body
 from drake_synergy.systems.object_support import ObjectSupport
 
@@ -38,6 +39,8 @@ class ScenarioPhysics:
     scene_graph: object
     hand_instance: object
     object_body: object
+    # The FingertipPull (scenario.fingertip_pulls), else None.
+    fingertip_pull: object | None = None
 
 
 def add_scenario_physics(builder, scenario: Scenario) -> ScenarioPhysics:
@@ -78,11 +81,47 @@ def add_scenario_physics(builder, scenario: Scenario) -> ScenarioPhysics:
             disturbances=[(d.force, d.start, d.end) for d in scenario.disturbances],
         ),
     )
-    builder.Connect(
-        support.GetOutputPort("spatial_forces"),
-        plant.get_applied_spatial_force_input_port(),
+    forces = support.GetOutputPort("spatial_forces")
+    pull = None
+    if scenario.fingertip_pulls:
+        pull = builder.AddNamedSystem(
+            "fingertip_pull",
+            FingertipPull(
+                object_body=object_body.index(),
+                pulls=[_pull(plant, spec, hand, p) for p in scenario.fingertip_pulls],
+            ),
+        )
+        builder.Connect(
+            plant.get_body_poses_output_port(), pull.GetInputPort("body_poses")
+        )
+        builder.Connect(forces, pull.GetInputPort("spatial_forces_in"))
+        forces = pull.GetOutputPort("spatial_forces")
+    builder.Connect(forces, plant.get_applied_spatial_force_input_port())
+    return ScenarioPhysics(plant, scene_graph, hand, object_body, pull)
+
+
+def _pull(plant, spec, hand, pull) -> Pull:
+    finger = spec.fingers.index(pull.finger)
+    body = plant.GetBodyByName(spec.tip_bodies[finger], hand)
+    return Pull(
+        tip_body=body.index(),
+        p_BT=np.asarray(spec.tip_offsets[finger], dtype=float),
+        force=pull.force,
+        start=pull.start,
+        end=pull.end,
     )
-    return ScenarioPhysics(plant, scene_graph, hand, object_body)
+
+
+def lock_finger(plant, spec, hand, finger: str, root_context) -> None:
+    """Jams ``finger`` (FingerBlock): locks its independent joints in
+    ``root_context`` (Joint::Lock; their followers keep to them through the
+    couplings, while locking a coupled follower too makes SAP's problem
+    singular). Locking zeroes their velocities: the jam stops the finger."""
+    context = plant.GetMyMutableContextFromRoot(root_context)
+    index = spec.fingers.index(finger)
+    for name in spec.independent_joint_names:
+        if spec.finger_of_joint(name) == index:
+            plant.GetJointByName(name, hand).Lock(context)
 
 
 def check_object_clear_of_hand(diagram, plant, scene_graph, scenario) -> None:
@@ -267,5 +306,7 @@ def joint_reference_offset(scenario: Scenario) -> np.ndarray:
     control = scenario.controller
     spec = scenario_hand(scenario)
     if control.preload_to_contact:
-        return contact_flexion_offsets(scenario)
+        return contact_flexion_offsets(scenario) + flexion_offset(
+            spec, control.contact_preload
+        )
     return flexion_offset(spec, control.preload)

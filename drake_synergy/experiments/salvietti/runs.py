@@ -14,7 +14,7 @@ from pathlib import Path
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import ZeroOrderHold
 
-from drake_synergy import replay
+from drake_synergy import outputs, replay
 from drake_synergy.experiments.salvietti import plots as plotting
 from drake_synergy.experiments.salvietti.diagram import (
     BuiltDiagram,
@@ -39,6 +39,8 @@ class RunResult:
     logs: dict  # name -> (times (k,), data (k, n))
     metrics: dict
     wall_time_s: float
+    # The simulation's root context (its energy logs: passivity.run_energy_balance).
+    root_context: object = None
 
 
 def initialize_holds(built: BuiltDiagram, root_context) -> None:
@@ -56,6 +58,23 @@ def initialize_holds(built: BuiltDiagram, root_context) -> None:
             system.SetVectorState(context, system.get_input_port().Eval(context))
 
 
+def advance_to(simulator, built: BuiltDiagram, t: float) -> None:
+    """simulator.AdvanceTo(t), applying on the way the diagram's timed
+    actions (BuiltDiagram.timed_actions, e.g. a finger_block's lock) that
+    fall due: each at its own time, once."""
+    context = simulator.get_mutable_context()
+    done = built.actions_done.get(id(context), 0)
+    actions = built.timed_actions
+    while done < len(actions) and actions[done][0] <= t:
+        time, action = actions[done]
+        if time > context.get_time():
+            simulator.AdvanceTo(time)
+        action(context)
+        done += 1
+        built.actions_done[id(context)] = done
+    simulator.AdvanceTo(t)
+
+
 def run_scenario(
     scenario: Scenario,
     *,
@@ -67,6 +86,8 @@ def run_scenario(
     host: str = "localhost",
     interactive: bool = False,
     on_meshcat=None,
+    record_energy: bool = False,
+    verbose: bool = False,
 ) -> RunResult:
     """Simulates ``scenario``; writes the requested outputs atomically.
 
@@ -77,23 +98,26 @@ def run_scenario(
     profile (SynergySliders) and the run goes at real time until the
     Meshcat button "Stop simulation" is pressed or ``scenario.duration``
     is reached; the metrics cover the simulated part. ``on_meshcat(meshcat)``
-    is called once the scene is up (e.g. to print its URL).
+    is called once the scene is up (e.g. to print its URL). With
+    ``record_energy`` the diagram logs what the run's energy balance needs
+    at every plant step (BuiltDiagram.energy_logs). Drake's "Meshcat
+    listening ..." line is logged only when ``interactive`` or ``verbose``.
     """
     if html is not None:
-        replay.check_writable(html, "--html")
+        outputs.check_writable(html, "--html")
     if metrics is not None:
-        replay.check_writable(metrics, "--metrics")
+        outputs.check_writable(metrics, "--metrics")
     if plots is not None:
-        plots = Path(plots)
-        if plots.exists() and not plots.is_dir():
-            raise ValueError(f"--plots must be a folder, got the file {plots}")
-        # An existing folder must be writable; a new one needs its parent.
-        replay.check_writable(
-            plots / "fig6.png" if plots.exists() else plots, "--plots"
-        )
+        plots = outputs.check_writable_folder(plots, "--plots")
     wants_meshcat = html is not None or interactive
-    meshcat = replay.make_meshcat(host) if wants_meshcat else None
-    built = make_diagram(scenario, meshcat, sliders=interactive)
+    meshcat = (
+        replay.make_meshcat(host, announce=interactive or verbose)
+        if wants_meshcat
+        else None
+    )
+    built = make_diagram(
+        scenario, meshcat, sliders=interactive, record_energy=record_energy
+    )
     simulator = Simulator(built.diagram)
     context = simulator.get_context()
     if built.visualizer is not None and html is not None:
@@ -120,7 +144,7 @@ def run_scenario(
             if interactive and meshcat.GetButtonClicks(stop_button) > 0:
                 break
             t = min(t + step, scenario.duration)
-            simulator.AdvanceTo(t)
+            advance_to(simulator, built, t)
             bar.advance_to(t)
     finally:
         bar.close()
@@ -131,14 +155,26 @@ def run_scenario(
         scenario = dataclasses.replace(scenario, duration=context.get_time())
     logs = built.logs(context)
     result_metrics = compute_metrics(name, scenario, built, logs, wall)
+    result = RunResult(scenario, built, logs, result_metrics, wall, context)
+    write_outputs(result, meshcat, name=name, html=html, plots=plots, metrics=metrics)
+    return result
+
+
+def write_outputs(
+    result: RunResult, meshcat, *, name: str, html=None, plots=None, metrics=None
+) -> None:
+    """Writes the run's requested outputs, each whole (drake_synergy.outputs:
+    inside a command they stay temporary files, and a new plots folder a
+    temporary folder, until the command renames them all together)."""
+    built, scenario = result.built, result.scenario
     if built.visualizer is not None and html is not None:
         built.visualizer.StopRecording()
         built.visualizer.PublishRecording()
         replay.set_camera_for_scene(meshcat, built, scenario)
         replay.export_html(meshcat, html)
     if plots is not None:
-        plots.mkdir(parents=True, exist_ok=True)
-        plotting.write_plots(plots, scenario, built, logs, name=name)
+        folder = outputs.staged_folder(plots)
+        plotting.write_plots(folder, scenario, built, result.logs, name=name)
     if metrics is not None:
-        replay.write_atomically(metrics, json.dumps(result_metrics, indent=2) + "\n")
-    return RunResult(scenario, built, logs, result_metrics, wall)
+        text = json.dumps(result.metrics, indent=2) + "\n"
+        outputs.write_atomically(metrics, text)

@@ -69,6 +69,11 @@ class JointMapping:
     # Otherwise the initial joint references are the initial joints plus this
     # closing offset on every flexion joint (rad).
     preload: float = 0.15
+    # With preload_to_contact: added to every flexion joint's contact offset
+    # (rad; negative opens). The grip's knob of the baseline, as eq. (11)'s
+    # alpha is the s-IPC's (robustness.match_grip sets it so that both
+    # controllers hold the object with the same grip).
+    contact_preload: float = 0.0
     # Period (s) at which the mapped joint velocities are integrated (and so
     # the eq. (5) mapping evaluated).
     reference_period: float = 0.01
@@ -101,12 +106,44 @@ class GraspedObject:
 
 @dataclasses.dataclass
 class ContactLoss:
-    """One finger loses its actuation (and so its contact) at a time."""
+    """One finger's actuation cut at a time: the finger goes limp (and so
+    loses its contact). Not the paper's case, a finger that is still
+    controlled and loses contact (FingerBlock, FingertipPull); kept as one
+    perturbation among these."""
 
     # A finger of the robot hand.
     finger: str = "index"
     # Simulated time of the loss (s, >= 0).
     time: float = 2.0
+
+
+@dataclasses.dataclass
+class FingerBlock:
+    """One finger jammed from a time on: its independent joints are locked
+    (Drake's Joint::Lock; their followers keep to them through the
+    couplings), so it cannot follow the mapped motion while it stays
+    controlled."""
+
+    # A finger of the robot hand.
+    finger: str = "index"
+    # Simulated time (s, >= 0) from which the finger is jammed.
+    time: float = 2.0
+
+
+@dataclasses.dataclass
+class FingertipPull:
+    """An external force that pulls one fingertip off the object for a time
+    window, then lets go: the finger stays controlled and loses its
+    contact (the paper's "contact lost")."""
+
+    # A finger of the robot hand.
+    finger: str = "index"
+    # Magnitude (N, >= 0), on the tip point, directed from the object's
+    # centre to the tip.
+    force: float = 3.0
+    # Window [start, end) in simulated time (s).
+    start: float = 2.0
+    end: float = 2.5
 
 
 @dataclasses.dataclass
@@ -183,8 +220,12 @@ class Scenario:
     # A support force cancels the object's gravity until this time (s); < 0:
     # no support.
     support_release_time: float = 1.5
-    # Optional one-finger contact loss.
+    # Perturbations: one finger's actuation cut (contact_loss), one finger
+    # jammed (finger_block), fingertips pulled off the object
+    # (fingertip_pulls), forces on the object (disturbances, below).
     contact_loss: ContactLoss | None = None
+    finger_block: FingerBlock | None = None
+    fingertip_pulls: list[FingertipPull] = dataclasses.field(default_factory=list)
     # Joint-sensor noise seen by the controller: standard deviation (rad)
     # of the measured joint positions (velocities get 10x that, rad/s), and
     # its seed.
@@ -225,6 +266,8 @@ def _file_of(name: str) -> Path:
     for path in scenario_files():
         if name in top_level_keys(path):
             return path
+    if Path(name).is_dir():  # e.g. `run diagrams`: say so, not "unknown"
+        _scenario_files.check_is_file(Path(name))
     raise ValueError(
         f"unknown scenario {name!r}; the scenarios are: {', '.join(scenario_names())}"
     )
@@ -239,14 +282,17 @@ def load_scenario(name: str, *, text: str | None = None) -> Scenario:
     """
     if text is not None:
         scenario = _scenario_files.load_typed(Scenario, name=name, text=text)
+        where = "scenario text"
     elif _scenario_files.is_file_reference(name):
         return load_scenario_file(*_scenario_files.split_file_reference(name))
     else:
-        scenario = _scenario_files.load_typed(
-            Scenario, name=name, filename=_file_of(name)
-        )
+        path = _file_of(name)
+        scenario = _scenario_files.load_typed(Scenario, name=name, filename=path)
+        where = _scenario_files.shown(path)
+    _scenario_files.set_origin(scenario, where, name)
     validate(scenario)
-    complete_start(scenario)
+    with _scenario_files.errors_from(_scenario_files.origin_of(scenario)):
+        complete_start(scenario)
     return scenario
 
 
@@ -255,13 +301,14 @@ def load_scenario_file(path: str | Path, name: str | None = None) -> Scenario:
     validated. Without a name: the file's only scenario, or the whole file
     when it is one bare scenario (its top-level keys are Scenario fields)."""
     path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"scenario file {path} does not exist")
+    _scenario_files.check_is_file(path)
     child = _scenario_files.resolve_name(path, name, Scenario)
     scenario = _scenario_files.load_typed(Scenario, name=child, filename=path)
     _hand_relative_to(scenario, path)
+    _scenario_files.set_origin(scenario, str(path), child)
     validate(scenario)
-    complete_start(scenario)
+    with _scenario_files.errors_from(_scenario_files.origin_of(scenario)):
+        complete_start(scenario)
     return scenario
 
 
@@ -350,7 +397,22 @@ def _finite(value) -> bool:
 
 
 def validate(scenario: Scenario) -> None:
-    """Raises ValueError naming the first bad field and its allowed range."""
+    """Raises ValueError naming the first bad field and its allowed range,
+    after the file and scenario the scenario was loaded from (if it was)."""
+    with _scenario_files.errors_from(_scenario_files.origin_of(scenario)):
+        _validate_fields(scenario)
+
+
+def _validate_fields(scenario: Scenario) -> None:
+    non_finite = _scenario_files.non_finite_field(scenario)
+    if non_finite is not None:
+        field, value = non_finite
+        if field == "duration":  # e.g. --duration inf
+            raise ValueError(
+                f"scenario field duration must be a finite time (s), got {value}; "
+                "for a session that lasts until you stop it, use run --interactive"
+            )
+        _fail(field, "a finite number (not NaN or infinity)", value)
     if not (_finite(scenario.log_period) and scenario.log_period > 0):
         _fail("log_period", "> 0 (s)", scenario.log_period)
     robots = [h for h in models.HAND_NAMES if h != "paradigmatic_hand"]
@@ -433,6 +495,10 @@ def validate(scenario: Scenario) -> None:
                 _fail(f"controller.{field}", "> 0", value)
         if not _finite(controller.preload):
             _fail("controller.preload", "finite (rad)", controller.preload)
+        if not _finite(controller.contact_preload):
+            _fail(
+                "controller.contact_preload", "finite (rad)", controller.contact_preload
+            )
         if not (
             _finite(controller.reference_period) and controller.reference_period > 0
         ):
@@ -443,12 +509,26 @@ def validate(scenario: Scenario) -> None:
         _fail("control_period", ">= 0 (s)", scenario.control_period)
     if not (_finite(scenario.support_release_time)):
         _fail("support_release_time", "finite (s)", scenario.support_release_time)
-    loss = scenario.contact_loss
-    if loss is not None:
-        if loss.finger not in spec.fingers:
-            _fail("contact_loss.finger", f"one of {list(spec.fingers)}", loss.finger)
-        if not (_finite(loss.time) and loss.time >= 0):
-            _fail("contact_loss.time", ">= 0 (s)", loss.time)
+    # A finger struck from a time on: its actuation cut, or jammed.
+    for field in ("contact_loss", "finger_block"):
+        struck = getattr(scenario, field)
+        if struck is None:
+            continue
+        if struck.finger not in spec.fingers:
+            _fail(f"{field}.finger", f"one of {list(spec.fingers)}", struck.finger)
+        if not (_finite(struck.time) and struck.time >= 0):
+            _fail(f"{field}.time", ">= 0 (s)", struck.time)
+    for k, pull in enumerate(scenario.fingertip_pulls):
+        if pull.finger not in spec.fingers:
+            _fail(
+                f"fingertip_pulls[{k}].finger",
+                f"one of {list(spec.fingers)}",
+                pull.finger,
+            )
+        if not (_finite(pull.force) and pull.force >= 0):
+            _fail(f"fingertip_pulls[{k}].force", ">= 0 (N)", pull.force)
+        if not (_finite(pull.start) and _finite(pull.end) and pull.end >= pull.start):
+            _fail(f"fingertip_pulls[{k}].end", ">= start (finite, s)", pull.end)
     for k, disturbance in enumerate(scenario.disturbances):
         if len(disturbance.force) != 3 or not all(map(_finite, disturbance.force)):
             _fail(f"disturbances[{k}].force", "3 finite values (N)", disturbance.force)

@@ -9,6 +9,7 @@ resume and survive lost workers through `trial_runner`.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
 
@@ -17,7 +18,7 @@ from scipy.optimize import least_squares
 
 from drake_synergy.experiments import trial_runner
 from drake_synergy.experiments.salvietti import runs, scenarios
-from drake_synergy.experiments.salvietti.passivity import check_deployed_passivity
+from drake_synergy.experiments.salvietti.passivity import run_energy_balance
 from drake_synergy.experiments.salvietti.scenarios import Sipc, scenario_hand
 from drake_synergy.hands import kinematics, models
 
@@ -27,8 +28,6 @@ OFFSET_RANGE = 0.005  # m, each axis, object start position
 FRICTION_RANGE = (0.6, 1.2)
 NOISE_RANGE = (0.0, 0.002)  # rad, joint position sensor noise std
 LOSS_TIME_RANGE = (1.8, 2.5)  # s, for scenarios with a contact loss
-# Simulated time (s) of each deployed-loop passivity check of a trial.
-PASSIVITY_DURATION = 0.3
 # The claim "controller A beats controller B" needs both, fixed before any
 # comparison was run: medians of the paired displacements apart by at least
 # CLAIM_RATIO, and a Wilcoxon signed-rank p-value below CLAIM_P.
@@ -97,8 +96,7 @@ def opening_posture(spec, q_start, center_P, radius, gap=START_GAP) -> np.ndarra
 
 def apply_variant(scenario: scenarios.Scenario, variant: Variant) -> scenarios.Scenario:
     """A copy of ``scenario`` with the variant applied."""
-    varied = dataclasses.replace(scenario)
-    varied.object = dataclasses.replace(scenario.object)
+    varied = copy.deepcopy(scenario)  # nothing shared with the base scenario
     varied.object.scale = scenario.object.scale * variant.scale
     varied.object.position_in_palm = list(
         np.asarray(scenario.object.position_in_palm) + variant.offset
@@ -141,22 +139,20 @@ def run_trial(name: str, seed: int, index: int, overrides=()) -> dict:
         scenarios.apply_override(scenario, assignment)
     variant = draw_variant(scenario, seed, index)
     varied = apply_variant(scenario, variant)
-    result = runs.run_scenario(varied, name=name)
-    passive = None
-    if isinstance(scenario.controller, Sipc):
-        # The loop this trial ran (its variant, control period, hold and
-        # damping refresh) with constant references, with and without the
-        # object.
-        energy_seed = int(np.random.default_rng([seed, index, 1]).integers(2**31))
-        passive = all(
-            check_deployed_passivity(
-                varied,
-                seed=energy_seed,
-                with_object=with_object,
-                duration=PASSIVITY_DURATION,
-            ).passive
-            for with_object in (True, False)
-        )
+    is_sipc = isinstance(scenario.controller, Sipc)
+    result = runs.run_scenario(varied, name=name, record_energy=is_sipc)
+    passive = energy = None
+    if is_sipc:
+        # The energy balance of this trial's own run, at every plant step
+        # (passivity.run_energy_balance): the closed loop's and the
+        # controller's.
+        balance = run_energy_balance(result)
+        energy = {
+            "closed_loop": balance.closed_loop_violations,
+            "controller": balance.controller_violations,
+            "steps": balance.steps,
+        }
+        passive = balance.violations == 0
     return {
         "index": index,
         "variant": dataclasses.asdict(variant),
@@ -167,7 +163,13 @@ def run_trial(name: str, seed: int, index: int, overrides=()) -> dict:
         "fingers_in_contact": result.metrics["fingers_in_contact"],
         "nan_count": result.metrics["nan_count"],
         "passive": passive,
+        "energy_violations": energy,
     }
+
+
+def _violating(trials: list[dict], balance: str) -> int:
+    energies = [t.get("energy_violations") for t in trials]
+    return int(sum(e[balance] > 0 for e in energies if e is not None))
 
 
 def summarize(name: str, n: int, seed: int, trials: list[dict]) -> dict:
@@ -179,7 +181,12 @@ def summarize(name: str, n: int, seed: int, trials: list[dict]) -> dict:
         "seed": seed,
         "held_rate": float(np.mean([t["held"] for t in trials])),
         "max_displacement_m": [t["max_displacement_m"] for t in trials],
+        # Trials whose own run breaks an energy balance
+        # (passivity.run_energy_balance): either, the closed loop's, the
+        # s-IPC's own at the joints.
         "passivity_violations": int(sum(not p for p in checked)),
+        "passivity_closed_loop_violations": _violating(trials, "closed_loop"),
+        "passivity_controller_violations": _violating(trials, "controller"),
         "passivity_checked": len(checked),
         "nan_count": int(sum(t["nan_count"] for t in trials)),
         "trials": trials,
@@ -220,29 +227,17 @@ def run_trials(
         log = trial_runner.TrialLog(out, key)
         done = {i: t for i, t in log.load().items() if i < n}
     todo = [index for index in range(n) if index not in done]
-    bar = trial_runner.progress_bar(n, n - len(todo), quiet)
-
-    def finished(trial):
-        trial = trial_runner.normalized(trial)
-        if trial["index"] in done:
-            return  # a re-run of a trial taken already
-        done[trial["index"]] = trial
-        if log is not None:
-            log.append(trial)
-        bar.update()
-
     job = functools.partial(run_trial, name, seed, overrides=overrides)
-    try:
-        if not todo:
-            pass
-        elif scheduler is not None:
-            trial_runner.run_on_dask(job, todo, scheduler, finished)
-        elif workers > 1:
-            trial_runner.run_in_processes(job, todo, workers, finished)
-        else:
-            trial_runner.run_serially(job, todo, finished)
-    finally:
-        bar.close()
+    trial_runner.run_logged(
+        job,
+        todo,
+        done,
+        total=n,
+        log=log,
+        workers=workers,
+        scheduler=scheduler,
+        quiet=quiet,
+    )
     return summarize(name, n, seed, [done[index] for index in range(n)])
 
 

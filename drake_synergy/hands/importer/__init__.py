@@ -18,6 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from drake_synergy import outputs
 from drake_synergy.hands.importer import description_yaml, formats, guess
 from drake_synergy.hands.importer.common import Record
 from drake_synergy.hands.importer.describe import describe, provenance
@@ -103,7 +104,11 @@ def import_hand(
         }
         text = description_yaml.render(description, header, sections)
         (temp / f"{name}.yaml").write_text(text)
-        _move_into_place(temp, out_dir, name)
+        # Both in place and noted as written, or neither (Ctrl-C waits).
+        with outputs.shielded():
+            _move_into_place(temp, out_dir, name)
+            outputs.note_written([out_dir / f"{name}.yaml", out_dir / name])
+            created = False  # the folder holds the outputs now
     except BaseException:
         shutil.rmtree(temp, ignore_errors=True)
         if created:
