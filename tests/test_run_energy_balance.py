@@ -1,4 +1,4 @@
-"""The energy balance of a run's own simulation (passivity.run_energy_balance):
+"""The energy balance of a run's own simulation (energy_balance.run_energy_balance):
 its formulas against closed forms, the default s-IPC runs (0 violations), the
 control cases it must flag (no damping, a control period five times too
 long: >= 90 % of checks) and the perturbations whose work it must account
@@ -18,7 +18,7 @@ import functools
 import numpy as np
 import pytest
 
-from drake_synergy.experiments.salvietti import passivity, runs, scenarios, trials
+from drake_synergy.experiments.salvietti import energy_balance, runs, scenarios, trials
 
 # The control-case population: noise-free trial variants (object size,
 # start offset and posture, friction; trials.draw_variant), each checked
@@ -35,8 +35,8 @@ LONG_PERIOD = 0.02
 
 
 def _balance(scenario):
-    built, simulator = passivity.simulate_with_energy_logs(scenario)
-    return passivity.run_energy_balance(built, simulator.get_context(), scenario)
+    built, simulator = energy_balance.simulate_with_energy_logs(scenario)
+    return energy_balance.run_energy_balance(built, simulator.get_context(), scenario)
 
 
 def _grasp(duration, **fields):
@@ -55,10 +55,10 @@ def _grasp(duration, **fields):
 def test_command_samples_follow_the_plant_first_update_order():
     # A 4-step hold: step 0 on the initialized hold, steps 1-4 on the tick
     # at 0 (state x_1, references of sample 0), steps 5-8 on the tick at 4.
-    state, reference = passivity.command_samples(10, 4)
+    state, reference = energy_balance.command_samples(10, 4)
     np.testing.assert_array_equal(state, [0, 1, 1, 1, 1, 5, 5, 5, 5, 9])
     np.testing.assert_array_equal(reference, [0, 0, 0, 0, 0, 4, 4, 4, 4, 8])
-    state, reference = passivity.command_samples(5, 0)  # no hold
+    state, reference = energy_balance.command_samples(5, 0)  # no hold
     np.testing.assert_array_equal(state, np.arange(5))
     np.testing.assert_array_equal(reference, np.arange(5))
 
@@ -66,7 +66,7 @@ def test_command_samples_follow_the_plant_first_update_order():
 def test_damping_design_samples():
     # Refreshed every 20 steps: sample 0 shows the initialization's design,
     # samples 1-20 the refresh at 0 (from x_1), 21-40 the one at 20.
-    design = passivity.damping_design_samples([0, 1, 20, 21, 40, 41], 20)
+    design = energy_balance.damping_design_samples([0, 1, 20, 21, 40, 41], 20)
     np.testing.assert_array_equal(design, [-1, 0, 0, 20, 20, 40])
 
 
@@ -93,16 +93,16 @@ def test_a_held_spring_injects_k_i_delta_squared():
     # the plant-rate part ½ k δ² is the tolerance.
     k_spring, delta = 7.7, 5e-4
     inputs, theta = _held_spring(k_spring, 0.1, delta, steps=4)
-    closed_loop, controller = passivity.energy_residuals(**inputs)
+    closed_loop, controller = energy_balance.energy_residuals(**inputs)
     expected = k_spring * (np.arange(4) + 0.5) * delta**2
     np.testing.assert_allclose(controller, expected, rtol=1e-9)
     np.testing.assert_allclose(closed_loop, expected - inputs["command_work"])
     spring_work = -k_spring * theta[:-1] * delta  # evaluated at every step
-    tolerance = passivity.sampled_spring_tolerance(
+    tolerance = energy_balance.sampled_spring_tolerance(
         spring_work, inputs["potential"], inputs["potential_after"]
     )
     np.testing.assert_allclose(
-        tolerance - passivity.ROUNDOFF_TOLERANCE, 0.5 * k_spring * delta**2
+        tolerance - energy_balance.ROUNDOFF_TOLERANCE, 0.5 * k_spring * delta**2
     )
     # Flagged from the hold's second step on: 3 of every 4 steps.
     assert (controller > tolerance).tolist() == [False, True, True, True]
@@ -120,7 +120,7 @@ def test_the_references_step_is_their_work():
         command_work=[0.0],
         port_work=[0.0],
     )
-    closed_loop, controller = passivity.energy_residuals(**inputs)
+    closed_loop, controller = energy_balance.energy_residuals(**inputs)
     assert closed_loop.tolist() == [0.0] and controller.tolist() == [0.0]
 
 
@@ -285,15 +285,15 @@ def test_sensor_noise_is_modelled_and_its_work_accounted_for():
 
 def test_a_run_without_its_context_or_a_joint_mapping_is_refused():
     scenario = _grasp(0.3)
-    built, simulator = passivity.simulate_with_energy_logs(scenario)
+    built, simulator = energy_balance.simulate_with_energy_logs(scenario)
     result = type("Result", (), {"built": built, "scenario": scenario})()
     with pytest.raises(ValueError, match="root context"):
-        passivity.run_energy_balance(result)
+        energy_balance.run_energy_balance(result)
     result.simulator = simulator  # one that keeps it
-    assert passivity.run_energy_balance(result).violations == 0
+    assert energy_balance.run_energy_balance(result).violations == 0
     # runs.RunResult keeps it.
     run = runs.run_scenario(scenario, record_energy=True)
-    assert passivity.run_energy_balance(run).steps == 299
+    assert energy_balance.run_energy_balance(run).steps == 299
     joint_mapping = scenarios.load_scenario("joint_mapping_ball_grasp")
     with pytest.raises(ValueError, match="not an s-IPC"):
-        passivity.run_energy_balance(built, simulator.get_context(), joint_mapping)
+        energy_balance.run_energy_balance(built, simulator.get_context(), joint_mapping)

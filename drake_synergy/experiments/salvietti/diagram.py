@@ -483,7 +483,7 @@ def _record_signals(builder, parts: DiagramParts) -> None:
 def _add_energy_logs(builder, parts: DiagramParts) -> dict:
     """VectorLogSinks, at every plant step but where said (each sample
     sees the context before that step, i.e. what the step uses), of what
-    a run's energy balance needs (passivity.run_energy_balance):
+    a run's energy balance needs (energy_balance.run_energy_balance):
 
     * hand_state, object_state: the true states;
     * actuation: what the plant's actuation input receives, and

@@ -331,7 +331,7 @@ def run_variant(
     (the same in every perturbation's run: they differ only from the
     perturbation's start on) is the target the joint mapping's preload is
     matched to."""
-    from drake_synergy.experiments.salvietti import passivity
+    from drake_synergy.experiments.salvietti import energy_balance
 
     task = scenarios.load_scenario(TASK)
     task.controller.alpha = GRIP_LEVELS[level]
@@ -358,7 +358,7 @@ def run_variant(
         p = drawn[name]
         result = runs.run_scenario(perturbed(task, p), name=TASK, record_energy=True)
         control = result if name == "none" else control
-        balance = passivity.run_energy_balance(result)
+        balance = energy_balance.run_energy_balance(result)
         energy = {
             "closed_loop": balance.closed_loop_violations,
             "controller": balance.controller_violations,
@@ -422,7 +422,7 @@ def _row(name: str, level: str, pairs: list[dict]) -> dict:
         "p_value": p_value,
         "verdict": verdict,
         # s-IPC trials whose own run breaks an energy balance
-        # (passivity.run_energy_balance): either, the closed loop's, the
+        # (energy_balance.run_energy_balance): either, the closed loop's, the
         # controller's.
         "passivity_violations": int(
             sum(v["closed_loop"] + v["controller"] > 0 for v in checked)

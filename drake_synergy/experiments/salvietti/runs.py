@@ -39,7 +39,8 @@ class RunResult:
     logs: dict  # name -> (times (k,), data (k, n))
     metrics: dict
     wall_time_s: float
-    # The simulation's root context (its energy logs: passivity.run_energy_balance).
+    # The simulation's root context (energy_balance.run_energy_balance reads
+    # its energy logs).
     root_context: object = None
 
 

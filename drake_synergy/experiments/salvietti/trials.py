@@ -18,7 +18,7 @@ from scipy.optimize import least_squares
 
 from drake_synergy.experiments import trial_runner
 from drake_synergy.experiments.salvietti import runs, scenarios
-from drake_synergy.experiments.salvietti.passivity import run_energy_balance
+from drake_synergy.experiments.salvietti.energy_balance import run_energy_balance
 from drake_synergy.experiments.salvietti.scenarios import Sipc, scenario_hand
 from drake_synergy.hands import kinematics, models
 
@@ -144,7 +144,7 @@ def run_trial(name: str, seed: int, index: int, overrides=()) -> dict:
     passive = energy = None
     if is_sipc:
         # The energy balance of this trial's own run, at every plant step
-        # (passivity.run_energy_balance): the closed loop's and the
+        # (energy_balance.run_energy_balance): the closed loop's and the
         # controller's.
         balance = run_energy_balance(result)
         energy = {
@@ -182,7 +182,7 @@ def summarize(name: str, n: int, seed: int, trials: list[dict]) -> dict:
         "held_rate": float(np.mean([t["held"] for t in trials])),
         "max_displacement_m": [t["max_displacement_m"] for t in trials],
         # Trials whose own run breaks an energy balance
-        # (passivity.run_energy_balance): either, the closed loop's, the
+        # (energy_balance.run_energy_balance): either, the closed loop's, the
         # s-IPC's own at the joints.
         "passivity_violations": int(sum(not p for p in checked)),
         "passivity_closed_loop_violations": _violating(trials, "closed_loop"),
