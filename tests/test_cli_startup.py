@@ -6,6 +6,7 @@ list reads the scenario files alone and says what the experiments say."""
 import json
 import subprocess
 import sys
+import tempfile
 
 import pytest
 
@@ -25,11 +26,15 @@ print(json.dumps(sorted(sys.modules)))
 
 
 def _imported_by(*argv: str) -> set[str]:
+    # Run outside the checkout: `python -c` puts the working directory first
+    # on sys.path, where the source tree's drake_synergy (without the
+    # installed apps) would shadow the installed package.
     result = subprocess.run(
         [sys.executable, "-c", _PROGRAM, *argv],
         capture_output=True,
         text=True,
         check=True,
+        cwd=tempfile.gettempdir(),
     )
     return set(json.loads(result.stdout.strip().splitlines()[-1]))
 

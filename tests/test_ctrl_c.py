@@ -121,7 +121,9 @@ def test_ctrl_c_at_any_point_of_a_run_says_what_is_on_disk(tmp_path):
     # not before 0.25 s: the first ~50 ms (more under load) are Python's own
     # start-up, before any of the program's code runs, which no program can
     # speak for.
-    fractions = (0.03, 0.1, 0.2, 0.3, 0.45, 0.6, 0.75, 0.88, 0.96, 1.02)
+    # (2.0: well after the end even when this machine's load slows the run
+    # down by its usual up to 1.8x.)
+    fractions = (0.03, 0.1, 0.2, 0.3, 0.45, 0.6, 0.75, 0.88, 0.96, 1.02, 2.0)
     for k, fraction in enumerate(fractions):
         folder = tmp_path / f"at_{k}"
         folder.mkdir()
@@ -153,6 +155,7 @@ def test_ctrl_c_during_the_renames_waits_for_them_and_lists_the_files(
     monkeypatch.chdir(tmp_path)
     argv = ["run", "sipc_ball_grasp", "--duration", "0.05", "--quiet"]
     argv += ["--html", "x.html", "--metrics", "m.json", "--plots", "plots"]
+    before = signal.getsignal(signal.SIGINT)
     assert cli.main(argv) == cli.EXIT_INTERRUPTED
     captured = capsys.readouterr()
     assert "wrote" not in captured.out  # interrupted before announcing them
@@ -161,8 +164,8 @@ def test_ctrl_c_during_the_renames_waits_for_them_and_lists_the_files(
     )
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.json", "plots", "x.html"]
     assert all(_complete(tmp_path, n) for n in OUTPUTS)
-    # The handler is pytest's again.
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    # The caller's handler is back.
+    assert signal.getsignal(signal.SIGINT) is before
 
 
 def test_an_interrupted_trials_run_counts_the_trials_kept_for_resume(
