@@ -1,12 +1,12 @@
 """The one place the package compiles its per-tick maths (numba).
 
 Every kernel is decorated with `kernel`: ``numba.njit(cache=True)``, so the
-first run after install compiles what it calls (about 20 s for one
-experiment, e.g. ``drake-synergy run sipc_ball_grasp`` or one Table II grasp,
-~30 s of CPU for every kernel; numba's cost per specialisation,
-benchmarks/README.md) and later runs load the machine code from the cache
-(~0.35 s). ``NUMBA_DISABLE_JIT=1`` runs the very same
-functions as plain Python (for debugging and coverage).
+first run after install compiles what it calls (``drake-synergy run
+sipc_ball_grasp`` took 49 s from an empty cache against 6 s warm, 2-core
+Xeon at load ~2; numba's cost per specialisation, benchmarks/README.md) and
+later runs load the machine code from the cache (~0.35 s).
+``NUMBA_DISABLE_JIT=1`` runs the very same functions as plain Python (for
+debugging and coverage).
 
 numba writes its cache next to the source (``__pycache__``). A read-only
 install (a system site-packages, a container image) cannot, so before numba
