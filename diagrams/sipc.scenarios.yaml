@@ -1,7 +1,7 @@
 # Salvietti et al. §V: synergies of the paradigmatic hand → virtual sphere → the
 # DLR Hand II grasping and manipulating a 35 mm ball. The palm faces down
 # (fingers horizontal), so a ball that is not held falls away from the hand.
-# Fields: drake_synergy.experiments.salvietti.scenarios.Scenario.
+# Fields: drake_synergy.experiments.salvietti.scenario_fields.Scenario.
 
 # The grasp of Fig. 6: only synergy 1 is activated; the ball rests on a
 # support (its gravity cancelled) until the grasp has closed, then it is

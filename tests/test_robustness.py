@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from drake_synergy.apps import main as cli
+from drake_synergy.experiments.salvietti import perturbations, runs, scenarios
 from drake_synergy.experiments.salvietti import robustness as rb
-from drake_synergy.experiments.salvietti import runs, scenarios
 
 # Long enough for every perturbation struck at 2.0 s to show (the pull's and
 # the push's windows are 0.5 and 0.3 s), short of the whole 4 s task.
@@ -79,7 +79,7 @@ def test_perturbations_are_scenario_fields_of_any_scenario(task):
     z_reach = make_evaluator(reach.profile, 2)
     for t in np.linspace(0.0, 2.0, 41):
         assert np.array_equal(z_task(t)[0], z_reach(t)[0]), t
-    assert abs(z_reach(2.5)[0][1]) == pytest.approx(rb.REACH_AMPLITUDE)
+    assert abs(z_reach(2.5)[0][1]) == pytest.approx(perturbations.REACH_AMPLITUDE)
     with pytest.raises(ValueError, match="unknown perturbation 'twist'"):
         rb.perturbed(task, _perturbation("twist"))
 

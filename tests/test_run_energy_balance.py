@@ -18,7 +18,13 @@ import functools
 import numpy as np
 import pytest
 
-from drake_synergy.experiments.salvietti import energy_balance, runs, scenarios, trials
+from drake_synergy.experiments.salvietti import (
+    energy_balance,
+    held_commands,
+    runs,
+    scenarios,
+    trials,
+)
 
 # The control-case population: noise-free trial variants (object size,
 # start offset and posture, friction; trials.draw_variant), each checked
@@ -55,10 +61,10 @@ def _grasp(duration, **fields):
 def test_command_samples_follow_the_plant_first_update_order():
     # A 4-step hold: step 0 on the initialized hold, steps 1-4 on the tick
     # at 0 (state x_1, references of sample 0), steps 5-8 on the tick at 4.
-    state, reference = energy_balance.command_samples(10, 4)
+    state, reference = held_commands.command_samples(10, 4)
     np.testing.assert_array_equal(state, [0, 1, 1, 1, 1, 5, 5, 5, 5, 9])
     np.testing.assert_array_equal(reference, [0, 0, 0, 0, 0, 4, 4, 4, 4, 8])
-    state, reference = energy_balance.command_samples(5, 0)  # no hold
+    state, reference = held_commands.command_samples(5, 0)  # no hold
     np.testing.assert_array_equal(state, np.arange(5))
     np.testing.assert_array_equal(reference, np.arange(5))
 
@@ -66,7 +72,7 @@ def test_command_samples_follow_the_plant_first_update_order():
 def test_damping_design_samples():
     # Refreshed every 20 steps: sample 0 shows the initialization's design,
     # samples 1-20 the refresh at 0 (from x_1), 21-40 the one at 20.
-    design = energy_balance.damping_design_samples([0, 1, 20, 21, 40, 41], 20)
+    design = held_commands.damping_design_samples([0, 1, 20, 21, 40, 41], 20)
     np.testing.assert_array_equal(design, [-1, 0, 0, 20, 20, 40])
 
 

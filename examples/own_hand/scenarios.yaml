@@ -11,7 +11,7 @@
 # (diagrams/sipc.scenarios.yaml); the start posture and the ball's place come
 # from the generic grasp start (printed when a scenario loads); the palm
 # faces down, so a ball that is not held falls away from the hand.
-# Fields: drake_synergy.experiments.salvietti.scenarios.Scenario.
+# Fields: drake_synergy.experiments.salvietti.scenario_fields.Scenario.
 
 # The Shadow hand (gymnasium-robotics, MJCF): Fig. 6's grasp with the DLR's
 # timing: synergy 1 ramps from 0.2 s to 1.2 s, the support lets go at 1.5 s.
