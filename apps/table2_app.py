@@ -64,6 +64,17 @@ ROW_FIELDS = {
     "line_distance_mm": "float | null: bipodal centre-to-thumb-index line (mm)",
     "pinch_offset_mm": "float | null: lateral thumb-index contacts' offset"
     " across the plate (mm; a pinch needs <= mu x thickness)",
+    "quality_model": "str: the model the controller's V used (pads | object |"
+    " fingertips)",
+    "preshape_depths_mm": "dict[str, float]: the placement rule's depth of each"
+    " employed fingertip of the pre-shape in the object at the start (mm)",
+    "v_star_touching": "float | null: V* over the employed fingers touching the"
+    " object model (gap <= 0.5 mm) only (null: < 2)",
+    "fingers_touching_employed": "int: the employed fingers touching the object"
+    " model at the end (gap <= 0.5 mm)",
+    "v_star_bound_subspace": "float | null: the best V* reachable in the"
+    " 3-synergy subspace at the placed pose (benchmarks/ficuciello_vstar_bound.py"
+    " via --bounds; null where it was not run)",
 }
 # What every column of the trials summary means (printed under it).
 SUMMARY_LEGEND = (
@@ -85,6 +96,14 @@ SUMMARY_LEGEND = (
         "V*(centroid) / V*(gradient) per trial (both laws see the same "
         "perturbation), median [IQR]",
     ),
+    (
+        "lower",
+        "pairs whose gradient-law V* is lower, per measure: V* (Table II's), "
+        "V* touching (the employed fingers within 0.5 mm of the object model "
+        "only), V* Drake (the simulation's contacts)",
+    ),
+    ("touching", "trials with every employed finger within 0.5 mm of the object"),
+    ("reachable", "the bound of benchmarks/ficuciello_vstar_bound.py (--bounds)"),
 )
 # The printed tables and their legends fit a terminal this wide.
 LINE_WIDTH = 100
@@ -141,6 +160,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help=f"control laws to run (default: both, {' '.join(catalogue.S5FH_LAWS)})",
     )
     parser.add_argument(
+        "--bounds",
+        metavar="FILE.json",
+        help="the reachable V* bounds of benchmarks/ficuciello_vstar_bound.py "
+        "--json (fills v_star_bound_subspace; default: null)",
+    )
+    parser.add_argument(
         "--set",
         action="append",
         default=[],
@@ -176,10 +201,12 @@ _TRIPOD = ("thumb", "index", "middle")
 LEGEND = (
     (
         "V*",
-        "force-closure cost min_y V of the final grasp, SynGrasp-style (one "
-        "contact per employed finger at its closest point to the object, the "
-        "object's normals, synergy-limited internal forces, w = 0); 1/N^2, "
-        "smaller is better; - with < 2 contacts",
+        "force-closure cost min_y V of the final grasp, SynGrasp-style, "
+        "SynGrasp's constants (mu 0.8, f_min 1 N, f_max 30 N, k 0.01); its "
+        "contact set: one contact per employed finger at its closest point to "
+        "the object model, whatever the gap, the object's normals; "
+        "synergy-limited internal forces E_s = E S_m S_s, w = 0; 1/N^2, "
+        "smaller is better",
     ),
     (
         "regime",
@@ -201,7 +228,12 @@ LEGEND = (
         "thumb-index line (mm); pinch: the lateral thumb-index contacts' offset "
         "across the plate (mm; a two-finger pinch needs <= mu x thickness)",
     ),
-    ("V* Drake", "V* at the simulation's contacts"),
+    ("V* Drake", "V* at the simulation's contacts (those pressing > 0.05 N)"),
+    (
+        "depths",
+        "the placement rule: how deep each employed fingertip of the "
+        "pre-shape lies in the object at the start (mm; rule: 1.5-6 mm)",
+    ),
     (
         "release",
         "the stand's release: once every employed finger froze (all_frozen) "
@@ -272,7 +304,9 @@ def table_lines(rows: list[dict]) -> list[str]:
     )
     lines = [header, "-" * len(header)]
     for grasp, group in _by_grasp(rows):
-        lines.append(grasp)
+        depths = group[0].get("preshape_depths_mm") or {}
+        shown = " ".join(f"{f[0].upper()} {d:.1f}" for f, d in depths.items())
+        lines.append(f"{grasp}  (pre-shape depths, mm: {shown})" if shown else grasp)
         for row in group:
             lines.append(
                 f"  {row['law']:16s} {_format(row['v_star'], '9.3g')} "
@@ -328,6 +362,7 @@ def summary_lines(summary: list[dict]) -> list[str]:
             )
         ratio = _quartiles(entry["ratio"], ".3g")
         lines.append(f"  {'ratio V*(centroid)/V*(gradient)':33s} {ratio}")
+        lines.extend(_measure_lines(entry))
         for key, text in (
             ("area_mm2", "tripod area larger"),
             ("line_distance_mm", "bipod line smaller"),
@@ -339,6 +374,50 @@ def summary_lines(summary: list[dict]) -> list[str]:
                     f"/{entry[f'{key}_pairs']}"
                 )
     return [*lines, "", *format_legend(SUMMARY_LEGEND)]
+
+
+# The measures of the summary's paired comparison, as printed.
+_MEASURES = (
+    ("v_star", "V*"),
+    ("v_star_touching", "V* touching"),
+    ("v_star_contacts", "V* Drake"),
+)
+
+
+def _measure_lines(entry: dict) -> list[str]:
+    """The summary's lines under a grasp's ratio: per measure the paired
+    ratio and the gradient's wins; the employed fingers touching per law;
+    the held pairs; the reachable bound against each law's median."""
+    lines = []
+    for key, label in _MEASURES:
+        m = entry.get("measures", {}).get(key)
+        if m is None:
+            continue
+        wins = f"{m['gradient_wins']:>2d}/{m['pairs']:<2d}"
+        ratio = _quartiles(m["ratio"], ".3g")
+        lines.append(f"  {label + ': gradient lower':27s} {wins} ratio {ratio}")
+    touching = [
+        f"{law} {s['all_employed_touching']}/{s['n']} (median "
+        f"{_format((s.get('employed_touching') or {}).get('median'), '.1f')})"
+        for law, s in entry["laws"].items()
+        if "all_employed_touching" in s
+    ]
+    if touching:
+        lines.append("  every employed finger touching: " + ", ".join(touching))
+    held = entry.get("held_pairs")
+    if held:
+        lines.append(
+            f"  held: by the gradient only {held['gradient_only']}, by the "
+            f"centroid only {held['centroid_only']}, by both {held['both']}"
+        )
+    bound = entry.get("v_star_bound_subspace")
+    if bound is not None:
+        medians = ", ".join(
+            f"{law} {_format((s['v_star'] or {}).get('median'), '.3g')}"
+            for law, s in entry["laws"].items()
+        )
+        lines.append(f"  reachable V* (3 synergies) {bound:.3g}; medians {medians}")
+    return lines
 
 
 def print_summary(summary: list[dict]) -> None:
@@ -408,6 +487,24 @@ def write_plots(folder: Path, outputs, laws, args) -> list[Path]:
     return written
 
 
+def read_bounds(path) -> dict:
+    """{scenario: v_star_bound_subspace} of a --bounds file (the --json of
+    benchmarks/ficuciello_vstar_bound.py); one-line errors naming it."""
+    try:
+        document = json.loads(Path(path).read_text())
+        grasps = document["grasps"]
+        return {
+            name: (None if v.get("v_star_bound_subspace") is None
+                   else float(v["v_star_bound_subspace"]))
+            for name, v in grasps.items()
+        }  # fmt: skip
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as error:
+        raise ValueError(
+            f"--bounds: {path} is no bound file of "
+            f"benchmarks/ficuciello_vstar_bound.py --json ({error})"
+        ) from None
+
+
 def _jsonable(value):
     if isinstance(value, dict):
         return {str(k): _jsonable(v) for k, v in value.items()}
@@ -441,6 +538,7 @@ def run(args: argparse.Namespace) -> int:
         scenarios.load_grasp_scenario(name, path=path, overrides=args.set)
     if args.plots:  # Fig. 12's runs take the shipped cylinder grasp
         scenarios.load_grasp_scenario(trials.ONE_PRESHAPE_SCENARIO, overrides=args.set)
+    bounds = read_bounds(args.bounds) if args.bounds else {}
     n_trials = _integer(args.trials, "--trials", TRIALS_RANGE)
     seed = _integer(args.seed, "--seed", SEED_RANGE)
     args.workers_n = _integer(args.workers, "--workers", WORKERS_RANGE)
@@ -459,6 +557,8 @@ def run(args: argparse.Namespace) -> int:
         overrides=args.set,
     )
     rows = [_jsonable(out["row"]) for out in outputs]
+    for row in rows:
+        row["v_star_bound_subspace"] = bounds.get(row["scenario"])
     print_table([row for row in rows if row["trial"] == 0])
     if n_trials > 1:
         print()

@@ -23,14 +23,14 @@
 #   benchmarks/ficuciello_table2_results.md);
 # * pre-shape: the library grasp's sigma refitted to its employed
 #   fingertips within the synergy subspace (preshape_fit: fingertips);
-# * position (placement, not a gain): empty position_in_palm = the rule of
-#   experiments.ficuciello.placement.stand_position: the pre-shape's
-#   employed fingertips (x_d) sink preshape_depth = 5 mm into the object,
-#   the thumb's tip thumb_depth = 4 mm (weighted 10x: the synergies barely
-#   move the thumb, which is the fingers' only opposition), least squares;
-#   kept 5 mm off the open hand. The thumb sinks too because the stand no
-#   longer yields: with thumb_depth 0 the thumb stopped 0.3-0.8 mm short of
-#   the object and never froze (measured);
+# * pose (placement, not a gain): empty position_in_palm = the rule of
+#   experiments.ficuciello.placement.stand_pose, fixed before any V* was
+#   looked at: every employed fingertip sphere of the pre-shape x_d lies
+#   inside the object by a depth in object.preshape_depth_range = 2-6 mm
+#   (least squares about the range's middle over the object's position and,
+#   only where a translation cannot meet the range, a small turn from its
+#   orientation), the open hand 1 mm clear of it. `drake-synergy table2`
+#   prints the depths (JSON: preshape_depths_mm);
 # * size (a rule, not a scan): the object's size is the size of the object
 #   of the library grasp the scenario's pre-shape comes from, mapped to the
 #   S5FH (PreshapeEntry.size, the centre-to-surface distance: a sphere's or
@@ -56,19 +56,19 @@ _clik: &clik
 bipodal:
   grasp_type: bipodal
   # pinch_r10mm: R = 11.47 mm (small_sphere R = 12.5 mm).
-  object: { name: small_sphere, scale: 0.9174, thumb_depth: 0.004 }
+  object: { name: small_sphere, scale: 0.9174 }
   clik: *clik
 
 tripodal:
   grasp_type: tripodal
   # tripod_r15mm: R = 17.2 mm (small_sphere R = 12.5 mm).
-  object: { name: small_sphere, scale: 1.3761, thumb_depth: 0.004 }
+  object: { name: small_sphere, scale: 1.3761 }
   clik: *clik
 
 sphere_five_finger:
   grasp_type: sphere_five_finger
   # sphere_r30mm: R = 34.4 mm (ball R = 35 mm).
-  object: { name: ball, scale: 0.9829, thumb_depth: 0.004 }
+  object: { name: ball, scale: 0.9829 }
   clik: *clik
 
 cylinder_five_finger:
@@ -78,7 +78,7 @@ cylinder_five_finger:
   # R = 30 mm, L = 120 mm). Across the palm (cylinder_across), the thumb,
   # which sweeps in a plane parallel to the palm from the open hand, meets
   # the end face before the side.
-  object: { name: cylinder, scale: 0.7645, thumb_depth: 0.004 }
+  object: { name: cylinder, scale: 0.7645 }
   clik: *clik
 
 lateral:
@@ -87,5 +87,5 @@ lateral:
   # the radial side of the curled index: lateral_h1mm, 2.29 mm thick
   # (plate 4 mm; 34 x 46 mm).
   object:
-    { name: plate, scale: 0.5734, rpy_deg: [0.0, 90.0, 0.0], thumb_depth: 0.004 }
+    { name: plate, scale: 0.5734, rpy_deg: [0.0, 90.0, 0.0] }
   clik: *clik

@@ -88,46 +88,6 @@ def test_object_signed_distance_closed_forms():
     )
 
 
-def test_bipodal_stand_position_by_hand():
-    """Two fingertips on a sphere: the thumb tip thumb_depth deep, the index
-    preshape_depth deep. When the tips are farther apart than those two
-    distances allow, the weighted least squares puts the centre on the
-    thumb-index line, s from the thumb with w² (s - a_t) = (d - s - a_i),
-    w = THUMB_PLACEMENT_WEIGHT (closed form, up to the weak pull towards the
-    centroid)."""
-    scenario = scenarios.load_grasp_scenario("bipodal")
-    entry = placement.preshape_for(scenario)
-    tips = np.asarray(entry.x_d).reshape(5, 3)
-    thumb, index = tips[0], tips[1]
-    R = object_def("small_sphere").size[0] * scenario.object.scale
-    p = placement.stand_position(scenario, entry)
-    a_t = R + scenarios.TIP_RADIUS - scenario.object.thumb_depth
-    a_i = R + scenarios.TIP_RADIUS - scenario.object.preshape_depth
-    d = np.linalg.norm(index - thumb)
-    w2 = placement.THUMB_PLACEMENT_WEIGHT**2
-    if d <= a_t + a_i:
-        s_expected = a_t
-        assert np.linalg.norm(p - index) == pytest.approx(a_i, abs=1e-5)
-    else:
-        s_expected = (w2 * a_t + d - a_i) / (w2 + 1.0)
-    assert np.linalg.norm(p - thumb) == pytest.approx(s_expected, abs=2e-5)
-    u = (index - thumb) / d
-    np.testing.assert_allclose(p, thumb + s_expected * u, atol=2e-4)
-    # The open hand (the start posture) is far from it.
-    geometry = placement.HandObjectGeometry(scenario.object)
-    assert min(geometry.distances(np.zeros(9), p).values()) > placement.START_CLEARANCE
-
-
-def test_stand_positions_clear_the_open_hand():
-    for name in scenarios.scenario_names():
-        scenario = scenarios.load_grasp_scenario(name)
-        p = placement.object_start_position(scenario)
-        distances = placement.HandObjectGeometry(scenario.object).distances(
-            np.zeros(9), p
-        )
-        assert min(distances.values()) >= placement.START_CLEARANCE - 1e-6, name
-
-
 def test_reference_ramp_rate_and_freeze():
     builder = DiagramBuilder()
     ramp = builder.AddSystem(ReferenceRamp(np.zeros(3), rate=2.0, period=1e-3))

@@ -25,7 +25,7 @@ import dataclasses
 import functools
 
 import numpy as np
-from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from drake_synergy.hands import models
 
@@ -118,14 +118,16 @@ def _poses() -> tuple[GraspPose, ...]:
     for grasp in s5fh.scenario_names():
         scenario = s5fh.load_grasp_scenario(grasp)
         q = spec.S_m @ placement.start_motors(scenario, S_s, m_bar)
+        pose = placement.object_start_pose(scenario)
+        rpy = RollPitchYaw(RotationMatrix(pose.R_PO)).vector()
         poses.append(
             GraspPose(
                 hand="schunk_s5fh",
                 grasp=grasp,
                 object=scenario.object.name,
                 scale=scenario.object.scale,
-                p_PO=tuple(float(v) for v in placement.object_start_position(scenario)),
-                rpy_PO_deg=tuple(float(v) for v in scenario.object.rpy_deg),
+                p_PO=tuple(float(v) for v in pose.p_PO),
+                rpy_PO_deg=tuple(float(v) for v in np.degrees(rpy)),
                 q_independent=tuple(float(v) for v in q[independent]),
                 source=f"diagrams/s5fh.scenarios.yaml ({grasp}): the start "
                 "posture and the stand position of experiments.ficuciello."

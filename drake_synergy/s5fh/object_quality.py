@@ -13,7 +13,9 @@ the fingertips' own centroid:
   there, and G is taken about the object's centre;
 * the posture is the *measured* motor vector m; a synergy displacement
   moves only the free (unfrozen) motors, m(δσ) = m + diag(free) S_s δσ, so
-  E_s and ∂V/∂σ use S_m diag(free) S_s (``freeze_aware_synergies``);
+  ∂V/∂σ moves them alone; E_s is the synergy-limited E S_m S_s of Table
+  II's measure (the controller descends the V that is measured), or with
+  ``freeze_aware`` S_m diag(free) S_s (``freeze_aware_synergies``);
 * a gradient below a documented noise floor is zero (``GradientDeadband``),
   a declared deviation from eq. (8), which normalises any non-zero gradient.
 
@@ -381,9 +383,22 @@ class ObjectQualityModel:
         obj: The object model (palm frame).
         model: μ, f_min, f_max, k, stiffnesses and the object's weight.
         deadband: The gradient's noise floor.
+        freeze_aware: E_s through the free motors only, S_m diag(free) S_s;
+            default False: E S_m S_s whatever is frozen, as Table II's
+            measure.
     """
 
-    def __init__(self, kinematics, S_s, employed, obj, model=None, deadband=None):
+    def __init__(
+        self,
+        kinematics,
+        S_s,
+        employed,
+        obj,
+        model=None,
+        deadband=None,
+        *,
+        freeze_aware: bool = False,
+    ):
         self.kinematics = kinematics
         self.S_s = np.asarray(S_s, dtype=float)
         self.fingers = np.flatnonzero(np.asarray(employed, dtype=bool))
@@ -395,8 +410,11 @@ class ObjectQualityModel:
         self.deadband = deadband if deadband is not None else GradientDeadband()
         self.contact_model = ObjectContactModel(kinematics)
         # freeze_aware_synergies of the last free mask (it changes only when
-        # a motor freezes).
+        # a motor freezes), or S_m S_s.
+        self.freeze_aware = bool(freeze_aware)
         self._free_key, self._S = None, None
+        if not self.freeze_aware:
+            self._S = np.ascontiguousarray(kinematics.S_m @ self.S_s)
 
     def quality(self, m, free, y0_forces=None, max_iter=50) -> ObjectGraspQuality:
         """V* at motors m with the free motors' synergy freedom."""
@@ -418,7 +436,7 @@ class ObjectQualityModel:
         """(the contact arrays at m, evaluate_quality's results on them)."""
         arrays = self.contact_model.contact_arrays(m, self.obj, self.fingers)
         key = np.asarray(free, dtype=bool).tobytes()
-        if key != self._free_key:
+        if self.freeze_aware and key != self._free_key:
             self._S = freeze_aware_synergies(self.kinematics.S_m, self.S_s, free)
             self._free_key = key
         _, points, _, normals, _, J = arrays

@@ -17,12 +17,15 @@ from drake_synergy.s5fh import (
     grasp_quality,
     motor_model,
     object_quality,
+    pad_quality,
     synergy_clik,
 )
 from drake_synergy.s5fh.object_geometry import ObjectModel
 from drake_synergy.systems.finite_guard import check_finite
 from drake_synergy.systems.s5fh_quality_refresh import QualityRefreshes
 
+# The contacts the quality model's V may use (see the class docstring).
+QUALITY_CONTACTS = ("pads", "object", "fingertips")
 # Default current thresholds c_d, as a fraction of the current limits.
 DEFAULT_THRESHOLD_FRACTION = 0.5
 
@@ -72,12 +75,17 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
     Conditional integration besides: when every motor is frozen or its new
     reference lies outside the motor range, sigma is held.
 
-    With ``object_model`` (the known object, placed at a known pose as in
-    the paper) the gradient is that of s5fh.object_quality's V: per
-    employed finger its closest point to the object, the object's normal
-    there, G about the object's centre, at the *measured* motors, a
-    synergy displacement moving only the free motors (E_s and ∂V/∂σ
-    through S_m diag(free) S_s). Its 2 n_s + 1 evaluations (the centre,
+    The contacts of V (``quality_contacts``): "pads" (proprioceptive, §III:
+    "these actions just rely on proprioceptive sensors of the hand";
+    s5fh.pad_quality: per employed finger its fingertip pad point and the
+    pad's normal, from the measured joints alone) or "object" (with
+    ``object_model``, the known object placed at a known pose:
+    s5fh.object_quality, per employed finger its closest point to the
+    object and the object's normal there, G about the object's centre).
+    Either at the *measured* motors, with Table II's E_s = E S_m S_s and
+    the given wrench (the controller descends the V that is measured); a
+    synergy displacement moves only the free motors (∂V/∂σ through
+    S_m diag(free) S_s, as J_hms). Its 2 n_s + 1 evaluations (the centre,
     then ±h per coordinate, about the motors and free set of the refresh's
     first tick) are spread over as many ticks every ``quality_period``;
     the perturbed ones at the centre's internal forces (the envelope
@@ -87,7 +95,7 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
     ``gradient_deadband``) ∇V = 0 and dx_q = 0, so round-off on a flat V
     makes no 20 mm offset.
 
-    Without it, the force-closure gradient ∇_sigma V* (grasp_quality.
+    Else ("fingertips"), the force-closure gradient ∇_sigma V* (grasp_quality.
     synergy_quality: the employed fingertips of the posture
     S_m (S_s sigma + m̄) as contacts, their centroid as object centre) is
     refreshed every ``quality_period`` by central differences, one
@@ -137,8 +145,10 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
         hand: The S5FH HandSpec.
         jacobian_safety_factor: Multiplier of the sampled max |J_hms|, >= 1.
         object_model: The known object (s5fh.object_geometry.ObjectModel,
-            palm frame): the quality model on the object; None: on the
-            fingertips' centroid.
+            palm frame), for quality_contacts "object".
+        quality_contacts: V's contacts: "pads", "object" or "fingertips"
+            (the fingertips' centroid model); default "object" with an
+            object_model, else "fingertips".
         freeze_aware: J_hms through the following motors only (default).
         exclude_saturated: A motor clipped at its range does not follow.
         gradient_deadband: The object model's noise floor (default
@@ -182,6 +192,7 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
         hand: models.HandSpec | None = None,
         jacobian_safety_factor: float = synergy_clik.DEFAULT_SAFETY_FACTOR,
         object_model: ObjectModel | None = None,
+        quality_contacts: str | None = None,
         freeze_aware: bool = True,
         exclude_saturated: bool = True,
         gradient_deadband: object_quality.GradientDeadband | None = None,
@@ -263,8 +274,17 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
         )
         self._freeze_aware = bool(freeze_aware)
         self._exclude_saturated = bool(exclude_saturated)
+        if quality_contacts is None:
+            quality_contacts = "object" if object_model is not None else "fingertips"
+        if quality_contacts not in QUALITY_CONTACTS:
+            raise ValueError(
+                f"quality_contacts must be one of {list(QUALITY_CONTACTS)}, "
+                f"got {quality_contacts!r}"
+            )
+        if quality_contacts == "object" and object_model is None:
+            raise ValueError('quality_contacts "object" needs an object_model')
         self._object_quality = None
-        if object_model is not None and self._alpha_q != 0.0:
+        if self._alpha_q != 0.0 and quality_contacts == "object":
             self._object_quality = object_quality.ObjectQualityModel(
                 self._kinematics,
                 S_s,
@@ -272,6 +292,15 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
                 object_model,
                 model,
                 gradient_deadband,
+            )
+        elif self._alpha_q != 0.0 and quality_contacts == "pads":
+            self._object_quality = pad_quality.PadQualityModel(
+                self._kinematics,
+                S_s,
+                self._employed,
+                model,
+                gradient_deadband,
+                wrench=model.wrench(),
             )
 
         if sigma0 is None:

@@ -11,7 +11,7 @@ servos, the set-point ramp, the CLIK and the logs.
 import dataclasses
 
 import numpy as np
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.framework import EventStatus
@@ -19,8 +19,7 @@ from pydrake.systems.framework import EventStatus
 from drake_synergy.experiments.ficuciello.placement import (
     FINGER_MOTORS,
     HandObjectGeometry,
-    _object_rotation,
-    object_start_position,
+    object_start_pose,
     preshape_for,
     start_motors,
 )
@@ -36,7 +35,8 @@ from drake_synergy.systems.object_support import ObjectSupport, ReleaseRule
 @dataclasses.dataclass
 class GraspStart:
     """Where a grasp starts: its pre-shape, the synergies, the hand's motors
-    and the object's centre (palm frame) at t = 0."""
+    and the object's pose (palm frame) at t = 0, with the depths of the
+    pre-shape's employed fingertips in the object (placement.StandPose)."""
 
     entry: grasp_library.PreshapeEntry
     S_s: np.ndarray
@@ -44,6 +44,8 @@ class GraspStart:
     employed: list
     m_start: np.ndarray
     p_PO: np.ndarray
+    R_PO: np.ndarray
+    preshape_depths: dict
 
 
 def grasp_start(scenario: S5fhGraspScenario) -> GraspStart:
@@ -54,9 +56,11 @@ def grasp_start(scenario: S5fhGraspScenario) -> GraspStart:
     spec = models.hand_spec(HAND_NAME)
     employed = [finger in entry.fingers for finger in spec.fingers]
     m_start = start_motors(scenario, S_s, m_bar)
-    p_PO = object_start_position(scenario, entry)
-    _check_start_clearance(scenario, m_start, p_PO)
-    return GraspStart(entry, S_s, m_bar, employed, m_start, p_PO)
+    pose = object_start_pose(scenario, entry)
+    _check_start_clearance(scenario, m_start, pose.p_PO, pose.R_PO)
+    return GraspStart(
+        entry, S_s, m_bar, employed, m_start, pose.p_PO, pose.R_PO, pose.depths
+    )
 
 
 @dataclasses.dataclass
@@ -128,7 +132,7 @@ def add_grasp_plant(builder, scenario: S5fhGraspScenario, start: GraspStart):
     for name, angle in zip(spec.joint_names, spec.S_m @ start.m_start, strict=True):
         plant.GetJointByName(name, hand).set_default_angle(angle)
     obj = scenario.object
-    X_WO = X_WP @ RigidTransform(_object_rotation(obj), start.p_PO)
+    X_WO = X_WP @ RigidTransform(RotationMatrix(start.R_PO), start.p_PO)
     instance = models.add_object(
         plant, obj.name, X_WO, scale=obj.scale, friction=obj.friction or None
     )
@@ -341,8 +345,8 @@ def replay_scenario(scenario: S5fhGraspScenario, metrics: dict) -> S5fhGraspScen
     return replayed
 
 
-def _check_start_clearance(scenario, m_start, p_PO):
-    distances = HandObjectGeometry(scenario.object).distances(m_start, p_PO)
+def _check_start_clearance(scenario, m_start, p_PO, R_PO):
+    distances = HandObjectGeometry(scenario.object).distances(m_start, p_PO, R_PO=R_PO)
     inside = {name: d for name, d in distances.items() if d < 0.0}
     if inside:
         name, depth = min(inside.items(), key=lambda item: item[1])

@@ -59,6 +59,8 @@ class GraspRun:
     wall_time_s: float
     # The hand-object contacts at the end.
     contacts: list = dataclasses.field(default_factory=list)
+    # Where it started (grasp_plant.GraspStart).
+    start: object = None
 
 
 def _log(builder, port, name, logs, period):
@@ -138,10 +140,13 @@ def run_grasp(
             quality_period=gains.quality_period,
             current_thresholds=gains.threshold_fraction
             * motor_model.S5FH_CURRENT_LIMITS,
-            object_weight=weight_P,
-            object_model=object_model(scenario, p_PO)
+            # The wrench of Table II's measure (w = 0): the controller
+            # descends the V that is measured.
+            object_weight=np.zeros(3),
+            object_model=object_model(scenario, p_PO, start.R_PO)
             if scenario.quality_model == "object"
             else None,
+            quality_contacts=scenario.quality_model,
             freeze_aware=scenario.freeze_aware,
             set_point_feedback=ramped and scenario.ramp_feedback == "back_calculation",
         ),
@@ -244,5 +249,9 @@ def run_grasp(
     )
     metrics.update(release)
     metrics["stand_position_in_palm_m"] = [float(v) for v in p_PO]
+    metrics["stand_rotation_in_palm"] = start.R_PO.tolist()
+    metrics["preshape_depths_mm"] = {
+        f: 1e3 * d for f, d in start.preshape_depths.items()
+    }
     metrics["real_time_factor"] = release["simulated_s"] / wall
-    return GraspRun(scenario, metrics, data, wall, hand_object_contacts(final))
+    return GraspRun(scenario, metrics, data, wall, hand_object_contacts(final), start)

@@ -226,6 +226,10 @@ def grasp_metrics(
       support_release_time) the object moves less than held_tolerance and
       at least two fingers touch it at the end; closing_displacement_mm:
       how far the object moved before the release;
+    * quality_model: the model the controller's V used;
+    * v_star_touching and fingers_touching_model (the employed fingers
+      within syngrasp_measure.TOUCH_GAP of the object model),
+      fingers_touching_employed (how many);
     * v_star, v_star_weight, margin_n, branch, area_mm2 (tripodal),
       line_distance_mm (bipodal), pinch_offset_mm (lateral: the thumb's
       and the index's contacts' offset across the plate, to compare with
@@ -325,6 +329,10 @@ def grasp_metrics(
         weight=final.weight_P,
     )
     employed_names = [f for f, e in zip(spec.fingers, employed, strict=True) if e]
+    # The employed fingers touching the object model (gap <= 0.5 mm).
+    measure["fingers_touching_model"] = [
+        spec.fingers[f] for f in measure["fingers_touching_model"]
+    ]
     touching_names = [
         f
         for f, force in zip(spec.fingers, forces[-1], strict=True)
@@ -333,7 +341,9 @@ def grasp_metrics(
     return {
         "grasp": scenario.grasp_type,
         "law": scenario.law,
+        "quality_model": scenario.quality_model,
         **measure,
+        "fingers_touching_employed": len(measure["fingers_touching_model"]),
         "v_star_contacts": _finite(quality.v_star) if quality is not None else None,
         "feasible_contacts": bool(quality.feasible) if quality is not None else False,
         "v_star_model": _finite(model_quality.v_star),

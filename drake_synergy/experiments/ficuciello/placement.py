@@ -1,14 +1,17 @@
 """Where the S5FH's grasps start: the pre-shape of each grasp and the stand position.
 
-The stand position follows one rule for every grasp (``stand_position``):
-the pre-shape's employed fingertips sink a few millimetres into the object,
-its thumb tip touches it; the hand starts open (m = 0, §IV-A).
+The stand pose follows one rule for every grasp (``stand_pose``): every
+employed fingertip of the pre-shape lies a few millimetres inside the object
+(a stated range), the open hand clear of it; the hand starts open (m = 0,
+§IV-A).
 """
 
 import functools
+from typing import NamedTuple
 
 import numpy as np
 import scipy.optimize
+from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
@@ -33,21 +36,23 @@ from drake_synergy.s5fh.object_geometry import ObjectModel
 _LIBRARY_SHAPES = {"sphere": "sphere", "box": "plate"}
 
 
-# The stand position keeps the object this far from the hand's start
-# posture (m).
-START_CLEARANCE = 0.005
-
-
-# Weight of the thumb's depth in stand_position, relative to the fingers'.
-THUMB_PLACEMENT_WEIGHT = 10.0
-# Weight of the pull towards the fingertips' centroid in stand_position
-# (per metre of depth error): 1 cm of pull weighs like 0.1 mm of depth.
+# The open hand (the start posture) must stay this far from the object at
+# the stand (m): the object may not touch the hand before the closing.
+START_CLEARANCE = 0.001
+# Weight (per metre) of the pull towards the fingertips' centroid in
+# stand_pose: 1 cm of pull weighs like 0.1 mm of depth.
 PLACEMENT_REGULARISATION = 0.01
-
-
-# Bisection of the stand position: search length (m) and steps (2^-40 of it).
-_PLACEMENT_RANGE = 0.15
-_PLACEMENT_STEPS = 40
+# Weight (m per rad) of the object's turn from its scenario orientation in
+# stand_pose: a 10° turn weighs like 1.7 mm of depth.
+ORIENTATION_REGULARISATION = 0.01
+# Weight of a depth outside the range, or of the start clearance's
+# shortfall, relative to a depth's distance from the range's middle.
+PLACEMENT_CONSTRAINT_WEIGHT = 1e3
+# stand_pose's least squares start at the fingertips' centroid and this far
+# (m) from it along each palm axis, both ways.
+PLACEMENT_START_STEP = 0.01
+# What stand_pose accepts as inside the range (m).
+RULE_TOLERANCE = 1e-5
 
 
 def preshape_for(scenario: S5fhGraspScenario) -> grasp_library.PreshapeEntry:
@@ -105,13 +110,18 @@ def object_model(scenario: S5fhGraspScenario, p_PO, R_PO=None) -> ObjectModel:
     centre at p_PO, palm frame: the model the CLIK and the measure use."""
     spec = object_def(scenario.object.name)
     size = np.asarray(spec.size) * scenario.object.scale
-    R = _object_rotation(scenario.object).matrix() if R_PO is None else R_PO
+    R = object_rotation(scenario.object).matrix() if R_PO is None else R_PO
     return ObjectModel(spec.shape, tuple(size), R, np.asarray(p_PO, dtype=float))
+
+
+def rpy_deg(R_PO) -> list[float]:
+    """The roll-pitch-yaw angles (deg) of a rotation matrix, as rpy_deg."""
+    return [float(a) for a in np.degrees(RollPitchYaw(RotationMatrix(R_PO)).vector())]
 
 
 def _symmetry_axis(obj: S5fhObject) -> np.ndarray:
     """A cylinder's axis (its frame's z) in the palm frame."""
-    return _object_rotation(obj).col(2)
+    return object_rotation(obj).col(2)
 
 
 def _motor_range():
@@ -139,7 +149,8 @@ def start_motors(scenario: S5fhGraspScenario, S_s, m_bar) -> np.ndarray:
     return np.zeros(S_s.shape[0])
 
 
-def _object_rotation(obj: S5fhObject) -> RotationMatrix:
+def object_rotation(obj: S5fhObject) -> RotationMatrix:
+    """R_PO of the scenario's orientation (rpy_deg)."""
     return RotationMatrix(RollPitchYaw(np.radians(obj.rpy_deg)))
 
 
@@ -168,22 +179,28 @@ class HandObjectGeometry:
         self._plant = plant
         self._scene_graph = scene_graph
         self._body = plant.GetBodyByName(obj.name, instance)
-        self._R_PO = _object_rotation(obj)
+        self._R_PO = object_rotation(obj).matrix()
         self._diagram = builder.Build()
         self._context = self._diagram.CreateDefaultContext()
         self._plant_context = plant.GetMyMutableContextFromRoot(self._context)
         self._sg_context = scene_graph.GetMyContextFromRoot(self._context)
         self._spec = models.hand_spec(HAND_NAME)
 
-    def distances(self, m, p_PO, max_distance=0.2) -> dict[str, float]:
+    def distances(self, m, p_PO, max_distance=0.2, R_PO=None) -> dict[str, float]:
         """{hand body name: signed distance to the object (m)} with the hand
-        at q = S_m m and the object centre at p_PO (bodies farther than
-        ``max_distance`` are left out)."""
+        at q = S_m m and the object centre at p_PO, turned R_PO (default the
+        scenario's orientation); bodies farther than ``max_distance`` are
+        left out."""
         plant, context = self._plant, self._plant_context
         for name, angle in zip(self._spec.joint_names, self._spec.S_m @ m, strict=True):
             plant.GetJointByName(name, self._hand).set_angle(context, angle)
         plant.SetFreeBodyPose(
-            context, self._body, RigidTransform(self._R_PO, np.asarray(p_PO))
+            context,
+            self._body,
+            RigidTransform(
+                RotationMatrix(self._R_PO if R_PO is None else R_PO),
+                np.asarray(p_PO, dtype=float),
+            ),
         )
         query = self._scene_graph.get_query_output_port().Eval(self._sg_context)
         inspector = query.inspector()
@@ -200,12 +217,14 @@ class HandObjectGeometry:
         return distances
 
 
-def object_signed_distance(obj: S5fhObject, p_PO, points) -> np.ndarray:
+def object_signed_distance(obj: S5fhObject, p_PO, points, R_PO=None) -> np.ndarray:
     """Signed distances (m) from points (n, 3) to the surface of the object
-    with its centre at p_PO (palm frame): > 0 outside, < 0 inside."""
+    with its centre at p_PO, turned R_PO (default the scenario's
+    orientation; palm frame): > 0 outside, < 0 inside."""
     spec = object_def(obj.name)
     size = np.asarray(spec.size) * obj.scale
-    q = (np.asarray(points, dtype=float) - p_PO) @ _object_rotation(obj).matrix()
+    R = object_rotation(obj).matrix() if R_PO is None else np.asarray(R_PO)
+    q = (np.asarray(points, dtype=float) - p_PO) @ R
     if spec.shape == "sphere":
         return np.linalg.norm(q, axis=1) - size[0]
     if spec.shape == "cylinder":
@@ -219,71 +238,202 @@ def object_signed_distance(obj: S5fhObject, p_PO, points) -> np.ndarray:
     return outside + np.minimum(excess.max(axis=1), 0.0)
 
 
-def stand_position(scenario: S5fhGraspScenario, entry=None) -> np.ndarray:
-    """Where the stand holds the object centre (palm frame, m): the rule.
+class StandPose(NamedTuple):
+    """The object's start pose at the stand (palm frame) and the depths of
+    the pre-shape's employed fingertips in it."""
 
-    The pre-shape should close on the object: the object, in its scenario
-    orientation, is centred at the weighted least-squares point where each
-    employed fingertip of x_d (a sphere of TIP_RADIUS) sinks
-    ``object.preshape_depth`` into it and the thumb's tip
-    ``object.thumb_depth``. The thumb's depth weighs THUMB_PLACEMENT_WEIGHT
-    times a finger's: the synergies barely move the thumb (its flexion is
-    near its limit in every pre-shape of the library) and it is the only
-    digit that opposes the fingers, so the object must meet it. Where the
-    depths leave the centre free (two fingertips on a sphere, along a
-    cylinder's axis, in a plate's plane) it is pulled weakly
-    (PLACEMENT_REGULARISATION) towards the employed fingertips' centroid.
-    An object that then comes closer than START_CLEARANCE to the hand in its
-    start posture is moved away from the palm, along the palm normal, to
-    that clearance.
+    p_PO: np.ndarray  # (3,) m
+    R_PO: np.ndarray  # (3, 3)
+    # {finger name: depth (m) of its x_d fingertip sphere in the object},
+    # the pre-shape's employed fingers in their order (preshape_depths).
+    depths: dict
+
+
+def preshape_depths(scenario, entry, p_PO, R_PO) -> dict:
+    """{employed finger: how deep (m) its fingertip sphere at the pre-shape
+    x_d (radius TIP_RADIUS about the tip point) lies inside the object posed
+    at (p_PO, R_PO)}: TIP_RADIUS minus the tip point's signed distance."""
+    spec = models.hand_spec(HAND_NAME)
+    rows = [spec.finger_index(f) for f in entry.fingers]
+    tips = np.asarray(entry.x_d).reshape(-1, 3)[rows]
+    gaps = object_signed_distance(scenario.object, p_PO, tips, R_PO)
+    return {f: float(TIP_RADIUS - g) for f, g in zip(entry.fingers, gaps, strict=True)}
+
+
+def stand_pose(scenario: S5fhGraspScenario, entry=None) -> StandPose:
+    """Where the stand holds the object (palm frame): the placement rule.
+
+    The rule (fixed before any V* was looked at; V* never enters it): the
+    pre-shape x_d must close on the object, so every employed fingertip of
+    x_d (a sphere of TIP_RADIUS) lies inside the object's surface by a depth
+    in ``object.preshape_depth_range`` [d_lo, d_hi]. The pose solves
+
+        min over p, θ  Σ_i (d_i - d_mid)² + W Σ_i out_i² + W clear²
+                       + ρ_p² |p - c|² + ρ_θ² |θ|²
+
+    by least squares over the stand's freedom, the object's position p and
+    a turn θ (rotation vector) from its scenario orientation: d_mid the
+    range's middle, out_i how far d_i lies outside the range, clear how far
+    the object comes closer than START_CLEARANCE to the hand's start
+    posture (it must not touch the open hand), W = PLACEMENT_CONSTRAINT_WEIGHT²,
+    c the employed fingertips' centroid (ρ_p = PLACEMENT_REGULARISATION:
+    it fixes the directions the depths leave free, two fingertips on a
+    sphere, a plate's plane) and ρ_θ = ORIENTATION_REGULARISATION (the
+    object turns only as far as the depths need: the symmetric shapes and
+    the plate keep their orientation). A translation alone is tried first;
+    the turn is added only when it leaves a depth outside the range. The
+    start is the fingertips' centroid (the tips' own geometry, not a scan).
 
     Args:
-        scenario: The grasp.
+        scenario: The grasp (the object's shape, size, orientation).
         entry: Its pre-shape (default preshape_for(scenario)).
 
     Returns:
-        p_PO (3,), m.
+        The StandPose.
+
+    Raises:
+        ValueError: when no pose meets the rule (naming the depths).
     """
     entry = entry if entry is not None else preshape_for(scenario)
-    spec = models.hand_spec(HAND_NAME)
+    return _stand_pose(_placement_key(scenario, entry))
+
+
+def _placement_key(scenario, entry):
     obj = scenario.object
-    rows = [spec.finger_index(f) for f in entry.fingers]
-    tips = np.asarray(entry.x_d).reshape(-1, 3)[rows]
+    return (
+        obj.name, float(obj.scale), tuple(float(a) for a in obj.rpy_deg),
+        tuple(float(d) for d in obj.preshape_depth_range), scenario.hand_start,
+        entry.task, entry.fingers, tuple(float(v) for v in entry.x_d),
+    )  # fmt: skip
+
+
+@functools.lru_cache(maxsize=64)
+def _stand_pose(key) -> StandPose:
+    name, scale, rpy_deg, (low, high), hand_start, task, fingers, x_d = key
+    obj = S5fhObject(name=name, scale=scale, rpy_deg=list(rpy_deg))
+    spec = models.hand_spec(HAND_NAME)
+    tips = np.asarray(x_d).reshape(-1, 3)[[spec.finger_index(f) for f in fingers]]
     centroid = tips.mean(axis=0)
-    thumb = np.array([f == "thumb" for f in entry.fingers])
-    target = TIP_RADIUS - np.where(thumb, obj.thumb_depth, obj.preshape_depth)
-    weights = np.where(thumb, THUMB_PLACEMENT_WEIGHT, 1.0)
-
-    def residuals(p):
-        depth_error = weights * (object_signed_distance(obj, p, tips) - target)
-        return np.concatenate([depth_error, PLACEMENT_REGULARISATION * (p - centroid)])
-
-    p = scipy.optimize.least_squares(residuals, centroid, xtol=1e-12).x
+    R0 = object_rotation(obj).matrix()
+    middle = 0.5 * (low + high)
     S_s, m_bar, _ = grasp_library.load_s5fh_synergies()
-    m_start = start_motors(scenario, S_s, m_bar)
+    m_start = home_motors(S_s, m_bar) if hand_start == "synergy_home" else np.zeros(9)
     geometry = HandObjectGeometry(obj)
 
-    def start_gap(p):
-        return min(geometry.distances(m_start, p).values(), default=np.inf)
+    def pose(x):
+        return x[:3], _turned(x[3:], R0)
 
-    if start_gap(p) < START_CLEARANCE:
-        near, far = 0.0, _PLACEMENT_RANGE
-        for _ in range(_PLACEMENT_STEPS):
-            middle = 0.5 * (near + far)
-            if start_gap(p + [0.0, 0.0, middle]) < START_CLEARANCE:
-                near = middle
-            else:
-                far = middle
-        p = p + [0.0, 0.0, far]
-    return p
+    def residuals(x):
+        p, R = pose(x)
+        depths = TIP_RADIUS - object_signed_distance(obj, p, tips, R)
+        outside = np.maximum(depths - high, 0.0) + np.maximum(low - depths, 0.0)
+        gap = min(geometry.distances(m_start, p, R_PO=R).values(), default=np.inf)
+        return np.concatenate([
+            depths - middle,
+            PLACEMENT_CONSTRAINT_WEIGHT * outside,
+            [PLACEMENT_CONSTRAINT_WEIGHT * max(START_CLEARANCE - gap, 0.0)],
+            PLACEMENT_REGULARISATION * (x[:3] - centroid),
+            ORIENTATION_REGULARISATION * x[3:],
+        ])  # fmt: skip
+
+    def solve(x0, turn):
+        if turn:
+            return scipy.optimize.least_squares(residuals, x0, xtol=1e-12).x
+        fixed = lambda p: residuals(np.concatenate([p, np.zeros(3)]))  # noqa: E731
+        p = scipy.optimize.least_squares(fixed, x0[:3], xtol=1e-12).x
+        return np.concatenate([p, np.zeros(3)])
+
+    def meets_rule(x):
+        p, R = pose(x)
+        depths = TIP_RADIUS - object_signed_distance(obj, p, tips, R)
+        gap = min(geometry.distances(m_start, p, R_PO=R).values(), default=np.inf)
+        inside = np.all(depths >= low - RULE_TOLERANCE) and np.all(
+            depths <= high + RULE_TOLERANCE
+        )
+        return bool(inside and gap >= START_CLEARANCE - RULE_TOLERANCE), depths, gap
+
+    def best(turn, starts):
+        # The least cost among the ends that meet the rule, else the least
+        # cost: the depths' edges and a cylinder's rim make the residuals
+        # piecewise smooth, so one start can stop short.
+        ends = [solve(x0, turn) for x0 in starts]
+        ranked = sorted(ends, key=lambda x: (not meets_rule(x)[0], _cost(residuals(x))))
+        return ranked[0]
+
+    # The starts: the centroid, moved PLACEMENT_START_STEP along each palm
+    # axis and by the object's half extent along each of its own axes, both
+    # ways (so that a face, not only the middle, may meet the fingertips: a
+    # lid grasp closes on a can's rim).
+    spec_size = np.asarray(object_def(name).size) * scale
+    half = _half_extents(object_def(name).shape, spec_size)
+    shifts = [np.zeros(3)]
+    for k in range(3):
+        for sign in (1.0, -1.0):
+            shifts.append(sign * PLACEMENT_START_STEP * np.eye(3)[k])
+            shifts.append(sign * half[k] * R0[:, k])
+    starts = [np.concatenate([centroid + shift, np.zeros(3)]) for shift in shifts]
+    x = best(False, starts)
+    ok, depths, gap = meets_rule(x)
+    if not ok:
+        x = best(True, [x])
+        ok, depths, gap = meets_rule(x)
+    if not ok:
+        shown = ", ".join(
+            f"{f} {1e3 * d:.2f}" for f, d in zip(fingers, depths, strict=True)
+        )
+        raise ValueError(
+            f"object.preshape_depth_range: no stand pose of the {name} (scale "
+            f"{scale:g}) puts every fingertip of the pre-shape {task} "
+            f"{1e3 * low:g}-{1e3 * high:g} mm inside it and the open hand "
+            f"{1e3 * START_CLEARANCE:g} mm clear; the best: depths {shown} mm, "
+            f"start gap {1e3 * gap:.2f} mm"
+        )
+    p, R = pose(x)
+    return StandPose(p, R, {f: float(d) for f, d in zip(fingers, depths, strict=True)})
 
 
-def object_start_position(scenario, entry=None) -> np.ndarray:
-    """The object's start centre in the palm frame (m): the scenario's
-    position_in_palm, else stand_position's rule, plus position_offset."""
+def _half_extents(shape, size) -> np.ndarray:
+    """Half the object's extent along each of its own axes (m)."""
+    if shape == "sphere":
+        return np.full(3, size[0])
+    if shape == "cylinder":
+        return np.array([size[0], size[0], size[1] / 2])
+    return np.asarray(size) / 2
+
+
+def _cost(residuals) -> float:
+    return float(residuals @ residuals)
+
+
+def _turned(theta, R0) -> np.ndarray:
+    """exp([theta]x) R0: R0 turned by the rotation vector theta (palm frame)."""
+    angle = float(np.linalg.norm(theta))
+    if angle == 0.0:
+        return R0.copy()
+    return AngleAxis(angle, np.asarray(theta) / angle).rotation() @ R0
+
+
+def stand_position(scenario: S5fhGraspScenario, entry=None) -> np.ndarray:
+    """The object centre of stand_pose's rule (palm frame, m)."""
+    return stand_pose(scenario, entry).p_PO
+
+
+def object_start_pose(scenario, entry=None) -> StandPose:
+    """The object's start pose in the palm frame: the scenario's
+    position_in_palm with its rpy_deg, else stand_pose's rule; then moved by
+    position_offset (a perturbed trial), the depths those of that pose."""
+    entry = entry if entry is not None else preshape_for(scenario)
     obj = scenario.object
     if obj.position_in_palm:
         p = np.asarray(obj.position_in_palm, dtype=float)
+        R = object_rotation(obj).matrix()
     else:
-        p = stand_position(scenario, entry)
-    return p + np.asarray(obj.position_offset, dtype=float)
+        placed = stand_pose(scenario, entry)
+        p, R = placed.p_PO, placed.R_PO
+    p = p + np.asarray(obj.position_offset, dtype=float)
+    return StandPose(p, R, preshape_depths(scenario, entry, p, R))
+
+
+def object_start_position(scenario, entry=None) -> np.ndarray:
+    """The object's start centre in the palm frame (m), object_start_pose's."""
+    return object_start_pose(scenario, entry).p_PO

@@ -2,7 +2,9 @@
 pictures rendered from the replays in headless Chromium).
 
 * Fig. 7 (fig7_sigma_cylinder.png): σ(t) of the cylinder grasp under both
-  laws, each motor's freeze time marked (m_k, the motors named under it);
+  laws, each motor's freeze time marked (m_k, the motors named under it),
+  and under each σ(t) the force-closure cost V(t) (v_trace): the
+  controller's own V, Table II's measured V* and the pads model's V*;
 * Figs. 9-11 (fig9_11_<grasp>.png): the two final grasps of each grasp
   side by side, centroid left, centroid + gradient right, rendered from
   the replays with the camera on the contacts, the contact forces' green
@@ -78,8 +80,13 @@ def write_sigma_plot(path: Path, runs: dict, grasp: str = "cylinder") -> Path:
     import textwrap
 
     laws = [law for law in LAW_LABELS if law in runs]
-    plt, figure, axes = new_figure(len(laws))
+    with_v = all("v" in runs[law] for law in laws)
+    plt, figure, all_axes = new_figure(len(laws) * (2 if with_v else 1))
+    axes = all_axes[::2] if with_v else all_axes
     frozen_motors = set()
+    if with_v:
+        for axis, law in zip(all_axes[1::2], laws, strict=True):
+            _v_panel(axis, runs[law]["v"], law)
     for axis, law in zip(axes, laws, strict=True):
         t, sigma = runs[law]["sigma"]
         t_frozen, frozen = runs[law]["frozen"]
@@ -109,7 +116,7 @@ def write_sigma_plot(path: Path, runs: dict, grasp: str = "cylinder") -> Path:
         axis.set_title(f"{LAW_LABELS[law]}: motor freeze times dotted", fontsize=9)
         axis.legend(fontsize=7, loc="lower right")
         axis.grid(alpha=0.3)
-    axes[-1].set_xlabel("time (s)")
+    all_axes[-1].set_xlabel("time (s)")
     title = f"Fig. 7: synergy coordinates σ(t), {grasp} grasp"
     figure.suptitle(title, fontsize=10)
     key = "m_k: the time motor k froze (its current reached its threshold)"
@@ -119,6 +126,30 @@ def write_sigma_plot(path: Path, runs: dict, grasp: str = "cylinder") -> Path:
     figure.text(0.01, 0.005, "\n".join(lines), fontsize=6.5, va="bottom")
     layout = (0, 0.035 * len(lines), 1, 1)  # the key below the axes
     return save_figure(plt, figure, path, metadata={"Title": title}, rect=layout)
+
+
+# Fig. 7's V(t) curves: (v_trace key, label, style).
+_V_CURVES = (
+    ("controller", "the controller's V (its model, each refresh)", "-"),
+    ("measured", "Table II's V* (object model, closest points)", "--"),
+    ("pads", "V* of the pads model (proprioceptive)", ":"),
+)
+
+
+def _v_panel(axis, traces: dict, law: str) -> None:
+    """One law's V(t) on a log axis (v_trace.v_traces' curves; the
+    controller's is absent under the centroid law, which computes none)."""
+    for key, label, style in _V_CURVES:
+        t, v = traces[key]
+        v = np.asarray(v, dtype=float)
+        keep = np.isfinite(v) & (v > 0)
+        if keep.any():
+            axis.plot(np.asarray(t)[keep], v[keep], style, lw=1.0, label=label)
+    axis.set_yscale("log")
+    axis.set_ylabel("V (1/N²)")
+    axis.set_title(f"{LAW_LABELS[law]}: force-closure cost V(t)", fontsize=9)
+    axis.legend(fontsize=6, loc="upper right")
+    axis.grid(alpha=0.3)
 
 
 # The legend strip under Figs. 9-11: what the replays' green marks are.

@@ -29,7 +29,7 @@ HAND_NAME = "schunk_s5fh"
 LAWS = ("centroid", "centroid_quality")
 HAND_STARTS = ("open", "synergy_home")
 PRESHAPE_FITS = ("fingertips", "projection")
-QUALITY_MODELS = ("object", "fingertips")
+QUALITY_MODELS = ("pads", "object", "fingertips")
 RATE_SCALINGS = ("travel", "uniform")
 SUPPORT_RELEASES = ("frozen", "fixed")
 HOLDS = ("clik", "references")
@@ -50,7 +50,8 @@ class S5fhObject:
     name: str = "cylinder"
     # Lengths scaled by this, mass by its cube (> 0).
     scale: float = 1.0
-    # Object centre in the palm frame (m); empty: stand_position's rule.
+    # Object centre in the palm frame (m), with rpy_deg its orientation;
+    # empty: the placement rule's pose (placement.stand_pose).
     position_in_palm: list[float] = dataclasses.field(default_factory=list)
     # Added to that position (m, palm frame): a perturbed trial.
     position_offset: list[float] = dataclasses.field(
@@ -58,10 +59,12 @@ class S5fhObject:
     )
     # Object orientation in the palm frame, roll-pitch-yaw (deg).
     rpy_deg: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
-    # The placement rule's depths of the pre-shape's fingertips in the
-    # object (m, see stand_position): the fingers' and the thumb's.
-    preshape_depth: float = 0.005
-    thumb_depth: float = 0.0
+    # The placement rule (placement.stand_pose): every employed fingertip
+    # sphere of the pre-shape x_d lies inside the object by a depth in
+    # this range [low, high] (m).
+    preshape_depth_range: list[float] = dataclasses.field(
+        default_factory=lambda: [0.0015, 0.006]
+    )
     # Coulomb friction of the object (0: the object model's own).
     friction: float = 0.0
 
@@ -130,10 +133,13 @@ class S5fhGraspScenario:
     # subspace ("fingertips", s5fh.preshape_fit), or the library's joint
     # projection ("projection").
     preshape_fit: str = "fingertips"
-    # The CLIK's quality model: on the known object ("object",
-    # s5fh.object_quality), or on the fingertips' own centroid
-    # ("fingertips", s5fh.grasp_quality.synergy_quality).
-    quality_model: str = "object"
+    # The CLIK's quality model, the contacts of its V: the fingertip pads
+    # and their normals from the measured joints ("pads", s5fh.pad_quality:
+    # proprioceptive, §III), the known object's closest points ("object",
+    # s5fh.object_quality), or the fingertips with normals towards their
+    # centroid ("fingertips", s5fh.grasp_quality.synergy_quality). Each
+    # with Table II's E_s = E S_m S_s and w = 0.
+    quality_model: str = "pads"
     # J_hms = J_h S_m diag(free) S_s (True) or J_h S_m S_s (False).
     freeze_aware: bool = True
     # What the CLIK reads as the motors behind the set-point ramp: the
@@ -266,10 +272,13 @@ def _validate_fields(scenario: S5fhGraspScenario) -> None:
         fail("object.position_offset", "3 values (m)", obj.position_offset)
     if len(obj.rpy_deg) != 3:
         fail("object.rpy_deg", "3 angles (deg)", obj.rpy_deg)
-    for field in ("preshape_depth", "thumb_depth"):
-        if not -TIP_RADIUS < getattr(obj, field) < TIP_RADIUS:
-            limits = f"in (-{TIP_RADIUS}, {TIP_RADIUS}) m"
-            fail(f"object.{field}", limits, getattr(obj, field))
+    depths = obj.preshape_depth_range
+    if not (len(depths) == 2 and -TIP_RADIUS < depths[0] < depths[1] < TIP_RADIUS):
+        fail(
+            "object.preshape_depth_range",
+            f"[low, high] with -{TIP_RADIUS} < low < high < {TIP_RADIUS} (m)",
+            depths,
+        )
     gains = scenario.clik
     for field in ("k", "alpha_c", "period", "quality_period", "threshold_fraction"):
         if not getattr(gains, field) > 0:

@@ -11,6 +11,9 @@ and the final object pose:
 * E_s the synergy-limited internal forces (S = S_m S_s, every motor);
 * μ, f_min, f_max and k of s5fh.grasp_quality.GraspQualityModel (unchanged);
 * V* with w = 0 (SynGrasp's own examples) and with the object's weight;
+* beside it, V* over the employed fingers that touch the object model
+  (gap <= TOUCH_GAP) only, with the same constants and w = 0
+  (``v_star_touching``; None with fewer than two), and those fingers;
 * the worst constraint margin -max_ij sigma_ij (N; > 0: every constraint
   holds with that much to spare) and the branch (feasible / violated);
 * shapes: tripod triangle area (mm²), bipodal distance from the object
@@ -38,6 +41,9 @@ from drake_synergy.s5fh.synergy_clik import S5fhKinematics
 # The lateral pinch is measured only with both fingers this close to the
 # plate model (m).
 PINCH_GAP_TOLERANCE = 1e-3
+# An employed finger touches the object model when its closest point's gap
+# is at most this (m; < 0 inside).
+TOUCH_GAP = 5e-4
 
 
 def syngrasp_measure(
@@ -66,6 +72,14 @@ def syngrasp_measure(
         out["v_star" + key] = q.v_star
         out["margin_n" + key] = float(-q.terms.max())
         out["branch" + key] = "feasible" if q.terms.max() < 0 else "violated"
+    touching = [c for c in contacts if c.distance <= TOUCH_GAP]
+    out["v_star_touching"] = None
+    if len(touching) >= 2:
+        q = quality.grasp_quality(
+            touching, obj.p_PO, S, np.zeros(6), model, max_iter=max_iter
+        )
+        out["v_star_touching"] = q.v_star
+    out["fingers_touching_model"] = [int(c.finger) for c in touching]
     gaps = {int(c.finger): c.distance for c in contacts}
     out["contact_gaps_mm"] = {f: 1e3 * d for f, d in gaps.items()}
     out["contact_bodies"] = {int(c.finger): c.body for c in contacts}

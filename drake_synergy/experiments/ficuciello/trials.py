@@ -16,7 +16,12 @@ import numpy as np
 
 from drake_synergy import replay
 from drake_synergy.experiments import parallel
-from drake_synergy.experiments.ficuciello import grasp_run, placement, scenarios
+from drake_synergy.experiments.ficuciello import (
+    grasp_run,
+    placement,
+    scenarios,
+    v_trace,
+)
 
 OFFSET_RANGE = 0.002  # m, each palm axis
 SCALE_RANGE = (0.95, 1.05)
@@ -63,8 +68,20 @@ def perturbed_scenario(
 ):
     """The scenario ``name`` (of the file ``path``, default the shipped one)
     under ``law`` with the ``key=value`` overrides and then the perturbation
-    applied (on top of an overridden object), validated."""
+    applied (on top of an overridden object), validated.
+
+    The stand stays where the nominal grasp puts it (§V: the objects are
+    "always disposed in the same position"): the pre-shape and the stand
+    pose are those of the unperturbed object, and the perturbation moves
+    and resizes the object from there."""
     scenario = scenarios.load_grasp_scenario(name, law, path=path, overrides=overrides)
+    entry = placement.preshape_for(scenario)
+    scenario.preshape_task = scenario.preshape_task or entry.task
+    obj = scenario.object
+    if not obj.position_in_palm:
+        pose = placement.stand_pose(scenario, entry)
+        obj.position_in_palm = [float(v) for v in pose.p_PO]
+        obj.rpy_deg = placement.rpy_deg(pose.R_PO)
     scenario.object.position_offset = list(perturbation.offset)
     scenario.object.scale *= perturbation.scale
     scenario.object.friction = perturbation.friction
@@ -112,6 +129,7 @@ def run_job(
         out["html"] = meshcat.StaticHtml()
         out["sigma"] = result.logs["sigma"]
         out["frozen"] = result.logs["frozen"]
+        out["v"] = v_trace.v_traces(scenario, result.start, result.logs)
     return out
 
 
@@ -157,6 +175,19 @@ def _quartiles(values):
     return {"median": float(q[1]), "q25": float(q[0]), "q75": float(q[2])}
 
 
+def _ratios(pairs, key) -> list[float]:
+    """V*(centroid) / V*(gradient) of ``key`` per pair where both are > 0."""
+    return [
+        a[key] / b[key]
+        for a, b in pairs
+        if a.get(key) is not None
+        and b.get(key) is not None
+        and a[key] > 0
+        and b[key] > 0
+        and np.isfinite(a[key] / b[key])
+    ]
+
+
 def summarize(rows: list[dict]) -> list[dict]:
     """Per grasp: per law the median and IQR of V*, held and all-employed-
     in-contact counts, release rules; the paired ratio V*(centroid) /
@@ -183,6 +214,19 @@ def summarize(rows: list[dict]) -> list[dict]:
                     == set(r["employed"])
                     for r in group
                 ),
+                "all_employed_touching": sum(
+                    r.get("fingers_touching_employed") == len(r["employed"])
+                    for r in group
+                ),
+                "employed_touching": _quartiles(
+                    [r.get("fingers_touching_employed") for r in group]
+                ),
+                "v_star_touching": _quartiles(
+                    [r.get("v_star_touching") for r in group]
+                ),
+                "v_star_contacts": _quartiles(
+                    [r.get("v_star_contacts") for r in group]
+                ),
                 "feasible": sum(r["branch"] == "feasible" for r in group),
                 "release_rules": rules,
                 "closing_displacement_mm_max": max(
@@ -197,10 +241,27 @@ def summarize(rows: list[dict]) -> list[dict]:
             for p in by_trial.values()
             if "centroid" in p and "centroid_quality" in p
         ]
-        entry["ratio"] = _quartiles(
-            [a["v_star"] / b["v_star"] for a, b in pairs if a["v_star"] and b["v_star"]]
-        )
+        entry["ratio"] = _quartiles(_ratios(pairs, "v_star"))
         entry["pairs"] = len(pairs)
+        # The same comparison under the other measures: the paired ratio
+        # and how many pairs the gradient law wins (its V* lower), over the
+        # pairs where both laws have the measure.
+        entry["measures"] = {
+            key: {
+                "ratio": _quartiles(_ratios(pairs, key)),
+                "gradient_wins": sum(r > 1.0 for r in _ratios(pairs, key)),
+                "pairs": len(_ratios(pairs, key)),
+            }
+            for key in ("v_star", "v_star_touching", "v_star_contacts")
+        }
+        entry["held_pairs"] = {
+            "gradient_only": sum(b["held"] and not a["held"] for a, b in pairs),
+            "centroid_only": sum(a["held"] and not b["held"] for a, b in pairs),
+            "both": sum(a["held"] and b["held"] for a, b in pairs),
+        }
+        bounds = [r.get("v_star_bound_subspace") for r in mine]
+        bounds = [b for b in bounds if b is not None]
+        entry["v_star_bound_subspace"] = bounds[0] if bounds else None
         for key, better in (
             ("area_mm2", np.greater),
             ("line_distance_mm", np.less),
