@@ -191,7 +191,7 @@ def _integer(value, field, bounds) -> int:
 def _format(value, fmt):
     """format(value, fmt), or "-" of the same width for None."""
     if value is None:
-        return "-".rjust(int(fmt.split(".")[0]))
+        return "-".rjust(int(fmt.split(".")[0] or 1))
     return format(value, fmt)
 
 

@@ -31,6 +31,11 @@
 #   only where a translation cannot meet the range, a small turn from its
 #   orientation), the open hand 1 mm clear of it. `drake-synergy table2`
 #   prints the depths (JSON: preshape_depths_mm);
+# * the gradient's quality model (quality_model): the fingertips with
+#   normals towards their centroid, proprioceptive as §III says; `table2
+#   --set quality_model=pads` (the fingertip pads' normals) or
+#   `quality_model=object` (the known object) for the alternatives. Each
+#   descends V with Table II's E_s = E S_m S_s and w = 0;
 # * size (a rule, not a scan): the object's size is the size of the object
 #   of the library grasp the scenario's pre-shape comes from, mapped to the
 #   S5FH (PreshapeEntry.size, the centre-to-surface distance: a sphere's or

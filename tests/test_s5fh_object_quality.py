@@ -337,28 +337,32 @@ def test_scenario_object_size_is_its_library_grasp_size(name):
 
 @pytest.mark.parametrize("name", list(LIBRARY_TASKS))
 def test_preshape_fingertips_reach_the_object(name):
-    """Every employed fingertip of the fitted pre-shape x_d is within 10 mm
-    of the object's surface at the stand position (outside: it reaches the
-    object). Inside, x_d may lie deeper (the closing stops on the surface):
-    the cylinder's middle tip is 11 mm in, the subspace cannot put all five
-    tips on the library radius."""
+    """Every employed fingertip sphere of the fitted pre-shape x_d lies
+    inside the object at the stand pose, by the placement rule's depths
+    (preshape_fit.employed_tip_gaps: the spheres' signed gaps)."""
     scenario = scenarios.load_grasp_scenario(name)
     start = grasp_plant.grasp_start(scenario)
-    obj = placement.object_model(scenario, start.p_PO)
+    obj = placement.object_model(scenario, start.p_PO, start.R_PO)
     gaps = fit.employed_tip_gaps(start.entry, obj)
     assert set(gaps) == set(start.entry.fingers)
-    assert max(gaps.values()) <= 0.010, gaps
-    assert min(gaps.values()) >= -0.012, gaps
+    low, high = scenario.object.preshape_depth_range
+    for finger, gap in gaps.items():
+        assert -high - 1e-5 <= gap <= -low + 1e-5, (finger, gaps)
+        assert gap == pytest.approx(-start.preshape_depths[finger], abs=1e-9)
 
 
 def test_tripod_preshape_fit_brings_the_middle_finger_to_the_ball():
-    """The joint projection left the tripod's middle tip ~19 mm off the
-    ball; the subspace fit brings it within 3 mm of the surface."""
+    """At the same stand pose, the joint projection leaves the tripod's
+    middle tip 23 mm off the ball, and the subspace fit puts it inside
+    (within the placement rule's depths, the thumb and index as well)."""
     scenario = scenarios.load_grasp_scenario("tripodal")
     start = grasp_plant.grasp_start(scenario)
-    obj = placement.object_model(scenario, start.p_PO)
-    gaps = fit.employed_tip_gaps(start.entry, obj)
-    assert abs(gaps["middle"]) < 0.003, gaps
+    obj = placement.object_model(scenario, start.p_PO, start.R_PO)
+    fitted = fit.employed_tip_gaps(start.entry, obj)
+    scenario.preshape_fit = "projection"
+    projected = fit.employed_tip_gaps(placement.preshape_for(scenario), obj)
+    assert projected["middle"] > 0.015, projected
+    assert -0.006 <= fitted["middle"] <= -0.0015, fitted
 
 
 def test_closing_moves_the_supported_object_less_than_1mm():

@@ -130,21 +130,23 @@ def write_sigma_plot(path: Path, runs: dict, grasp: str = "cylinder") -> Path:
 
 # Fig. 7's V(t) curves: (v_trace key, label, style).
 _V_CURVES = (
-    ("controller", "the controller's V (its model, each refresh)", "-"),
-    ("measured", "Table II's V* (object model, closest points)", "--"),
-    ("pads", "V* of the pads model (proprioceptive)", ":"),
+    ("controller", "the controller's V (its model, each refresh)", "-", "C3"),
+    ("measured", "Table II's V* (object model, closest points)", "--", "C0"),
+    ("pads", "V* of the pads model (proprioceptive)", ":", "C2"),
 )
 
 
 def _v_panel(axis, traces: dict, law: str) -> None:
     """One law's V(t) on a log axis (v_trace.v_traces' curves; the
     controller's is absent under the centroid law, which computes none)."""
-    for key, label, style in _V_CURVES:
+    for key, label, style, color in _V_CURVES:
         t, v = traces[key]
         v = np.asarray(v, dtype=float)
         keep = np.isfinite(v) & (v > 0)
         if keep.any():
-            axis.plot(np.asarray(t)[keep], v[keep], style, lw=1.0, label=label)
+            axis.plot(
+                np.asarray(t)[keep], v[keep], style, color=color, lw=1.0, label=label
+            )
     axis.set_yscale("log")
     axis.set_ylabel("V (1/N²)")
     axis.set_title(f"{LAW_LABELS[law]}: force-closure cost V(t)", fontsize=9)

@@ -133,13 +133,18 @@ class S5fhGraspScenario:
     # subspace ("fingertips", s5fh.preshape_fit), or the library's joint
     # projection ("projection").
     preshape_fit: str = "fingertips"
-    # The CLIK's quality model, the contacts of its V: the fingertip pads
-    # and their normals from the measured joints ("pads", s5fh.pad_quality:
-    # proprioceptive, §III), the known object's closest points ("object",
-    # s5fh.object_quality), or the fingertips with normals towards their
-    # centroid ("fingertips", s5fh.grasp_quality.synergy_quality). Each
-    # with Table II's E_s = E S_m S_s and w = 0.
-    quality_model: str = "pads"
+    # The CLIK's quality model, the contacts of its V, each with Table II's
+    # E_s = E S_m S_s and w = 0: the fingertips with normals towards their
+    # centroid at the synergy posture ("fingertips",
+    # s5fh.grasp_quality.synergy_quality: proprioceptive, §III, the
+    # default), the fingertip pads and their normals from the measured joints
+    # ("pads", s5fh.pad_quality: proprioceptive, but the S5FH's thumb meets
+    # the objects opposite its pad in every shipped pre-shape), or the known
+    # object's closest points at the measured motors ("object",
+    # s5fh.object_quality: Table II's own contact set, but not §III's "just
+    # rely on proprioceptive sensors"). benchmarks/ficuciello_table2_results.md,
+    # "The quality model", has the three side by side.
+    quality_model: str = "fingertips"
     # J_hms = J_h S_m diag(free) S_s (True) or J_h S_m S_s (False).
     freeze_aware: bool = True
     # What the CLIK reads as the motors behind the set-point ramp: the
