@@ -200,6 +200,35 @@ def test_figure_writers(tmp_path):
     }
     figure = plots.write_sigma_plot(tmp_path / "fig7.png", runs)
     assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # With V(t) beside σ(t): a V panel under each law's σ panel (the
+    # centroid law's controller computes no V: NaN, left out).
+    v = 1e8 * np.exp(-5 * t) + 0.2
+    for law, run in runs.items():
+        controller = v if law == "centroid_quality" else np.full_like(t, np.nan)
+        run["v"] = {
+            "measured": (t, v),
+            "pads": (t, 2 * v),
+            "controller": (t, controller),
+        }
+    from drake_synergy import figures
+
+    shown = {}
+    real_new_figure = figures.new_figure
+
+    def recording_new_figure(rows):
+        shown["figure"] = real_new_figure(rows)
+        return shown["figure"]
+
+    plots.new_figure = recording_new_figure
+    try:
+        figure = plots.write_sigma_plot(tmp_path / "fig7_v.png", runs)
+    finally:
+        plots.new_figure = real_new_figure
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    _, _, axes = shown["figure"]
+    assert len(axes) == 4
+    assert [axis.get_yscale() for axis in axes] == ["linear", "log"] * 2
+    assert len(axes[1].get_lines()) == 2 and len(axes[3].get_lines()) == 3
     rows = [
         {"object": name, "law": law, "v_star": 1.0 + k, "held": k % 2 == 0}
         for k, name in enumerate(("a", "b", "c", "d"))
