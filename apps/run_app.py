@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 
 # Light imports only: the experiments (pydrake, scipy) are imported by run
 # itself, so that --help, list and a mistyped option answer at once.
@@ -118,7 +119,21 @@ def _check_outputs(args: argparse.Namespace) -> None:
         outputs.check_writable_folder(args.plots, "--plots")
 
 
+def _check_duration(duration) -> None:
+    """--duration: a finite time > 0 (s), named as the flag the user typed."""
+    if duration is None:
+        return
+    if not math.isfinite(duration):
+        raise ValueError(
+            f"--duration must be a finite time (s), got {duration}; for a session "
+            "that lasts until you stop it, use run --interactive"
+        )
+    if not duration > 0:
+        raise ValueError(f"--duration must be > 0 (s), got {duration}")
+
+
 def run(args: argparse.Namespace) -> int:
+    _check_duration(args.duration)
     _check_outputs(args)
     from drake_synergy.experiments.salvietti import runs, scenarios
 

@@ -276,7 +276,10 @@ def test_non_finite_value_of_set_names_the_shipped_file(capsys, no_simulation):
 @pytest.mark.parametrize("value", ["inf", "nan"])
 def test_duration_inf_has_its_own_message(value, capsys, no_simulation):
     err = _one_line_error(["run", "sipc_ball_grasp", "--duration", value], capsys)
-    assert f"scenario field duration must be a finite time (s), got {value}" in err
+    # The flag the user typed, not the scenario's field.
+    assert err.startswith(
+        f"drake-synergy run: error: --duration must be a finite time (s), got {value}"
+    )
     assert "--interactive" in err and "> 0" not in err
 
 
@@ -400,3 +403,17 @@ def test_table2_field_error_of_set_names_the_shipped_file(capsys, no_simulation)
     argv = ["table2", "--grasps", "bipodal", "--set", "object.scale=-1"]
     err = _one_line_error(argv, capsys)
     assert "s5fh.scenarios.yaml: scenario 'bipodal': scenario field object.scale" in err
+
+
+def test_a_start_error_names_the_grasp_file_and_scenario(tmp_path, capsys):
+    """An S5FH grasp whose object starts inside the open hand is refused
+    in one line naming the scenario's file and name, before it runs."""
+    path = tmp_path / "inside.yaml"
+    path.write_text(
+        "inside:\n  grasp_type: bipodal\n  object: { name: small_sphere, "
+        "scale: 0.9174, position_in_palm: [0.025, 0.199, 0.006] }\n"
+    )
+    argv = ["table2", "--scenarios", str(path), "--workers", "1", "--quiet"]
+    err = _one_line_error(argv, capsys)
+    assert err.startswith(f"drake-synergy table2: error: {path}: scenario 'inside': ")
+    assert "inside the hand's index_dip_link" in err

@@ -20,6 +20,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
 from drake_synergy import replay
+from drake_synergy.experiments import scenario_files
 from drake_synergy.experiments.ficuciello.grasp_plant import (
     add_grasp_plant,
     advance,
@@ -104,7 +105,10 @@ def run_grasp(
             the hand.
     """
     validate(scenario)
-    start = grasp_start(scenario)
+    # A start or build error (an object inside the hand, a depth range no
+    # pose meets) names the scenario's file and name, as a field error does.
+    with scenario_files.errors_from(scenario_files.origin_of(scenario)):
+        start = grasp_start(scenario)
     entry, S_s, m_bar = start.entry, start.S_s, start.m_bar
     employed, m_start, p_PO = start.employed, start.m_start, start.p_PO
     spec = models.hand_spec(HAND_NAME)

@@ -15,6 +15,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import ZeroOrderHold
 
 from drake_synergy import outputs, replay
+from drake_synergy.experiments import scenario_files
 from drake_synergy.experiments.salvietti import plots as plotting
 from drake_synergy.experiments.salvietti.diagram import (
     BuiltDiagram,
@@ -116,9 +117,12 @@ def run_scenario(
         if wants_meshcat
         else None
     )
-    built = make_diagram(
-        scenario, meshcat, sliders=interactive, record_energy=record_energy
-    )
+    # A diagram-build error names the scenario's file and name, as a field
+    # error does.
+    with scenario_files.errors_from(scenario_files.origin_of(scenario)):
+        built = make_diagram(
+            scenario, meshcat, sliders=interactive, record_energy=record_energy
+        )
     simulator = Simulator(built.diagram)
     context = simulator.get_context()
     if built.visualizer is not None and html is not None:
