@@ -73,8 +73,8 @@ ROW_FIELDS = {
     "fingers_touching_employed": "int: the employed fingers touching the object"
     " model at the end (gap <= 0.5 mm)",
     "v_star_bound_subspace": "float | null: the best V* reachable in the"
-    " 3-synergy subspace at the placed pose (benchmarks/ficuciello_vstar_bound.py"
-    " via --bounds; null where it was not run)",
+    " 3-synergy subspace at the placed pose (benchmarks/investigations/"
+    "ficuciello_vstar_bound.py via --bounds; null where it was not run)",
 }
 # What every column of the trials summary means (printed under it).
 SUMMARY_LEGEND = (
@@ -103,7 +103,10 @@ SUMMARY_LEGEND = (
         "only), V* Drake (the simulation's contacts)",
     ),
     ("touching", "trials with every employed finger within 0.5 mm of the object"),
-    ("reachable", "the bound of benchmarks/ficuciello_vstar_bound.py (--bounds)"),
+    (
+        "reachable",
+        "the bound of benchmarks/investigations/ficuciello_vstar_bound.py (--bounds)",
+    ),
 )
 # The printed tables and their legends fit a terminal this wide.
 LINE_WIDTH = 100
@@ -162,8 +165,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--bounds",
         metavar="FILE.json",
-        help="the reachable V* bounds of benchmarks/ficuciello_vstar_bound.py "
-        "--json (fills v_star_bound_subspace; default: null)",
+        help="the reachable V* bounds of benchmarks/investigations/"
+        "ficuciello_vstar_bound.py --json (fills v_star_bound_subspace; default: "
+        "null)",
     )
     parser.add_argument(
         "--set",
@@ -489,7 +493,7 @@ def write_plots(folder: Path, outputs, laws, args) -> list[Path]:
 
 def read_bounds(path) -> dict:
     """{scenario: v_star_bound_subspace} of a --bounds file (the --json of
-    benchmarks/ficuciello_vstar_bound.py); one-line errors naming it."""
+    benchmarks/investigations/ficuciello_vstar_bound.py); one-line errors naming it."""
     try:
         document = json.loads(Path(path).read_text())
         grasps = document["grasps"]
@@ -501,7 +505,7 @@ def read_bounds(path) -> dict:
     except (OSError, ValueError, KeyError, TypeError, AttributeError) as error:
         raise ValueError(
             f"--bounds: {path} is no bound file of "
-            f"benchmarks/ficuciello_vstar_bound.py --json ({error})"
+            f"benchmarks/investigations/ficuciello_vstar_bound.py --json ({error})"
         ) from None
 
 

@@ -48,7 +48,7 @@ _clik: &clik
   # k delta^2 ~ 17 1/s (delta ~ 0.075 m/rad), far below the stability
   # bound 1/(T delta^2) ~ 1.8e5 and slow enough for the servos; a 1 cm
   # closing step; a 20 mm quality step (the paper's alpha_q "chosen
-  # experimentally": benchmarks/ficuciello_alpha_q_sweep.py's rule on the
+  # experimentally": benchmarks/investigations/ficuciello_alpha_q_sweep.py's rule on the
   # tripodal grasp, one value for every grasp), refreshed every 20 ms;
   # thresholds at half of each motor's current limit (~5 N at a fingertip).
   k: 3000.0

@@ -198,7 +198,7 @@ def test_object_support_stand_holds_until_the_release():
 # The lateral plate is not held at the placement rule's stand: there no
 # posture of the hand, with 3 synergies or 9 motors, puts the thumb's and
 # the index's contacts within mu t of each other across the plate (6.32 mm
-# at best against 1.61-2.29 mm: benchmarks/ficuciello_lateral_pinch.py,
+# at best against 1.61-2.29 mm: benchmarks/investigations/ficuciello_lateral_pinch.py,
 # benchmarks/ficuciello_table2_results.md).
 HELD_GRASPS = [n for n in scenarios.scenario_names() if n != "lateral"]
 

@@ -29,8 +29,8 @@ the band, re-checked by syngrasp_measure; None if none is. The pre-shape and
 in the band and bound(9 motors) <= bound(subspace). Measured: 96 starts,
 all five grasps in 163-239 s on the shared 2-core machine.
 
-    python benchmarks/ficuciello_vstar_bound.py [scenario ...] [--starts N]
-        [--seed S] [--json FILE]
+    python benchmarks/investigations/ficuciello_vstar_bound.py [scenario ...]
+        [--starts N] [--seed S] [--json FILE]
 """
 
 from __future__ import annotations

@@ -1,5 +1,7 @@
 """What a Python LeafSystem costs before any of its maths, not a test.
 
+Quoted by benchmarks/README.md ("What the missed targets run into").
+
 Two floors, each measured alternating with what it bounds (>= 5 repeats,
 median and min-max):
 
@@ -18,7 +20,7 @@ median and min-max):
   ticking at 1 kHz pays for being there, and the slope what each µs of its
   own work costs in the loop.
 
-    python benchmarks/bench_python_floor.py [--repeats N]
+    python benchmarks/investigations/bench_python_floor.py [--repeats N]
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Adder, TrajectorySource, ZeroOrderHold
 from pydrake.trajectories import PiecewisePolynomial
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from benchmarks import bench_closed_loop, bench_s5fh  # noqa: E402
 from drake_synergy.experiments.salvietti import scenarios  # noqa: E402

@@ -1,6 +1,8 @@
 """The α_q sweep of Table II (Ficuciello et al.'s gain "chosen
 experimentally"), by a stated rule on one grasp.
 
+Quoted by benchmarks/ficuciello_table2_results.md (α_q).
+
 Rule: on the tripodal grasp (the grasp whose claim, a better finger
 distribution, the gradient is meant to produce), trials 0..N-1 of seed 1
 (experiments.ficuciello.trials perturbations), the gradient law with each
@@ -15,7 +17,7 @@ in contact in 0 / 0 / 1 / 3 / 0 of 3 trials: -20 mm. (With the SAP weld
 stand: 0.268 / 0.266 / 0.258 / 0.248 / 0.230, in contact 2 / 3 / 3 / 3 / 0:
 -20 mm too.)
 
-    python benchmarks/ficuciello_alpha_q_sweep.py [N] [workers]
+    python benchmarks/investigations/ficuciello_alpha_q_sweep.py [N] [workers]
 """
 
 from __future__ import annotations

@@ -1,12 +1,14 @@
 """Compile and cache-load time of every compiled kernel (numba), not a test.
 
+Quoted by benchmarks/README.md (the kernels' compile and load times).
+
 Runs one workload that calls every kernel of the package (the s-IPC, the
 mapper and its reference, the fingertip chains, the S5FH CLIK with both
 quality models, the V* solve) twice in a fresh process: the first pass
 minus the second is the kernels' compile time (empty cache) or their load
 time (warm cache). Each in a subprocess with its own NUMBA_CACHE_DIR.
 
-    python benchmarks/bench_compile.py [--repeats N]
+    python benchmarks/investigations/bench_compile.py [--repeats N]
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
-_ROOT = Path(__file__).resolve().parents[1]
+_ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(_ROOT))
 
 

@@ -1,6 +1,8 @@
 """Why the cylinder grasp's index never touches the can: where the CLIK
 sends it.
 
+Quoted by benchmarks/ficuciello_table2_results.md ("The cylinder's index").
+
 The CLIK drives each fingertip towards x_r = x_d + dx_c (+ dx_q): the
 pre-shape's fingertip and the centroid correction of eq. (3), alpha_c
 towards the employed fingertips' centroid. Where x_r itself lies outside
@@ -14,7 +16,8 @@ sigma's drive k J_hms^T (x_r - x) comes from the fingers whose own motors
 are frozen (through a free motor they share: the thumb's opposition also
 curls the ring and little fingers' palm joint).
 
-    python benchmarks/ficuciello_cylinder_index.py [--trials N] [--workers W]
+    python benchmarks/investigations/ficuciello_cylinder_index.py
+        [--trials N] [--workers W]
 """
 
 from __future__ import annotations
@@ -24,9 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-from benchmarks.trial_arguments import trial_arguments  # noqa: E402
+from benchmarks.investigations.trial_arguments import trial_arguments  # noqa: E402
 from drake_synergy.experiments import parallel  # noqa: E402
 from drake_synergy.experiments.ficuciello import grasp_plant, grasp_run, trials  # noqa: E402
 from drake_synergy.experiments.ficuciello.placement import (  # noqa: E402

@@ -1,6 +1,8 @@
 """Why the lateral grasp of Table II often drops its plate: the thumb and
 the index cannot oppose each other across the plate where it stands.
 
+Quoted by benchmarks/ficuciello_table2_results.md ("The lateral grasp", "The targets").
+
 Two point contacts on the opposite faces of a plate of thickness t hold it
 only if the line between them lies inside both friction cones: its offset
 along the faces (the distance between the two contact points, measured
@@ -19,7 +21,7 @@ the plate):
   --trials N --seed 1`` (both laws), from the measured motors and the
   plate's pose, next to whether the plate was held.
 
-    python benchmarks/ficuciello_lateral_pinch.py [--runs N]
+    python benchmarks/investigations/ficuciello_lateral_pinch.py [--runs N]
 """
 
 from __future__ import annotations

@@ -1,5 +1,7 @@
 """Where a closed loop's time goes, per system, in µs per simulated ms.
 
+Quoted by benchmarks/README.md (where a closed loop's time goes).
+
 Times (exclusive wall time, perf_counter) every Python callback of the
 package's systems (the private methods of the LeafSystems in
 drake_synergy.systems: updates, output and cache-entry calculators) during
@@ -9,8 +11,9 @@ is not in a callback is the physics, Drake's framework and the C++
 systems; the replay shows what the physics alone costs. The timer adds
 ~0.5 µs per call.
 
-    python benchmarks/profile_callbacks.py sipc [KEY=VALUE ...]
-    python benchmarks/profile_callbacks.py s5fh [centroid | centroid_quality]
+    python benchmarks/investigations/profile_callbacks.py sipc [KEY=VALUE ...]
+    python benchmarks/investigations/profile_callbacks.py s5fh
+        [centroid | centroid_quality]
 
 e.g. ``sipc control_period=0.001`` for the s-IPC at 1 kHz.
 """
@@ -26,7 +29,7 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from pydrake.systems.framework import LeafSystem  # noqa: E402
 

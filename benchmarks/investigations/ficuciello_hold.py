@@ -1,6 +1,8 @@
 """Where Table II's contacts go during the hold: the hand's own motion or
 the object's settling.
 
+Quoted by benchmarks/ficuciello_table2_results.md ("The hold").
+
 Every grasp closes with every employed finger pressing (``allC@rel``), yet
 after the 1 s hold some fingers no longer touch. Two causes can do that:
 the CLIK goes on moving the motors that have not frozen (they follow
@@ -13,7 +15,7 @@ employed finger pressing at the release and at the end, held, the object's
 motion and the motors' largest travel during the hold (medians, min-max),
 and which fingers were lost how often.
 
-    python benchmarks/ficuciello_hold.py [--trials N] [--workers W]
+    python benchmarks/investigations/ficuciello_hold.py [--trials N] [--workers W]
 """
 
 from __future__ import annotations
@@ -23,9 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-from benchmarks.trial_arguments import trial_arguments  # noqa: E402
+from benchmarks.investigations.trial_arguments import trial_arguments  # noqa: E402
 from drake_synergy.experiments import parallel  # noqa: E402
 from drake_synergy.experiments.ficuciello import grasp_run, scenarios, trials  # noqa: E402
 from drake_synergy.experiments.ficuciello.scenarios import HOLDS  # noqa: E402

@@ -1,6 +1,8 @@
 """Cost of one s-IPC tick on a hand of your own (the plant path) beside the
 shipped hands' compiled closed form.
 
+Quoted by benchmarks/README.md (the s-IPC tick on a hand of your own).
+
 The same DLR Hand II runs twice: as shipped (its closed-form kernels) and
 as a copy of its hand description under another name, so that every term
 comes from the plant (CalcPoseInWorld, CalcJacobianTranslationalVelocity,
@@ -10,7 +12,8 @@ imported hand is timed too, on states around its generic grasp start for
 the shipped ball. The two paths alternate, each ``--repeats`` times, and
 the figures are medians with their min-max (this machine is noisy).
 
-Run as ``python benchmarks/bench_sipc_generic.py [--hand FILE.yaml ...]``.
+Run as ``python benchmarks/investigations/bench_sipc_generic.py
+[--hand FILE.yaml ...]``.
 """
 
 from __future__ import annotations

@@ -1,13 +1,15 @@
 """Why the five-finger V* of Table II stays on the violated branch: the
 dimension of the synergy-limited internal forces E_s.
 
+Quoted by benchmarks/ficuciello_table2_results.md (the physics caps).
+
 For the final grasp of each grasp (trial 0, gradient law), the SynGrasp-style
 V* (w = 0, one contact per employed finger on the object model at the final
 motors and object pose) with the internal forces allowed by the 3 synergies
 (S = S_m S_s: what Table II measures), by the 9 motors (S = S_m) and by the
 20 joints (S = I): dim E, V*, the worst constraint margin (N) and branch.
 
-    python benchmarks/ficuciello_physics_cap.py [grasp ...]
+    python benchmarks/investigations/ficuciello_physics_cap.py [grasp ...]
 """
 
 from __future__ import annotations
