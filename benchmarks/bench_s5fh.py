@@ -15,6 +15,7 @@ import numpy as np
 
 from drake_synergy.hands import models
 from drake_synergy.s5fh import motor_model, synergy_clik
+from drake_synergy.systems.s5fh_clik_config import S5fhClikConfig
 from drake_synergy.systems.s5fh_motor_servo import (
     S5fhLinearMotorServo,
     S5fhMotorServo,
@@ -37,16 +38,15 @@ def _clik(with_quality: bool, quality_period: float):
     kinematics = synergy_clik.S5fhKinematics(_SPEC)
     kinematics.set_motors(m_bar + 0.3 * S_s[:, 0])
     x_d = kinematics.tips().reshape(-1).copy()
-    return S5fhSynergyClik(
-        synergies_S_s=S_s,
-        motor_mean=m_bar,
-        x_d=x_d,
+    config = S5fhClikConfig(
         k=2000.0,
         alpha_c=0.005,
         alpha_q=0.005 if with_quality else 0.0,
         period=1e-3,
         quality_period=quality_period,
-        sigma0=np.zeros(3),
+    )
+    return S5fhSynergyClik(
+        config, synergies_S_s=S_s, motor_mean=m_bar, x_d=x_d, sigma0=np.zeros(3)
     )
 
 

@@ -31,11 +31,11 @@
 #   only where a translation cannot meet the range, a small turn from its
 #   orientation), the open hand 1 mm clear of it. `drake-synergy table2`
 #   prints the depths (JSON: preshape_depths_mm);
-# * the gradient's quality model (quality_model): the fingertips with
-#   normals towards their centroid, proprioceptive as §III says; `table2
-#   --set quality_model=pads` (the fingertip pads' normals) or
-#   `quality_model=object` (the known object) for the alternatives. Each
-#   descends V with Table II's E_s = E S_m S_s and w = 0;
+# * the gradient's quality model (clik.quality_contacts): the fingertips
+#   with normals towards their centroid, proprioceptive as §III says;
+#   `table2 --set clik.quality_contacts=pads` (the fingertip pads' normals)
+#   or `clik.quality_contacts=object` (the known object) for the
+#   alternatives. Each descends V with Table II's E_s = E S_m S_s and w = 0;
 # * size (a rule, not a scan): the object's size is the size of the object
 #   of the library grasp the scenario's pre-shape comes from, mapped to the
 #   S5FH (PreshapeEntry.size, the centre-to-surface distance: a sphere's or
@@ -44,7 +44,9 @@
 #   that same entry (tests/test_s5fh_object_quality.py checks both).
 
 _clik: &clik
-  # The gains of the closed-loop CLIK example of tests/test_s5fh_control.py:
+  # The CLIK's fields: drake_synergy.systems.S5fhClikConfig (the same
+  # config a diagram of one's own passes to S5fhSynergyClik); those not
+  # given here keep its defaults. The gains of the closed-loop CLIK example of tests/test_s5fh_control.py:
   # k delta^2 ~ 17 1/s (delta ~ 0.075 m/rad), far below the stability
   # bound 1/(T delta^2) ~ 1.8e5 and slow enough for the servos; a 1 cm
   # closing step; a 20 mm quality step (the paper's alpha_q "chosen

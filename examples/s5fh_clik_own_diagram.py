@@ -28,10 +28,11 @@ from drake_synergy import replay
 from drake_synergy.experiments import grasp_poses
 from drake_synergy.hands import models
 from drake_synergy.hands.object_definitions import object_def
-from drake_synergy.s5fh import grasp_library, motor_model
+from drake_synergy.s5fh import grasp_library
 from drake_synergy.systems import (
     ObjectSupport,
     ReferenceRamp,
+    S5fhClikConfig,
     S5fhLinearMotorServo,
     S5fhSynergyClik,
 )
@@ -86,15 +87,18 @@ def build(*, release_time: float = 1.5, meshcat=None):
     clik = builder.AddNamedSystem(
         "s5fh_synergy_clik",
         S5fhSynergyClik(
+            # The fields of a scenario file's clik: (diagrams/s5fh.scenarios.yaml).
+            S5fhClikConfig(
+                k=3000.0,
+                alpha_c=0.01,
+                alpha_q=0.0,  # the centroid law; < 0 adds eq. (8)'s quality step
+                period=CLIK_PERIOD,
+                threshold_fraction=0.5,  # of each motor's current limit
+            ),
             synergies_S_s=S_s,
             motor_mean=m_bar,
             x_d=np.asarray(entry.x_d),
             employed=[finger in entry.fingers for finger in spec.fingers],
-            k=3000.0,
-            alpha_c=0.01,
-            alpha_q=0.0,  # the centroid law; < 0 adds eq. (8)'s quality step
-            period=CLIK_PERIOD,
-            current_thresholds=0.5 * motor_model.S5FH_CURRENT_LIMITS,
             object_weight=weight_P,
         ),
     )

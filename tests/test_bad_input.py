@@ -91,12 +91,15 @@ def test_synergy_matrix_of_wrong_shape_or_with_nan(tmp_path):
 
 
 def test_clik_gain_above_the_stability_bound():
-    from drake_synergy.systems.s5fh_synergy_clik import S5fhSynergyClik
+    from drake_synergy.systems import S5fhClikConfig, S5fhSynergyClik
 
     S_s = np.linalg.qr(np.random.default_rng(0).normal(size=(9, 3)))[0]
     with pytest.raises(ValueError, match="k"):
         S5fhSynergyClik(
-            synergies_S_s=S_s, motor_mean=np.full(9, 0.3), x_d=np.zeros(15), k=1e9
+            S5fhClikConfig(k=1e9),
+            synergies_S_s=S_s,
+            motor_mean=np.full(9, 0.3),
+            x_d=np.zeros(15),
         )
 
 
@@ -168,19 +171,16 @@ def test_s5fh_clik_refuses_a_non_finite_motor_reading():
     """The S5FH's C++ servos pass their inputs on; the CLIK that feeds them
     stops the run on a broken motor reading."""
     from drake_synergy.s5fh import grasp_library
+    from drake_synergy.systems import S5fhClikConfig, S5fhSynergyClik
     from drake_synergy.systems.finite_guard import NonFiniteCommandError
-    from drake_synergy.systems.s5fh_synergy_clik import S5fhSynergyClik
 
     S_s, m_bar, _ = grasp_library.load_s5fh_synergies()
     dut = S5fhSynergyClik(
+        S5fhClikConfig(k=100.0, alpha_c=0.01, alpha_q=0.0, period=1e-3),
         synergies_S_s=S_s,
         motor_mean=m_bar,
         x_d=np.zeros(15),
         employed=[True] * 5,
-        k=100.0,
-        alpha_c=0.01,
-        alpha_q=0.0,
-        period=1e-3,
     )
     dut.set_name("my_clik")
     context = dut.CreateDefaultContext()

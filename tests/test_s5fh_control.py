@@ -2,6 +2,7 @@
 computations, the plant, brute force and finite differences; the systems in
 closed loop with the SAP plant of the hand (free space and a cylinder grasp)."""
 
+import dataclasses
 import itertools
 
 import numpy as np
@@ -22,6 +23,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 from drake_synergy.grasp import grasp_matrix, quality_index
 from drake_synergy.hands import kinematics, models
 from drake_synergy.s5fh import grasp_quality, motor_model, synergy_clik
+from drake_synergy.systems.s5fh_clik_config import S5fhClikConfig
 from drake_synergy.systems.s5fh_motor_servo import (
     S5fhLinearMotorServo,
     S5fhMotorServo,
@@ -431,6 +433,20 @@ def test_servo_tracks_a_step_without_overshoot():
 # --- S5fhSynergyClik ------------------------------------------------------------
 
 
+def _config(**kwargs):
+    """An S5fhClikConfig without the corrections (alpha_c = alpha_q = 0),
+    with the fields in ``kwargs``."""
+    return S5fhClikConfig(**{"alpha_c": 0.0, "alpha_q": 0.0, **kwargs})
+
+
+def _split(kwargs):
+    """(config, the constructor's other keywords) of S5fhSynergyClik keywords
+    given flat."""
+    names = {f.name for f in dataclasses.fields(S5fhClikConfig)}
+    fields = {key: kwargs.pop(key) for key in list(kwargs) if key in names}
+    return _config(**fields), kwargs
+
+
 def _clik(calculator, **kwargs):
     S_s, m_bar = _random_synergies()
     arguments = dict(
@@ -441,11 +457,52 @@ def _clik(calculator, **kwargs):
         sigma0=np.zeros(3),
     )
     arguments.update(kwargs)
-    return S5fhSynergyClik(**arguments), S_s, m_bar
+    config, arguments = _split(arguments)
+    return S5fhSynergyClik(config, **arguments), S_s, m_bar
 
 
 def _step(dut, context):
     context.SetDiscreteState(dut.EvalUniquePeriodicDiscreteUpdate(context))
+
+
+def test_clik_config_loads_from_yaml_and_names_a_field_out_of_range(calculator):
+    from pydrake.common.yaml import yaml_load_typed
+
+    config = yaml_load_typed(
+        schema=S5fhClikConfig,
+        data="k: 2000.0\nquality_contacts: pads\nset_point_feedback: true\n",
+    )
+    assert (config.k, config.quality_contacts, config.set_point_feedback) == (
+        2000.0,
+        "pads",
+        True,
+    )
+    assert config.alpha_c == S5fhClikConfig().alpha_c
+    assert S5fhClikConfig().jacobian_safety_factor == synergy_clik.DEFAULT_SAFETY_FACTOR
+    for field, value, allowed in (
+        ("alpha_c", -0.1, ">= 0"),
+        ("alpha_q", float("nan"), "a finite number"),
+        ("period", 0.0, "a sample time > 0"),
+        ("threshold_fraction", 1.5, r"in \(0, 1\]"),
+        ("gradient_step", 0.0, "> 0"),
+        ("jacobian_safety_factor", 0.5, ">= 1"),
+        ("quality_contacts", "palm", "one of"),
+    ):
+        with pytest.raises(ValueError, match=rf"^{field} must be {allowed}"):
+            _clik(calculator, **{field: value})
+    # The system keeps a copy: changing the caller's config changes nothing.
+    config = _config(k=1000.0)
+    built = S5fhSynergyClik(
+        config, synergies_S_s=np.eye(9)[:, :3], motor_mean=np.zeros(9),
+        x_d=np.zeros(15),
+    )  # fmt: skip
+    config.k = 1e9
+    assert built.config.k == 1000.0
+    with pytest.raises(TypeError, match="S5fhClikConfig"):
+        S5fhSynergyClik(
+            {"k": 1000.0}, synergies_S_s=np.eye(9)[:, :3], motor_mean=np.zeros(9),
+            x_d=np.zeros(15),
+        )  # fmt: skip
 
 
 def test_clik_gain_outside_the_bound_is_rejected(calculator):
@@ -583,7 +640,10 @@ def test_quality_refresh_spreads_the_central_differences(calculator):
 
 def _clik_closed_loop(builder, plant, instance, **clik_arguments):
     servo = S5fhMotorServo.AddToBuilder(builder=builder, plant=plant, instance=instance)
-    clik = S5fhSynergyClik.AddToBuilder(builder=builder, servo=servo, **clik_arguments)
+    config, arguments = _split(dict(clik_arguments))
+    clik = S5fhSynergyClik.AddToBuilder(
+        builder=builder, servo=servo, config=config, **arguments
+    )
     return servo, clik
 
 

@@ -377,7 +377,7 @@ def test_closing_moves_the_supported_object_less_than_1mm():
 
 def _approach_sigma(feedback):
     scenario = scenarios.load_grasp_scenario("cylinder_five_finger", "centroid")
-    scenario.ramp_feedback = feedback
+    scenario.clik.set_point_feedback = feedback == "back_calculation"
     scenario.support_release = "fixed"
     scenario.support_release_time = 0.6
     scenario.duration = 0.65

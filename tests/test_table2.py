@@ -394,8 +394,8 @@ def test_invalid_scenario_fields_are_named():
     with pytest.raises(ValueError, match="support_release_time must be in"):
         scenarios.validate(scenario)
     scenario = scenarios.load_grasp_scenario("bipodal")
-    scenario.ramp_feedback = "model"
-    with pytest.raises(ValueError, match="ramp_feedback must be one of"):
+    scenario.clik.quality_contacts = "model"
+    with pytest.raises(ValueError, match="clik.quality_contacts must be one of"):
         scenarios.validate(scenario)
     scenario = scenarios.load_grasp_scenario("bipodal")
     scenario.hold = "posture"

@@ -26,6 +26,7 @@ from drake_synergy.hands.object_definitions import object_def
 from drake_synergy.s5fh import motor_model, object_quality, pad_quality
 from drake_synergy.s5fh.grasp_quality import GraspQualityModel
 from drake_synergy.s5fh.synergy_clik import S5fhKinematics
+from drake_synergy.systems.s5fh_clik_config import S5fhClikConfig
 from drake_synergy.systems.s5fh_synergy_clik import S5fhSynergyClik
 
 SPEC = models.hand_spec("schunk_s5fh")
@@ -118,17 +119,19 @@ def _clik_quality(start, obj, m, currents, contacts):
     builder = DiagramBuilder()
     clik = builder.AddSystem(
         S5fhSynergyClik(
+            S5fhClikConfig(
+                k=3000.0,
+                alpha_c=0.01,
+                alpha_q=-0.02,
+                quality_period=0.02,
+                quality_contacts=contacts,
+            ),
             synergies_S_s=start.S_s,
             motor_mean=start.m_bar,
             x_d=np.asarray(start.entry.x_d),
             employed=start.employed,
-            k=3000.0,
-            alpha_c=0.01,
-            alpha_q=-0.02,
-            quality_period=0.02,
             object_weight=np.zeros(3),
             object_model=obj,
-            quality_contacts=contacts,
         )
     )
     for port, value in (("motor_positions", m), ("motor_currents", currents)):

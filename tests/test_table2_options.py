@@ -8,6 +8,7 @@ from drake_synergy.apps import main as cli
 from drake_synergy.experiments.ficuciello import grasp_run, scenarios
 from drake_synergy.hands import models
 from drake_synergy.s5fh import motor_model, synergy_clik
+from drake_synergy.systems.s5fh_clik_config import S5fhClikConfig
 from drake_synergy.systems.s5fh_synergy_clik import S5fhSynergyClik
 
 SPEC = models.hand_spec("schunk_s5fh")
@@ -58,11 +59,10 @@ def test_freeze_all_motors_holds_the_references_and_sigma():
     kinematics = synergy_clik.S5fhKinematics(SPEC)
     kinematics.set_motors(m_bar + 0.2 * S_s[:, 0])
     clik = S5fhSynergyClik(
+        S5fhClikConfig(k=2000.0, alpha_c=0.005, alpha_q=0.0),
         synergies_S_s=S_s,
         motor_mean=m_bar,
         x_d=kinematics.tips().reshape(-1).copy(),
-        k=2000.0,
-        alpha_c=0.005,
         sigma0=np.zeros(3),
     )
     context = clik.CreateDefaultContext()

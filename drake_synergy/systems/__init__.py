@@ -4,7 +4,8 @@ port diagram; re-exported here as pydrake.systems.primitives does its systems.
 Salvietti et al.: SynergySource (or SynergySliders) → VirtualSphereMapper →
 SphereToSipcReference → SipcController; the eq. (5) baseline
 JointReferenceIntegrator → JointImpedanceController. Ficuciello et al.:
-S5fhSynergyClik → ReferenceRamp → S5fhMotorServo / S5fhLinearMotorServo.
+S5fhSynergyClik (configured by S5fhClikConfig) → ReferenceRamp →
+S5fhMotorServo / S5fhLinearMotorServo.
 Shared: ActuationCut, ContactNormalPower, FingertipPull, JointSensorNoise,
 ObjectSupport, SignalRecorder, PoseToVector, ReplayOverlay.
 """
@@ -27,6 +28,7 @@ from drake_synergy.systems.object_support import ObjectSupport
 from drake_synergy.systems.recorder import SignalRecorder
 from drake_synergy.systems.reference_ramp import ReferenceRamp
 from drake_synergy.systems.replay_overlay import ReplayOverlay
+from drake_synergy.systems.s5fh_clik_config import S5fhClikConfig
 from drake_synergy.systems.s5fh_motor_servo import (
     S5fhLinearMotorServo,
     S5fhMotorServo,
@@ -50,6 +52,7 @@ __all__ = [
     "PoseToVector",
     "ReferenceRamp",
     "ReplayOverlay",
+    "S5fhClikConfig",
     "S5fhLinearMotorServo",
     "S5fhMotorServo",
     "S5fhSynergyClik",

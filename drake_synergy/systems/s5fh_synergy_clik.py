@@ -22,12 +22,8 @@ from drake_synergy.s5fh import (
 )
 from drake_synergy.s5fh.object_geometry import ObjectModel
 from drake_synergy.systems.finite_guard import check_finite
+from drake_synergy.systems.s5fh_clik_config import S5fhClikConfig
 from drake_synergy.systems.s5fh_quality_refresh import QualityRefreshes
-
-# The contacts the quality model's V may use (see the class docstring).
-QUALITY_CONTACTS = ("pads", "object", "fingertips")
-# Default current thresholds c_d, as a fraction of the current limits.
-DEFAULT_THRESHOLD_FRACTION = 0.5
 
 
 class S5fhSynergyClik(QualityRefreshes, LeafSystem):
@@ -121,93 +117,101 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
     thresholds.
 
     Args:
+        config: The parameters (S5fhClikConfig: gains, periods, thresholds,
+            the quality model's contacts, the freeze-aware J_hms, set-point
+            feedback); copied.
         synergies_S_s: S_s (9, n_s), motor synergies.
         motor_mean: m̄ (9,), rad.
         x_d: Pre-shape fingertip targets (15,), palm frame, m.
         employed: Fingers taking part in the grasp (5 bools, thumb first).
-        k: CLIK gain (K = k I), 0 < k < 1 / (T delta^2).
-        alpha_c: Length of the centroid correction, >= 0 (m).
-        alpha_q: Length of the quality correction (m); sign ignored (the
-            paper's alpha_q < 0); 0 disables the quality term.
-        period: CLIK sample time T, > 0 (s).
-        quality_period: Refresh period of ∇V, a multiple of T with at least
-            2 n_s + 1 ticks (s); default 20 T (rounded up to that minimum).
-        current_thresholds: c_d (9,), A; default half the current limits.
-        torque_constants: k_t (9,), N m/A (for force_synergies); default
-            s5fh_control.torque_constants.
-        quality_model: Parameters of V* (stiffnesses, friction, weight).
+        hand: The S5FH HandSpec.
+        object_model: The known object (s5fh.object_geometry.ObjectModel,
+            palm frame), for quality_contacts "object".
         object_weight: Shortcut for quality_model's object_weight (3,), N,
-            palm frame.
+            palm frame (the object's weight m g from the plant, or zeros for
+            Table II's w = 0).
+        quality_model: Parameters of V* (stiffnesses, friction, weight).
         sigma0: Initial sigma (n_s,); default S_s^+ (0 - m̄), the
             least-squares synergy coordinates of the home posture m = 0 the
             hand starts from (§IV-A).
-        gradient_step: Central-difference step h of ∇V, > 0 (rad).
-        hand: The S5FH HandSpec.
-        jacobian_safety_factor: Multiplier of the sampled max |J_hms|, >= 1.
-        object_model: The known object (s5fh.object_geometry.ObjectModel,
-            palm frame), for quality_contacts "object".
-        quality_contacts: V's contacts: "pads", "object" or "fingertips"
-            (the fingertips' centroid model); default "object" with an
-            object_model, else "fingertips".
-        freeze_aware: J_hms through the following motors only (default).
-        exclude_saturated: A motor clipped at its range does not follow.
+        torque_constants: k_t (9,), N m/A (for force_synergies); default
+            s5fh_control.torque_constants.
         gradient_deadband: The object model's noise floor (default
             object_quality.GradientDeadband()).
-        set_point_feedback: Declare the input ``motor_set_points``, the set
-            points a rate-limited trajectory generator between this system
-            and the servos applies (systems.ReferenceRamp). The update then
-            reads the motors as m + (m_d - s) for every motor not frozen:
-            the measured position plus the travel the generator has still
-            to apply towards the last reference m_d (anti-windup by
-            back-calculation). A generator's lag is no error of the hand's:
-            without this, while the set points crawl towards m_d the CLIK
-            integrates the open hand's whole distance from x_r and sigma
-            winds up far past the pre-shape (measured on the cylinder
-            grasp: sigma_1 5.7 against the pre-shape's 2.7, clamping the
-            index's mcp and the thumb's opposition at 0). Where the set
-            point has caught up (s = m_d) the reading is the measured m, so
-            a finger blocked by the object still drives sigma through its
-            position error, as §IV-C describes. Default False: the
-            measured motors, for servos fed by the references directly.
+
+    With ``config.set_point_feedback`` the system declares the input
+    ``motor_set_points``, the set points a rate-limited trajectory generator
+    between this system and the servos applies (systems.ReferenceRamp). The
+    update then reads the motors as m + (m_d - s) for every motor not
+    frozen: the measured position plus the travel the generator has still
+    to apply towards the last reference m_d (anti-windup by
+    back-calculation). A generator's lag is no error of the hand's: without
+    this, while the set points crawl towards m_d the CLIK integrates the
+    open hand's whole distance from x_r and sigma winds up far past the
+    pre-shape (measured on the cylinder grasp: sigma_1 5.7 against the
+    pre-shape's 2.7, clamping the index's mcp and the thumb's opposition at
+    0). Where the set point has caught up (s = m_d) the reading is the
+    measured m, so a finger blocked by the object still drives sigma
+    through its position error, as §IV-C describes. Without it (the
+    default): the measured motors, for servos fed by the references
+    directly.
     """
 
     def __init__(
         self,
+        config: S5fhClikConfig,
         *,
         synergies_S_s,
         motor_mean,
         x_d,
         employed=(True, True, True, True, True),
-        k: float,
-        alpha_c: float = 0.0,
-        alpha_q: float = 0.0,
-        period: float = 1e-3,
-        quality_period: float | None = None,
-        current_thresholds=None,
-        torque_constants=None,
-        quality_model: grasp_quality.GraspQualityModel | None = None,
-        object_weight=None,
-        sigma0=None,
-        gradient_step: float = 1e-3,
         hand: models.HandSpec | None = None,
-        jacobian_safety_factor: float = synergy_clik.DEFAULT_SAFETY_FACTOR,
         object_model: ObjectModel | None = None,
-        quality_contacts: str | None = None,
-        freeze_aware: bool = True,
-        exclude_saturated: bool = True,
+        object_weight=None,
+        quality_model: grasp_quality.GraspQualityModel | None = None,
+        sigma0=None,
+        torque_constants=None,
         gradient_deadband: object_quality.GradientDeadband | None = None,
-        set_point_feedback: bool = False,
     ):
         super().__init__()
+        if not isinstance(config, S5fhClikConfig):
+            raise TypeError(
+                f"config must be an S5fhClikConfig, got {type(config).__name__}"
+            )
+        config = dataclasses.replace(config)
+        config.validate()
+        self._config = config
         hand = hand if hand is not None else models.hand_spec("schunk_s5fh")
-        n_m = len(hand.motor_names)
-        n_f = hand.num_fingers
+        self._set_synergies(hand, synergies_S_s, motor_mean, x_d, employed)
+        if config.alpha_q != 0 and self._employed.sum() < 2:
+            raise ValueError(
+                "employed must name at least two fingers (the contacts of the "
+                "quality model) when alpha_q != 0"
+            )
+        self._k = float(config.k)
+        self._alpha_c = float(config.alpha_c)
+        self._alpha_q = float(config.alpha_q)
+        self._T = float(config.period)
+        self._h = float(config.gradient_step)
+        self._freeze_aware = bool(config.freeze_aware)
+        self._exclude_saturated = bool(config.exclude_saturated)
+        self._n_evaluations = 2 * self._S_s.shape[1] + 1
+        self._quality_ticks = self._check_quality_period(config.quality_period)
+        self._set_kinematics(hand, config.jacobian_safety_factor)
+        self._set_motor_constants(hand, config.threshold_fraction, torque_constants)
+        self._set_quality(quality_model, object_weight, object_model, gradient_deadband)
+        self._declare_state(sigma0)
+        self._declare_ports(config.set_point_feedback)
+
+    # --- construction ----------------------------------------------------------
+
+    def _set_synergies(self, hand, synergies_S_s, motor_mean, x_d, employed):
+        n_m, n_f = len(hand.motor_names), hand.num_fingers
         S_s = np.array(synergies_S_s, dtype=float)
         if S_s.ndim != 2 or S_s.shape[0] != n_m or S_s.shape[1] < 1:
             raise ValueError(
                 f"synergies_S_s must have shape ({n_m}, n_s), got {S_s.shape}"
             )
-        n_s = S_s.shape[1]
         self._S_s = S_s
         self._m_bar = _vector(motor_mean, "motor_mean", n_m)
         self._x_d = _vector(x_d, "x_d", 3 * n_f)
@@ -216,46 +220,28 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
             raise ValueError(
                 f"employed must have shape ({n_f},), got {self._employed.shape}"
             )
-        if not (math.isfinite(alpha_c) and alpha_c >= 0):
-            raise ValueError(f"alpha_c must be >= 0 m, got {alpha_c}")
-        if not math.isfinite(alpha_q):
-            raise ValueError(f"alpha_q must be finite, got {alpha_q}")
-        if alpha_q != 0 and self._employed.sum() < 2:
-            raise ValueError(
-                "employed must name at least two fingers (the contacts of the "
-                "quality model) when alpha_q != 0"
-            )
-        if not (math.isfinite(period) and period > 0):
-            raise ValueError(f"period must be a sample time > 0 s, got {period}")
-        if not (math.isfinite(gradient_step) and gradient_step > 0):
-            raise ValueError(f"gradient_step must be > 0 rad, got {gradient_step}")
-        self._k = float(k)
-        self._alpha_c = float(alpha_c)
-        self._alpha_q = float(alpha_q)
-        self._T = float(period)
-        self._h = float(gradient_step)
-        self._n_evaluations = 2 * n_s + 1
-        self._quality_ticks = self._check_quality_period(quality_period)
 
+    def _set_kinematics(self, hand, safety_factor):
         # The closed-form kinematics calculator: it is posed afresh from the
         # inputs on every use and holds no state.
         self._kinematics = synergy_clik.S5fhKinematics(hand)
         self._lower = self._kinematics.lower
         self._upper = self._kinematics.upper
         self._delta = synergy_clik.synergy_jacobian_norm_bound(
-            self._kinematics, S_s, safety_factor=jacobian_safety_factor
+            self._kinematics, self._S_s, safety_factor=safety_factor
         )
         self._k_max = synergy_clik.check_clik_gain(self._k, self._T, self._delta)
 
-        limits = motor_model.S5FH_CURRENT_LIMITS
-        if current_thresholds is None:
-            current_thresholds = DEFAULT_THRESHOLD_FRACTION * limits
-        self._c_d = _positive(current_thresholds, "current_thresholds", n_m)
+    def _set_motor_constants(self, hand, threshold_fraction, torque_constants):
+        n_m = len(self._m_bar)
+        thresholds = threshold_fraction * motor_model.S5FH_CURRENT_LIMITS
+        self._c_d = _positive(thresholds, "current_thresholds", n_m)
         if torque_constants is None:
             torque_constants = motor_model.torque_constants(hand)
         self._k_t = _positive(torque_constants, "torque_constants", n_m)
-        self._eta_map = S_s.T * self._k_t  # eta = S_s^T (k_t c)
+        self._eta_map = self._S_s.T * self._k_t  # eta = S_s^T (k_t c)
 
+    def _set_quality(self, quality_model, object_weight, object_model, deadband):
         model = quality_model or grasp_quality.GraspQualityModel()
         if object_weight is not None:
             weight = _vector(object_weight, "object_weight", 3)
@@ -263,7 +249,7 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
         self._quality_model = model
         self._quality_arguments = dict(
             kinematics=self._kinematics,
-            S_s=S_s,
+            S_s=self._S_s,
             motor_mean=self._m_bar,
             employed=self._employed,
             model=model,
@@ -272,49 +258,36 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
         self._evaluate_quality = grasp_quality._QualityEvaluator(
             **self._quality_arguments
         )
-        self._freeze_aware = bool(freeze_aware)
-        self._exclude_saturated = bool(exclude_saturated)
-        if quality_contacts is None:
-            quality_contacts = "object" if object_model is not None else "fingertips"
-        if quality_contacts not in QUALITY_CONTACTS:
-            raise ValueError(
-                f"quality_contacts must be one of {list(QUALITY_CONTACTS)}, "
-                f"got {quality_contacts!r}"
-            )
-        if quality_contacts == "object" and object_model is None:
+        contacts = self._config.quality_contacts
+        if contacts == "object" and object_model is None:
             raise ValueError('quality_contacts "object" needs an object_model')
         self._object_quality = None
-        if self._alpha_q != 0.0 and quality_contacts == "object":
+        if self._alpha_q != 0.0 and contacts == "object":
             self._object_quality = object_quality.ObjectQualityModel(
-                self._kinematics,
-                S_s,
-                self._employed,
-                object_model,
-                model,
-                gradient_deadband,
-            )
-        elif self._alpha_q != 0.0 and quality_contacts == "pads":
+                self._kinematics, self._S_s, self._employed, object_model, model,
+                deadband,
+            )  # fmt: skip
+        elif self._alpha_q != 0.0 and contacts == "pads":
             self._object_quality = pad_quality.PadQualityModel(
-                self._kinematics,
-                S_s,
-                self._employed,
-                model,
-                gradient_deadband,
+                self._kinematics, self._S_s, self._employed, model, deadband,
                 wrench=model.wrench(),
-            )
+            )  # fmt: skip
 
+    def _declare_state(self, sigma0):
+        S_s, n_m, n_s = self._S_s, len(self._m_bar), self._S_s.shape[1]
         if sigma0 is None:
             sigma0 = synergy_clik.default_sigma0(S_s, self._m_bar)
         sigma0 = _vector(sigma0, "sigma0", n_s)
         m_d0 = np.clip(S_s @ sigma0 + self._m_bar, self._lower, self._upper)
         n_c = int(self._employed.sum())
+        n_x = len(self._x_d)
 
         # Discrete state (all in the Context).
         self._sigma = self.DeclareDiscreteState(sigma0)
         self._m_d = self.DeclareDiscreteState(m_d0)
         self._frozen = self.DeclareDiscreteState(n_m)
         self._x_r = self.DeclareDiscreteState(self._x_d.copy())
-        self._dx_q = self.DeclareDiscreteState(3 * n_f)
+        self._dx_q = self.DeclareDiscreteState(n_x)
         self._quality = self.DeclareDiscreteState(np.array([np.nan]))
         self._gradient = self.DeclareDiscreteState(n_s)
         # The refresh in progress: [tick counter, next evaluation (index in
@@ -331,6 +304,15 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
         self._free_q = self.DeclareDiscreteState(n_m)
         self.DeclarePeriodicDiscreteUpdateEvent(self._T, 0.0, self._update)
 
+        # Buffers of the update: sigma, m_d, x_r, dx_q (set_value copies).
+        self._outputs = (np.zeros(n_s), np.zeros(n_m), np.zeros(n_x), np.zeros(n_x))
+        self._no_gradient = readonly(np.zeros(n_s))
+        self._tick_counters = np.zeros(2)  # set_value buffer of _ticks
+        self._synergy_columns = np.ascontiguousarray(S_s.T)
+        self._employed_mask = self._employed.astype(float)
+
+    def _declare_ports(self, set_point_feedback):
+        n_m, n_s = len(self._m_bar), self._S_s.shape[1]
         self._motor_positions = self.DeclareVectorInputPort("motor_positions", n_m)
         self._motor_currents = self.DeclareVectorInputPort("motor_currents", n_m)
         self._set_points = (
@@ -352,21 +334,8 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
             self._calc_force_synergies,
             {self._motor_currents.ticket()},
         )
-        # Buffers of the update: sigma, m_d, x_r, dx_q (set_value copies).
-        self._outputs = (
-            np.zeros(n_s),
-            np.zeros(n_m),
-            np.zeros(3 * n_f),
-            np.zeros(3 * n_f),
-        )
-        self._no_gradient = readonly(np.zeros(n_s))
-        self._tick_counters = np.zeros(2)  # set_value buffer of _ticks
-        self._synergy_columns = np.ascontiguousarray(self._S_s.T)
-        self._employed_mask = self._employed.astype(float)
 
     def _check_quality_period(self, quality_period):
-        if quality_period is None:
-            return max(20, self._n_evaluations)
         ticks = quality_period / self._T
         if not (
             math.isfinite(ticks)
@@ -450,6 +419,11 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
         )
 
     @property
+    def config(self) -> S5fhClikConfig:
+        """A copy of the configuration the system was built with."""
+        return dataclasses.replace(self._config)
+
+    @property
     def jacobian_norm_bound(self) -> float:
         """delta (m/rad): the bound on |J_hms| over the motor box."""
         return self._delta
@@ -465,9 +439,9 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
 
     @staticmethod
     def AddToBuilder(*, builder, servo, name="s5fh_synergy_clik", **kwargs):
-        """Adds an S5fhSynergyClik (constructor keywords in ``kwargs``) and
-        wires it to an S5fhMotorServo: motor_positions and motor_currents
-        in, motor_references out."""
+        """Adds an S5fhSynergyClik (``config`` and the other constructor
+        keywords in ``kwargs``) and wires it to an S5fhMotorServo:
+        motor_positions and motor_currents in, motor_references out."""
         clik = builder.AddNamedSystem(name, S5fhSynergyClik(**kwargs))
         builder.Connect(
             servo.GetOutputPort("motor_positions"),

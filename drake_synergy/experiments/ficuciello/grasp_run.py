@@ -41,7 +41,6 @@ from drake_synergy.experiments.ficuciello.scenarios import (
     validate,
 )
 from drake_synergy.hands import models
-from drake_synergy.s5fh import motor_model
 from drake_synergy.systems.monitors import FingerForces
 from drake_synergy.systems.recorder import SignalRecorder
 from drake_synergy.systems.reference_ramp import ReferenceRamp
@@ -130,29 +129,27 @@ def run_grasp(
     weight_P = X_WP.rotation().inverse() @ (
         body.default_mass() * plant.gravity_field().gravity_vector()
     )
+    # The scenario's clik: with the law's quality step (none for "centroid")
+    # and set-point feedback only where a ramp gives set points.
+    config = dataclasses.replace(
+        gains,
+        alpha_q=gains.alpha_q if scenario.law == "centroid_quality" else 0.0,
+        set_point_feedback=ramped and gains.set_point_feedback,
+    )
     clik = builder.AddNamedSystem(
         "s5fh_synergy_clik",
         S5fhSynergyClik(
+            config,
             synergies_S_s=S_s,
             motor_mean=m_bar,
             x_d=np.asarray(entry.x_d),
             employed=employed,
-            k=gains.k,
-            alpha_c=gains.alpha_c,
-            alpha_q=gains.alpha_q if scenario.law == "centroid_quality" else 0.0,
-            period=gains.period,
-            quality_period=gains.quality_period,
-            current_thresholds=gains.threshold_fraction
-            * motor_model.S5FH_CURRENT_LIMITS,
             # The wrench of Table II's measure (w = 0): the controller
             # descends the V that is measured.
             object_weight=np.zeros(3),
             object_model=object_model(scenario, p_PO, start.R_PO)
-            if scenario.quality_model == "object"
+            if config.quality_contacts == "object"
             else None,
-            quality_contacts=scenario.quality_model,
-            freeze_aware=scenario.freeze_aware,
-            set_point_feedback=ramped and scenario.ramp_feedback == "back_calculation",
         ),
     )
     if physics.stand.HasInputPort("frozen"):
@@ -172,7 +169,7 @@ def run_grasp(
         builder.Connect(references, ramp.GetInputPort("motor_references"))
         builder.Connect(clik.GetOutputPort("frozen"), ramp.GetInputPort("frozen"))
         references = ramp.get_output_port()
-        if scenario.ramp_feedback == "back_calculation":
+        if config.set_point_feedback:
             builder.Connect(references, clik.GetInputPort("motor_set_points"))
     builder.Connect(references, servo.GetInputPort("motor_references"))
     set_points = references

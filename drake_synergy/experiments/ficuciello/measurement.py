@@ -341,7 +341,7 @@ def grasp_metrics(
     return {
         "grasp": scenario.grasp_type,
         "law": scenario.law,
-        "quality_model": scenario.quality_model,
+        "quality_model": scenario.clik.quality_contacts,
         **measure,
         "fingers_touching_employed": len(measure["fingers_touching_model"]),
         "v_star_contacts": _finite(quality.v_star) if quality is not None else None,

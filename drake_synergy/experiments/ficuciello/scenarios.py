@@ -24,17 +24,16 @@ from drake_synergy.experiments.scenario_files import top_level_keys
 from drake_synergy.hands import models
 from drake_synergy.hands.dh_chains import TIP_RADII
 from drake_synergy.synergies.grasp_tasks import GRASP_TYPES
+from drake_synergy.systems.s5fh_clik_config import S5fhClikConfig
 
 HAND_NAME = "schunk_s5fh"
 LAWS = ("centroid", "centroid_quality")
 HAND_STARTS = ("open", "synergy_home")
 PRESHAPE_FITS = ("fingertips", "projection")
-QUALITY_MODELS = ("pads", "object", "fingertips")
 RATE_SCALINGS = ("travel", "uniform")
 SUPPORT_RELEASES = ("frozen", "fixed")
 HOLDS = ("clik", "references")
 SUPPORT_KINDS = ("lock", "weld", "spring")
-RAMP_FEEDBACKS = ("back_calculation", "measured")
 # Friction coefficients a trial may draw (0: the object model's own).
 FRICTION_RANGE = (0.0, 2.0)
 # Radius of the S5FH's fingertip spheres (m, urdf/schunk_s5fh), centred at
@@ -70,24 +69,6 @@ class S5fhObject:
 
 
 @dataclasses.dataclass
-class ClikGains:
-    """Gains of the synergy CLIK (§IV)."""
-
-    # Proportional gain k of K = k I; must satisfy 0 < k < 1/(T δ²).
-    k: float = 3000.0
-    # Step of the centroid correction, eq. (3) (m).
-    alpha_c: float = 0.01
-    # Step of the quality-gradient correction, eq. (8) (m, <= 0 as in the
-    # seed); used by the "centroid_quality" law only.
-    alpha_q: float = -0.005
-    # CLIK sample time T (s) and quality refresh period (s, a multiple of T).
-    period: float = 1e-3
-    quality_period: float = 0.02
-    # Current thresholds c_d as a fraction of each motor's current limit.
-    threshold_fraction: float = 0.5
-
-
-@dataclasses.dataclass
 class S5fhGraspScenario:
     """One grasp of Table II."""
 
@@ -113,8 +94,30 @@ class S5fhGraspScenario:
             time_step=1e-3, discrete_contact_approximation="sap"
         )
     )
-    # CLIK gains.
-    clik: ClikGains = dataclasses.field(default_factory=ClikGains)
+    # The synergy CLIK's parameters, the same fields a diagram of one's own
+    # passes to S5fhSynergyClik (systems.S5fhClikConfig): gains, periods,
+    # thresholds, freeze_aware, and
+    # * quality_contacts, the contacts of the CLIK's V, each with Table II's
+    #   E_s = E S_m S_s and w = 0: the fingertips with normals towards their
+    #   centroid at the synergy posture ("fingertips",
+    #   s5fh.grasp_quality.synergy_quality: proprioceptive, §III, the
+    #   default), the fingertip pads and their normals from the measured
+    #   joints ("pads", s5fh.pad_quality: proprioceptive, but the S5FH's
+    #   thumb meets the objects opposite its pad in every shipped
+    #   pre-shape), or the known object's closest points at the measured
+    #   motors ("object", s5fh.object_quality: Table II's own contact set,
+    #   but not §III's "just rely on proprioceptive sensors").
+    #   benchmarks/ficuciello_table2_results.md, "The quality model", has
+    #   the three side by side;
+    # * set_point_feedback, what the CLIK reads as the motors behind the
+    #   set-point ramp: the measured motors alone (false, §IV: position
+    #   measurements), or plus the travel the ramp has still to apply (true,
+    #   back-calculation, anti-windup: the ramp's lag then does not drive
+    #   sigma past the pre-shape during the approach;
+    #   benchmarks/ficuciello_table2_results.md, "The approach"). Without a
+    #   ramp (reference_rate 0) the CLIK reads the measured motors either way.
+    # The law "centroid" runs with alpha_q = 0 whatever clik.alpha_q says.
+    clik: S5fhClikConfig = dataclasses.field(default_factory=S5fhClikConfig)
     # Start posture: "open" (m = 0, §IV-A) or "synergy_home" (the CLIK's
     # first reference, S_s sigma_0 + m̄ clipped to the motor range).
     hand_start: str = "open"
@@ -133,28 +136,6 @@ class S5fhGraspScenario:
     # subspace ("fingertips", s5fh.preshape_fit), or the library's joint
     # projection ("projection").
     preshape_fit: str = "fingertips"
-    # The CLIK's quality model, the contacts of its V, each with Table II's
-    # E_s = E S_m S_s and w = 0: the fingertips with normals towards their
-    # centroid at the synergy posture ("fingertips",
-    # s5fh.grasp_quality.synergy_quality: proprioceptive, §III, the
-    # default), the fingertip pads and their normals from the measured joints
-    # ("pads", s5fh.pad_quality: proprioceptive, but the S5FH's thumb meets
-    # the objects opposite its pad in every shipped pre-shape), or the known
-    # object's closest points at the measured motors ("object",
-    # s5fh.object_quality: Table II's own contact set, but not §III's "just
-    # rely on proprioceptive sensors"). benchmarks/ficuciello_table2_results.md,
-    # "The quality model", has the three side by side.
-    quality_model: str = "fingertips"
-    # J_hms = J_h S_m diag(free) S_s (True) or J_h S_m S_s (False).
-    freeze_aware: bool = True
-    # What the CLIK reads as the motors behind the set-point ramp: the
-    # measured motors alone ("measured", §IV: position measurements), or
-    # plus the travel the ramp has still to apply ("back_calculation",
-    # anti-windup: the ramp's lag then does not drive sigma past the
-    # pre-shape during the approach; benchmarks/ficuciello_table2_results.md,
-    # "The approach"). Without a ramp (reference_rate 0) the CLIK reads the
-    # measured motors either way.
-    ramp_feedback: str = "measured"
     # The ramp rate of each motor: scaled to its travel from the start to
     # the pre-shape, the largest travel at reference_rate ("travel"), or
     # reference_rate for all ("uniform").
@@ -290,12 +271,10 @@ def _validate_fields(scenario: S5fhGraspScenario) -> None:
             fail(f"clik.{field}", "> 0", getattr(gains, field))
     if not gains.alpha_q <= 0:
         fail("clik.alpha_q", "<= 0 (the paper's sign: descent of V)", gains.alpha_q)
-    if not gains.threshold_fraction <= 1:
-        fail(
-            "clik.threshold_fraction",
-            "<= 1 (of the current limit)",
-            gains.threshold_fraction,
-        )
+    try:
+        gains.validate()
+    except ValueError as error:
+        raise ValueError(f"scenario field clik.{error}") from None
     if not scenario.reference_rate >= 0:
         fail("reference_rate", ">= 0 (rad/s)", scenario.reference_rate)
     if not scenario.support_stiffness >= 0:
@@ -308,11 +287,9 @@ def _validate_fields(scenario: S5fhGraspScenario) -> None:
         )
     for field, allowed in (
         ("preshape_fit", PRESHAPE_FITS),
-        ("quality_model", QUALITY_MODELS),
         ("reference_rate_scaling", RATE_SCALINGS),
         ("support_release", SUPPORT_RELEASES),
         ("support_kind", SUPPORT_KINDS),
-        ("ramp_feedback", RAMP_FEEDBACKS),
         ("hold", HOLDS),
     ):
         if getattr(scenario, field) not in allowed:
