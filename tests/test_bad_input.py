@@ -417,3 +417,13 @@ def test_a_start_error_names_the_grasp_file_and_scenario(tmp_path, capsys):
     err = _one_line_error(argv, capsys)
     assert err.startswith(f"drake-synergy table2: error: {path}: scenario 'inside': ")
     assert "inside the hand's index_dip_link" in err
+
+
+def test_a_field_moved_into_the_clik_config_says_where_it_went(tmp_path, capsys):
+    path = tmp_path / "old.yaml"
+    path.write_text("x:\n  grasp_type: bipodal\n  quality_model: pads\n")
+    err = _one_line_error(["table2", "--scenarios", str(path)], capsys)
+    assert "quality_model is now clik.quality_contacts" in err
+    argv = ["table2", "--grasps", "bipodal", "--set", "ramp_feedback=measured"]
+    err = _one_line_error(argv, capsys)
+    assert "ramp_feedback is now clik.set_point_feedback" in err

@@ -9,6 +9,7 @@ The named grasps live in ``diagrams/s5fh.scenarios.yaml``; a scenario is a
 dataclass loaded with yaml_load_typed and checked by ``validate``.
 """
 
+import contextlib
 import dataclasses
 from pathlib import Path
 
@@ -217,14 +218,42 @@ def load_grasp_scenario(
         )
     if law is not None and law not in LAWS:
         raise ValueError(f"law must be one of {list(LAWS)}, got {law!r}")
-    scenario = scenario_files.load_typed(S5fhGraspScenario, name=name, filename=path)
-    scenario_files.set_origin(scenario, scenario_files.shown(path), name)
-    if law is not None:
-        scenario.law = law
-    for assignment in overrides:
-        scenario_files.apply_override(scenario, assignment)
+    with _moved_fields_named():
+        scenario = scenario_files.load_typed(
+            S5fhGraspScenario, name=name, filename=path
+        )
+        scenario_files.set_origin(scenario, scenario_files.shown(path), name)
+        if law is not None:
+            scenario.law = law
+        for assignment in overrides:
+            scenario_files.apply_override(scenario, assignment)
     validate(scenario)
     return scenario
+
+
+# Scenario fields that moved into the CLIK's config (clik:), old -> new.
+MOVED_FIELDS = {
+    "quality_model": "clik.quality_contacts",
+    "freeze_aware": "clik.freeze_aware",
+    "ramp_feedback": "clik.set_point_feedback (true: back_calculation)",
+}
+
+
+@contextlib.contextmanager
+def _moved_fields_named():
+    """An unknown-key error for a field that moved says where it went."""
+    try:
+        yield
+    except ValueError as error:
+        message = str(error)
+        moved = [
+            f"{old} is now {new}"
+            for old, new in MOVED_FIELDS.items()
+            if f"'{old}'" in message
+        ]
+        if not moved:
+            raise
+        raise ValueError(f"{message} ({'; '.join(moved)})") from None
 
 
 def validate(scenario: S5fhGraspScenario) -> None:
