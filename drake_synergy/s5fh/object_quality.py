@@ -192,18 +192,7 @@ class ObjectContactModel:
         until the next call with as many fingers): (primitive index (k,),
         object points (k, 3), hand points (k, 3), inward normals (k, 3),
         gaps (k,), Jacobians (3 k, 20))."""
-        fingers = np.ascontiguousarray(fingers, dtype=np.int64)
-        n_f = len(self._outputs)
-        if not (
-            fingers.ndim == 1
-            and 0 < len(fingers) <= n_f
-            and all(0 <= f < n_f for f in fingers.tolist())
-            and np.shape(m) == self._m.shape
-        ):
-            raise ValueError(
-                f"fingers must be 1 to {n_f} finger indices and m of shape "
-                f"{self._m.shape}, got {fingers} and {np.shape(m)}"
-            )
+        fingers = checked_fingers(fingers, len(self._outputs), m, self._m.shape)
         self._m[:] = m  # (a writeable copy: one kernel signature)
         outputs = self._outputs[len(fingers)]
         finger_contacts_kernel(
@@ -234,6 +223,24 @@ class ObjectContactModel:
             FingerContact(f, self.primitives[i].body, p, h, n, d, J_k)
             for f, i, p, h, n, d, J_k in rows
         ]
+
+
+def checked_fingers(fingers, n_f, m, m_shape) -> np.ndarray:
+    """``fingers`` as a fresh writeable int64 array (one kernel
+    specialisation whatever the caller passes), after checking that they
+    are 1 to n_f finger indices and that m has the shape m_shape."""
+    fingers = np.array(fingers, dtype=np.int64)
+    if not (
+        fingers.ndim == 1
+        and 0 < len(fingers) <= n_f
+        and all(0 <= f < n_f for f in fingers.tolist())
+        and np.shape(m) == m_shape
+    ):
+        raise ValueError(
+            f"fingers must be 1 to {n_f} finger indices and m of shape "
+            f"{m_shape}, got {fingers} and {np.shape(m)}"
+        )
+    return fingers
 
 
 @kernel
@@ -454,19 +461,34 @@ class ObjectQualityModel:
         centre's optimal internal forces (the envelope theorem, see
         grasp_quality.quality_gradient); None solves each one fully.
         """
-        m = np.asarray(m, dtype=float)
-        free = np.asarray(free, dtype=bool)
-        center = self.quality(m, free)
-        direction = free[:, None] * self.S_s
-        steps = 50 if perturbed_newton_steps is None else perturbed_newton_steps
-        raw = np.zeros(self.S_s.shape[1])
-        if not free.any():
-            return raw, raw, center
-        lower, upper = self.kinematics.lower, self.kinematics.upper
-        for i in range(self.S_s.shape[1]):
-            mp = np.clip(m + h * direction[:, i], lower, upper)
-            mm = np.clip(m - h * direction[:, i], lower, upper)
-            vp = self.quality(mp, free, center.internal_forces, steps).v_star
-            vm = self.quality(mm, free, center.internal_forces, steps).v_star
-            raw[i] = (vp - vm) / (2 * h)
-        return self.deadband.apply(raw, center.v_star), raw, center
+        return motor_gradient(self, m, free, h, perturbed_newton_steps)
+
+
+def motor_gradient(model, m, free, h=1e-3, perturbed_newton_steps=None):
+    """(∇_sigma V with ``model.deadband``, raw ∇V, the quality at m) of a
+    quality model with ``quality(m, free)`` and ``value(m, free, warm,
+    steps)`` (ObjectQualityModel, pad_quality.PadQualityModel): central
+    differences of V*(m + diag(free) S_s δσ) at δσ = ±h e_i, clipped to the
+    motor range (frozen motors stay at their measured positions); with
+    perturbed_newton_steps = 0 the perturbed values at the centre's optimal
+    internal forces (the envelope theorem, grasp_quality.quality_gradient),
+    None solves each one fully."""
+    m = np.asarray(m, dtype=float)
+    free = np.asarray(free, dtype=bool)
+    center = model.quality(m, free)
+    raw = np.zeros(model.S_s.shape[1])
+    if not free.any():
+        return raw, raw, center
+    direction = free[:, None] * model.S_s
+    steps = 50 if perturbed_newton_steps is None else perturbed_newton_steps
+    lower, upper = model.kinematics.lower, model.kinematics.upper
+    warm = center.internal_forces
+    for i in range(model.S_s.shape[1]):
+        vp, _ = model.value(
+            np.clip(m + h * direction[:, i], lower, upper), free, warm, steps
+        )
+        vm, _ = model.value(
+            np.clip(m - h * direction[:, i], lower, upper), free, warm, steps
+        )
+        raw[i] = (vp - vm) / (2 * h)
+    return model.deadband.apply(raw, center.v_star), raw, center

@@ -35,6 +35,8 @@ from drake_synergy.s5fh.object_quality import (
     FingerContact,
     GradientDeadband,
     ObjectGraspQuality,
+    checked_fingers,
+    motor_gradient,
 )
 from drake_synergy.s5fh.synergy_clik import S5fhKinematics
 
@@ -88,18 +90,7 @@ class PadContactModel:
         (internal buffers, valid until the next call with as many fingers)."""
         # A fresh writeable int64 copy (and m copied below): one kernel
         # specialisation whatever the caller passes.
-        fingers = np.array(fingers, dtype=np.int64)
-        n_f = len(self._outputs)
-        if not (
-            fingers.ndim == 1
-            and 0 < len(fingers) <= n_f
-            and all(0 <= f < n_f for f in fingers.tolist())
-            and np.shape(m) == self._m.shape
-        ):
-            raise ValueError(
-                f"fingers must be 1 to {n_f} finger indices and m of shape "
-                f"{self._m.shape}, got {fingers} and {np.shape(m)}"
-            )
+        fingers = checked_fingers(fingers, len(self._outputs), m, self._m.shape)
         self._m[:] = m
         outputs = self._outputs[len(fingers)]
         pad_contacts_kernel(
@@ -246,20 +237,4 @@ class PadQualityModel:
         the perturbed postures at the centre's optimal internal forces (the
         envelope theorem, grasp_quality.quality_gradient), None solves each.
         """
-        m = np.asarray(m, dtype=float)
-        free = np.asarray(free, dtype=bool)
-        center = self.quality(m, free)
-        raw = np.zeros(self.S_s.shape[1])
-        if not free.any():
-            return raw, raw, center
-        direction = free[:, None] * self.S_s
-        steps = 50 if perturbed_newton_steps is None else perturbed_newton_steps
-        lower, upper = self.kinematics.lower, self.kinematics.upper
-        warm = center.internal_forces
-        for i in range(self.S_s.shape[1]):
-            mp = np.clip(m + h * direction[:, i], lower, upper)
-            mm = np.clip(m - h * direction[:, i], lower, upper)
-            vp, _ = self.value(mp, free, warm, steps)
-            vm, _ = self.value(mm, free, warm, steps)
-            raw[i] = (vp - vm) / (2 * h)
-        return self.deadband.apply(raw, center.v_star), raw, center
+        return motor_gradient(self, m, free, h, perturbed_newton_steps)
