@@ -19,6 +19,7 @@ from pydrake.systems.framework import EventStatus
 from drake_synergy.experiments.ficuciello.placement import (
     FINGER_MOTORS,
     HandObjectGeometry,
+    object_model,
     object_start_pose,
     preshape_for,
     start_motors,
@@ -29,6 +30,7 @@ from drake_synergy.experiments.ficuciello.scenarios import (
 )
 from drake_synergy.hands import models
 from drake_synergy.s5fh import grasp_library
+from drake_synergy.s5fh.object_geometry import ObjectModel
 from drake_synergy.systems.object_support import ObjectSupport, ReleaseRule
 
 
@@ -46,6 +48,9 @@ class GraspStart:
     p_PO: np.ndarray
     R_PO: np.ndarray
     preshape_depths: dict
+    # The placed object (shape, scaled size, pose): the model the CLIK and
+    # the measure use, moved to the object's pose where it is measured.
+    object: ObjectModel
 
 
 def grasp_start(scenario: S5fhGraspScenario) -> GraspStart:
@@ -59,7 +64,15 @@ def grasp_start(scenario: S5fhGraspScenario) -> GraspStart:
     pose = object_start_pose(scenario, entry)
     _check_start_clearance(scenario, m_start, pose.p_PO, pose.R_PO)
     return GraspStart(
-        entry, S_s, m_bar, employed, m_start, pose.p_PO, pose.R_PO, pose.depths
+        entry,
+        S_s,
+        m_bar,
+        employed,
+        m_start,
+        pose.p_PO,
+        pose.R_PO,
+        pose.depths,
+        object_model(scenario, pose.p_PO, pose.R_PO),
     )
 
 

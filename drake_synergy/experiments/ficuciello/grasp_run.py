@@ -32,7 +32,6 @@ from drake_synergy.experiments.ficuciello.measurement import (
     hand_object_contacts,
 )
 from drake_synergy.experiments.ficuciello.placement import (
-    object_model,
     preshape_motors,
 )
 from drake_synergy.experiments.ficuciello.scenarios import (
@@ -147,9 +146,7 @@ def run_grasp(
             # The wrench of Table II's measure (w = 0): the controller
             # descends the V that is measured.
             object_weight=np.zeros(3),
-            object_model=object_model(scenario, p_PO, start.R_PO)
-            if config.quality_contacts == "object"
-            else None,
+            object_model=start.object if config.quality_contacts == "object" else None,
         ),
     )
     if physics.stand.HasInputPort("frozen"):
@@ -245,9 +242,7 @@ def run_grasp(
         X_WP=X_WP,
         weight_P=weight_P,
     )
-    metrics = grasp_metrics(
-        scenario, final, employed, S_s, m_bar, data, release["release_time_s"]
-    )
+    metrics = grasp_metrics(scenario, final, start, data, release["release_time_s"])
     metrics.update(release)
     metrics["stand_position_in_palm_m"] = [float(v) for v in p_PO]
     metrics["stand_rotation_in_palm"] = start.R_PO.tolist()

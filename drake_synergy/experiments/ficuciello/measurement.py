@@ -17,7 +17,6 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from drake_synergy.experiments.ficuciello.placement import object_model, preshape_for
 from drake_synergy.experiments.ficuciello.scenarios import HAND_NAME
 from drake_synergy.experiments.ficuciello.syngrasp_measure import syngrasp_measure
 from drake_synergy.grasp import grasp_matrix, quality_index, shape_measures
@@ -216,42 +215,44 @@ def _finite(value):
     return float(value) if value is not None and np.isfinite(value) else None
 
 
-def grasp_metrics(
-    scenario, final: _FinalGrasp, employed, S_s, m_bar, data, release_time=None
-) -> dict:
-    """Table II's columns for one finished run (SI units, palm frame, but
-    the *_mm, *_mm2 and *_n keys).
+def grasp_metrics(scenario, final: _FinalGrasp, start, data, release_time=None) -> dict:
+    """``start`` is the run's grasp_plant.GraspStart (the pre-shape, the
+        synergies, the employed fingers and the placed object model).
 
-    * held: after the release (``release_time``, default the scenario's
-      support_release_time) the object moves less than held_tolerance and
-      at least two fingers touch it at the end; closing_displacement_mm:
-      how far the object moved before the release;
-    * quality_model: the model the controller's V used;
-    * v_star_touching and fingers_touching_model (the employed fingers
-      within syngrasp_measure.TOUCH_GAP of the object model),
-      fingers_touching_employed (how many);
-    * v_star, v_star_weight, margin_n, branch, area_mm2 (tripodal),
-      line_distance_mm (bipodal), pinch_offset_mm (lateral: the thumb's
-      and the index's contacts' offset across the plate, to compare with
-      mu t; shape_measures.pinch_offset), polygon_area_mm2 and
-      polygon_min_angle_deg (five fingers): syngrasp_measure at the final
-      motors and object pose;
-    * v_star_contacts: V* at the actual contacts that press on the object
-      with a normal force over _TOUCH_FORCE (contact_quality), None with
-      fewer than two; v_star_model: the fingertip-centroid model at the
-      final measured motors;
-    * fingers_in_contact: the fingers pressing on the object at the end
-      (force over _TOUCH_FORCE), employed_in_contact those employed;
-      employed_in_contact_at_release: the employed fingers pressing at the
-      last sample before the release (what the closing made, before the
-      hold);
-    * contact_polygon_area_m2 (tripodal): the triangle of the thumb, index
-      and middle contacts (each finger's mean contact point; 0 if one of
-      them does not touch);
-    * center_to_thumb_index_line_m (bipodal): distance from the object's
-      centre to the line through the thumb and index contacts.
+    Table II's columns for one finished run (SI units, palm frame, but
+        the *_mm, *_mm2 and *_n keys).
+
+        * held: after the release (``release_time``, default the scenario's
+          support_release_time) the object moves less than held_tolerance and
+          at least two fingers touch it at the end; closing_displacement_mm:
+          how far the object moved before the release;
+        * quality_model: the model the controller's V used;
+        * v_star_touching and fingers_touching_model (the employed fingers
+          within syngrasp_measure.TOUCH_GAP of the object model),
+          fingers_touching_employed (how many);
+        * v_star, v_star_weight, margin_n, branch, area_mm2 (tripodal),
+          line_distance_mm (bipodal), pinch_offset_mm (lateral: the thumb's
+          and the index's contacts' offset across the plate, to compare with
+          mu t; shape_measures.pinch_offset), polygon_area_mm2 and
+          polygon_min_angle_deg (five fingers): syngrasp_measure at the final
+          motors and object pose;
+        * v_star_contacts: V* at the actual contacts that press on the object
+          with a normal force over _TOUCH_FORCE (contact_quality), None with
+          fewer than two; v_star_model: the fingertip-centroid model at the
+          final measured motors;
+        * fingers_in_contact: the fingers pressing on the object at the end
+          (force over _TOUCH_FORCE), employed_in_contact those employed;
+          employed_in_contact_at_release: the employed fingers pressing at the
+          last sample before the release (what the closing made, before the
+          hold);
+        * contact_polygon_area_m2 (tripodal): the triangle of the thumb, index
+          and middle contacts (each finger's mean contact point; 0 if one of
+          them does not touch);
+        * center_to_thumb_index_line_m (bipodal): distance from the object's
+          centre to the line through the thumb and index contacts.
     """
     spec = models.hand_spec(HAND_NAME)
+    employed, S_s = start.employed, start.S_s
     times, state = data["object_state"]
     p_WO = state[:, 4:7]
     if release_time is None:
@@ -322,7 +323,7 @@ def grasp_metrics(
     X_PO = final.X_WP.inverse() @ X_WO
     measure = syngrasp_measure(
         motors[-1],
-        object_model(scenario, center_P, X_PO.rotation().matrix()),
+        dataclasses.replace(start.object, p_PO=center_P, R_PO=X_PO.rotation().matrix()),
         employed,
         S_s,
         scenario.grasp_type,
@@ -364,5 +365,5 @@ def grasp_metrics(
         "center_to_thumb_index_line_m": line_distance,
         "final_sigma": data["sigma"][1][-1].tolist(),
         "freeze_times_s": freeze_times,
-        "preshape": preshape_for(scenario).task,
+        "preshape": start.entry.task,
     }

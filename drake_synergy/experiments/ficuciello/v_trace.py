@@ -12,11 +12,12 @@ curves fall together.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform, RotationMatrix
 
-from drake_synergy.experiments.ficuciello.placement import object_model
 from drake_synergy.s5fh import object_quality, pad_quality
 from drake_synergy.s5fh.grasp_quality import GraspQualityModel
 from drake_synergy.s5fh.synergy_clik import S5fhKinematics
@@ -46,8 +47,10 @@ def v_traces(scenario, start, logs, period: float = TRACE_PERIOD) -> dict:
             Quaternion(state[:4] / np.linalg.norm(state[:4])), state[4:7]
         )
         X_PO = X_PW @ X_WO
-        obj = object_model(
-            scenario, X_PO.translation(), RotationMatrix(X_PO.rotation()).matrix()
+        obj = dataclasses.replace(
+            start.object,
+            p_PO=X_PO.translation(),
+            R_PO=RotationMatrix(X_PO.rotation()).matrix(),
         )
         found = contacts.contacts(motors[k], obj, fingers)
         measured.append(
