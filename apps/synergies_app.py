@@ -129,6 +129,16 @@ def _print_variance(variance) -> None:
     )
 
 
+def _report(result) -> int:
+    """The variance the synergies explain, the files written and how they
+    differ from the shipped ones."""
+    _print_variance(result.basis.explained_variance)
+    for path in result.paths:
+        print(f"wrote {path}")
+    _print_differences(result.paths)
+    return 0
+
+
 def _run_paradigmatic(folder: Path) -> int:
     start = time.perf_counter()
     result = default_synergies.write_default_synergies(folder)
@@ -139,11 +149,7 @@ def _run_paradigmatic(folder: Path) -> int:
         f"solved {len(result.tasks)} grasp postures in {elapsed:.1f} s; "
         f"max contact residual {1e3 * result.residuals.max():.2e} mm"
     )
-    _print_variance(result.basis.explained_variance)
-    for path in result.paths:
-        print(f"wrote {path}")
-    _print_differences(result.paths)
-    return 0
+    return _report(result)
 
 
 def _run_s5fh(folder: Path) -> int:
@@ -169,8 +175,4 @@ def _run_s5fh(folder: Path) -> int:
             f"  {grasp_type:21s} median {1e3 * np.median(residuals):5.1f}, "
             f"max {1e3 * residuals.max():5.1f}"
         )
-    _print_variance(result.basis.explained_variance)
-    for path in result.paths:
-        print(f"wrote {path}")
-    _print_differences(result.paths)
-    return 0
+    return _report(result)
