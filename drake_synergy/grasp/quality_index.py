@@ -163,9 +163,14 @@ def _line_search_kernel(
             )
             if longer_value >= candidate_value:
                 break
-            candidate[:] = longer
+            # Copies as loops, here and in newton_kernel: a slice assignment
+            # from an array (candidate[:] = longer) has numba compile its
+            # shape-mismatch message, str formatting, ~3 s of a first run.
+            for j in range(h):
+                candidate[j] = longer[j]
             candidate_value = longer_value
-    y[:] = candidate
+    for j in range(h):
+        y[j] = candidate[j]
     return candidate_value
 
 
@@ -196,12 +201,14 @@ def newton_kernel(lambda_0, E, normals, c, f_min, f_max, k, y, tol, max_iter, si
         for j in range(h):
             hessian[j, j] += damping
         if not _lu_solve_kernel(hessian, negative, step):
-            step[:] = negative
+            for j in range(h):
+                step[j] = negative[j]
         decrement = 0.0
         for j in range(h):
             decrement -= gradient[j] * step[j]
         if not (math.isfinite(decrement) and decrement > 0.0):
-            step[:] = negative
+            for j in range(h):
+                step[j] = negative[j]
             decrement = 0.0
             for j in range(h):
                 decrement += gradient[j] * gradient[j]
@@ -212,7 +219,8 @@ def newton_kernel(lambda_0, E, normals, c, f_min, f_max, k, y, tol, max_iter, si
                 lambda_0, E, candidate, normals, c, f_min, f_max, k, sigma
             )
             if candidate_value <= value * (1.0 + ROUNDING):
-                y[:] = candidate
+                for j in range(h):
+                    y[j] = candidate[j]
                 iterations += 1
             break
         accepted = _line_search_kernel(
@@ -326,7 +334,9 @@ def _balancing_forces_kernel(GT, w, grasp_rtol, equilibrium_rtol, lambda_0):
     m = GT.shape[0]
     U_G, s_G, V_G = np.empty((m, 6)), np.empty(6), np.empty((6, 6))
     jacobi_svd(GT, U_G, s_G, V_G)
-    rank = 0
+    # An int64 from the start: a literal 0 would have numba type the call
+    # below twice (rank as Literal[int](0), then as int64).
+    rank = np.int64(0)
     for j in range(6):
         if s_G[j] > grasp_rtol * s_G[0]:
             rank += 1

@@ -66,7 +66,10 @@ def _task_inertia_kernel(J_tot, matrix, is_inverse, regularization):
         mobility = matmul_transposed(Y, Y)
     symmetrize(mobility)
     m = mobility.shape[0]
-    mu = regularization * np.trace(mobility) / m
+    trace = 0.0  # np.trace's sum, without compiling numba's np.trace
+    for k in range(m):
+        trace += mobility[k, k]
+    mu = regularization * trace / m
     mu = max(mu, _TINY)
     for k in range(m):
         mobility[k, k] += mu

@@ -268,11 +268,14 @@ class SipcController(SipcDampingUpdates, LeafSystem):
 
     def _calc_references(self, context, value):
         X_des = self._X_des_port.Eval(context)
-        # New arrays (not written in place): an evaluation keeps R_des.
+        # New arrays (not written in place): an evaluation keeps R_des. C
+        # order and writable, as the kernels' own arrays: one specialisation
+        # of each kernel they reach (Drake's matrix() is F order, its
+        # translation() read-only).
         value.set_value(
             (
-                X_des.rotation().matrix(),
-                X_des.translation(),
+                np.ascontiguousarray(X_des.rotation().matrix()),
+                np.array(X_des.translation()),
                 self._rest_lengths_port.Eval(context),
             )
         )

@@ -26,7 +26,9 @@ def quaternion_step(wxyz: np.ndarray, omega_W: np.ndarray, dt: float) -> np.ndar
     w, v = wxyz[0], wxyz[1:]
     out = np.empty(4)
     out[0] = dw * w - dv @ v
-    out[1:] = dw * v + w * dv + cross(dv, v)  # np.cross's formula, compiled
+    # np.cross's formula, compiled; v copied: writable, as the kernels' own
+    # arrays (wxyz is often a read-only view of a state), one specialisation.
+    out[1:] = dw * v + w * dv + cross(dv, np.array(v, dtype=float))
     return out / np.linalg.norm(out)
 
 

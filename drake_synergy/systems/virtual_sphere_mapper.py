@@ -140,7 +140,9 @@ class VirtualSphereMapper(LeafSystem):
         if not damping >= 0:
             raise ValueError(f"damping must be >= 0, got {damping}")
         self._synergies = synergies
-        self._S_h = np.ascontiguousarray(synergies.S, dtype=float)
+        # A writable copy: sphere_twist_kernel's matvec then has one
+        # specialisation (its other operands are writable).
+        self._S_h = np.array(synergies.S, dtype=float, order="C")
         self._damping = float(damping)
         self._human = _HandCalculator(human)
         # A_h's buffer: the mapping reads it only while computing its twist.
