@@ -235,6 +235,27 @@ def link_frames_kernel(
 
 
 @kernel
+def coupled_link_frames_kernel(
+    m, S_m, fingers, X_WP, X_PJ, axes, joints, finger_start, X_LT, q, active,
+    frames, origins, world_axes,
+):  # fmt: skip
+    """link_frames_kernel for the chains of ``fingers`` only, at the joints
+    q = S_m m (written into q) of the motors m; active: work space."""
+    for j in range(S_m.shape[0]):
+        total = 0.0
+        for i in range(S_m.shape[1]):
+            total += S_m[j, i] * m[i]
+        q[j] = total
+    active[:] = 0
+    for f in fingers:
+        active[f] = 1
+    link_frames_kernel(
+        q, X_WP, X_PJ, axes, joints, finger_start, X_LT, active, frames, origins,
+        world_axes,
+    )  # fmt: skip
+
+
+@kernel
 def _fingertip_terms_into(
     q, X_WP, X_PJ, axes, joints, finger_start, X_LT, C, tips, J_q, J_theta,
     link_frames, origins, world_axes,

@@ -14,8 +14,8 @@ the fingertips' own centroid:
 * the posture is the *measured* motor vector m; a synergy displacement
   moves only the free (unfrozen) motors, m(δσ) = m + diag(free) S_s δσ, so
   ∂V/∂σ moves them alone; E_s is the synergy-limited E S_m S_s of Table
-  II's measure (the controller descends the V that is measured), or with
-  ``freeze_aware`` S_m diag(free) S_s (``freeze_aware_synergies``);
+  II's measure whatever is frozen (the controller descends the V that is
+  measured; ``freeze_aware_synergies`` gives S_m diag(free) S_s);
 * a gradient below a documented noise floor is zero (``GradientDeadband``),
   a declared deviation from eq. (8), which normalises any non-zero gradient.
 
@@ -35,8 +35,8 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_synergy.hands import models
 from drake_synergy.hands.fingertip_chains import (
+    coupled_link_frames_kernel,
     fingertip_chains,
-    link_frames_kernel,
     point_jacobian_kernel,
 )
 from drake_synergy.jit import kernel
@@ -263,17 +263,10 @@ def finger_contacts_kernel(
     -n, the gap and rows 3k .. 3k + 2 of J = d(hand point)/dq
     (point_jacobian_kernel, the point fixed on the link). q, frames,
     origins, world_axes, active, scratch: work space."""
-    for j in range(S_m.shape[0]):
-        total = 0.0
-        for i in range(S_m.shape[1]):
-            total += S_m[j, i] * m[i]
-        q[j] = total
-    active[:] = 0
-    for f in fingers:
-        active[f] = 1
-    link_frames_kernel(
-        q, X_WP, X_PJ, axes, joints, finger_start, X_LT, active, frames, origins,
-        world_axes,
+    # Only the employed chains are posed.
+    coupled_link_frames_kernel(
+        m, S_m, fingers, X_WP, X_PJ, axes, joints, finger_start, X_LT, q, active,
+        frames, origins, world_axes,
     )  # fmt: skip
     a, b = np.empty(3), np.empty(3)
     out = np.empty(6)
@@ -390,22 +383,9 @@ class ObjectQualityModel:
         obj: The object model (palm frame).
         model: μ, f_min, f_max, k, stiffnesses and the object's weight.
         deadband: The gradient's noise floor.
-        freeze_aware: E_s through the free motors only, S_m diag(free) S_s;
-            default False: E S_m S_s whatever is frozen, as Table II's
-            measure.
     """
 
-    def __init__(
-        self,
-        kinematics,
-        S_s,
-        employed,
-        obj,
-        model=None,
-        deadband=None,
-        *,
-        freeze_aware: bool = False,
-    ):
+    def __init__(self, kinematics, S_s, employed, obj, model=None, deadband=None):
         self.kinematics = kinematics
         self.S_s = np.asarray(S_s, dtype=float)
         self.fingers = np.flatnonzero(np.asarray(employed, dtype=bool))
@@ -416,12 +396,8 @@ class ObjectQualityModel:
         self.wrench = np.asarray(self.model.wrench(), dtype=float)
         self.deadband = deadband if deadband is not None else GradientDeadband()
         self.contact_model = ObjectContactModel(kinematics)
-        # freeze_aware_synergies of the last free mask (it changes only when
-        # a motor freezes), or S_m S_s.
-        self.freeze_aware = bool(freeze_aware)
-        self._free_key, self._S = None, None
-        if not self.freeze_aware:
-            self._S = np.ascontiguousarray(kinematics.S_m @ self.S_s)
+        # Table II's E_s: S_m S_s whatever is frozen.
+        self._S = np.ascontiguousarray(kinematics.S_m @ self.S_s)
 
     def quality(self, m, free, y0_forces=None, max_iter=50) -> ObjectGraspQuality:
         """V* at motors m with the free motors' synergy freedom."""
@@ -442,10 +418,6 @@ class ObjectQualityModel:
     def _evaluate(self, m, free, y0_forces, max_iter):
         """(the contact arrays at m, evaluate_quality's results on them)."""
         arrays = self.contact_model.contact_arrays(m, self.obj, self.fingers)
-        key = np.asarray(free, dtype=bool).tobytes()
-        if self.freeze_aware and key != self._free_key:
-            self._S = freeze_aware_synergies(self.kinematics.S_m, self.S_s, free)
-            self._free_key = key
         _, points, _, normals, _, J = arrays
         return arrays, evaluate_quality(
             points, self.obj.p_PO, normals, J, self._S, self.model, self.wrench,

@@ -25,8 +25,8 @@ import numpy as np
 
 from drake_synergy.hands.dh_chains import TIP_RADII
 from drake_synergy.hands.fingertip_chains import (
+    coupled_link_frames_kernel,
     fingertip_chains,
-    link_frames_kernel,
     point_jacobian_kernel,
 )
 from drake_synergy.jit import kernel
@@ -128,17 +128,10 @@ def pad_contacts_kernel(
     link_frames_kernel), its normal that link's rotation times normals_L[f],
     rows 3k .. 3k + 2 of J its Jacobian (point_jacobian_kernel). active,
     frames, origins, world_axes: work space."""
-    for j in range(S_m.shape[0]):
-        total = 0.0
-        for i in range(S_m.shape[1]):
-            total += S_m[j, i] * m[i]
-        q[j] = total
-    active[:] = 0
-    for f in fingers:
-        active[f] = 1  # only the employed chains are posed
-    link_frames_kernel(
-        q, X_WP, X_PJ, axes, joints, finger_start, X_LT, active, frames, origins,
-        world_axes,
+    # Only the employed chains are posed.
+    coupled_link_frames_kernel(
+        m, S_m, fingers, X_WP, X_PJ, axes, joints, finger_start, X_LT, q, active,
+        frames, origins, world_axes,
     )  # fmt: skip
     J[:, :] = 0.0
     for k in range(fingers.shape[0]):

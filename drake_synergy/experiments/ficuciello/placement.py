@@ -144,7 +144,11 @@ def preshape_motors(entry: grasp_library.PreshapeEntry, S_s, m_bar) -> np.ndarra
 
 def start_motors(scenario: S5fhGraspScenario, S_s, m_bar) -> np.ndarray:
     """The hand's motors at t = 0 (9,), rad."""
-    if scenario.hand_start == "synergy_home":
+    return _start_motors(scenario.hand_start, S_s, m_bar)
+
+
+def _start_motors(hand_start: str, S_s, m_bar) -> np.ndarray:
+    if hand_start == "synergy_home":
         return home_motors(S_s, m_bar)
     return np.zeros(S_s.shape[0])
 
@@ -317,7 +321,7 @@ def _stand_pose(key) -> StandPose:
     R0 = object_rotation(obj).matrix()
     middle = 0.5 * (low + high)
     S_s, m_bar, _ = grasp_library.load_s5fh_synergies()
-    m_start = home_motors(S_s, m_bar) if hand_start == "synergy_home" else np.zeros(9)
+    m_start = _start_motors(hand_start, S_s, m_bar)
     geometry = HandObjectGeometry(obj)
 
     def pose(x):
@@ -413,11 +417,6 @@ def _turned(theta, R0) -> np.ndarray:
     return AngleAxis(angle, np.asarray(theta) / angle).rotation() @ R0
 
 
-def stand_position(scenario: S5fhGraspScenario, entry=None) -> np.ndarray:
-    """The object centre of stand_pose's rule (palm frame, m)."""
-    return stand_pose(scenario, entry).p_PO
-
-
 def object_start_pose(scenario, entry=None) -> StandPose:
     """The object's start pose in the palm frame: the scenario's
     position_in_palm with its rpy_deg, else stand_pose's rule; then moved by
@@ -432,8 +431,3 @@ def object_start_pose(scenario, entry=None) -> StandPose:
         p, R = placed.p_PO, placed.R_PO
     p = p + np.asarray(obj.position_offset, dtype=float)
     return StandPose(p, R, preshape_depths(scenario, entry, p, R))
-
-
-def object_start_position(scenario, entry=None) -> np.ndarray:
-    """The object's start centre in the palm frame (m), object_start_pose's."""
-    return object_start_pose(scenario, entry).p_PO

@@ -246,14 +246,14 @@ def summarize(rows: list[dict]) -> list[dict]:
         # The same comparison under the other measures: the paired ratio
         # and how many pairs the gradient law wins (its V* lower), over the
         # pairs where both laws have the measure.
-        entry["measures"] = {
-            key: {
-                "ratio": _quartiles(_ratios(pairs, key)),
-                "gradient_wins": sum(r > 1.0 for r in _ratios(pairs, key)),
-                "pairs": len(_ratios(pairs, key)),
+        entry["measures"] = {}
+        for key in ("v_star", "v_star_touching", "v_star_contacts"):
+            ratios = _ratios(pairs, key)
+            entry["measures"][key] = {
+                "ratio": _quartiles(ratios),
+                "gradient_wins": sum(r > 1.0 for r in ratios),
+                "pairs": len(ratios),
             }
-            for key in ("v_star", "v_star_touching", "v_star_contacts")
-        }
         entry["held_pairs"] = {
             "gradient_only": sum(b["held"] and not a["held"] for a, b in pairs),
             "centroid_only": sum(a["held"] and not b["held"] for a, b in pairs),
