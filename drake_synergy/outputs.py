@@ -73,9 +73,7 @@ def _on_sigint(signum, frame) -> None:
         # C++ that called this Python code would turn the exception into a
         # logged stack (pydrake's module initialisation, Drake's log sink)
         # or an ImportError: interrupt once the call is over.
-        timer = threading.Timer(_RETRY_S, _interrupt_main)
-        timer.daemon = True
-        timer.start()
+        _interrupt_later()
         return
     raise KeyboardInterrupt
 
@@ -108,6 +106,13 @@ def _interrupt_main() -> None:
     _thread.interrupt_main()
 
 
+def _interrupt_later() -> None:
+    """Interrupts the main thread again in _RETRY_S, from a daemon timer."""
+    timer = threading.Timer(_RETRY_S, _interrupt_main)
+    timer.daemon = True
+    timer.start()
+
+
 def _unraisable(hook):
     """sys.unraisablehook that keeps quiet about a KeyboardInterrupt lost in
     a __del__ or a callback and raises it again in the main thread."""
@@ -115,7 +120,9 @@ def _unraisable(hook):
     def quiet(unraisable) -> None:
         if isinstance(unraisable.exc_value, KeyboardInterrupt):
             if _state == "running":
-                _interrupt_main()
+                # After the hook returns: raised inside it, the interrupt
+                # would itself be an unraisable exception (printed, lost).
+                _interrupt_later()
             return
         hook(unraisable)
 
