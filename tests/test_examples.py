@@ -74,6 +74,7 @@ def test_s5fh_clik_own_diagram_holds_the_ball(capsys):
 def test_grasp_poses_put_the_objects_where_the_hands_grasp_them():
     from drake_synergy.experiments.ficuciello import placement
     from drake_synergy.experiments.ficuciello import scenarios as s5fh
+    from drake_synergy.experiments.ficuciello.grasp_setup import grasp_object
     from drake_synergy.hands.object_definitions import object_def
 
     # The DLR Hand II's ball: every fingertip sphere 8 mm from its surface,
@@ -96,9 +97,9 @@ def test_grasp_poses_put_the_objects_where_the_hands_grasp_them():
             scenario.object.scale,
         )
         assert not any(pose.q_independent)
-        distances = placement.HandObjectGeometry(scenario.object).distances(
-            np.zeros(9), np.asarray(pose.p_PO)
-        )
+        distances = placement.HandObjectGeometry(
+            grasp_object(scenario.object)
+        ).distances(np.zeros(9), np.asarray(pose.p_PO))
         assert min(distances.values()) > 0.0, (name, distances)
 
 

@@ -15,6 +15,7 @@ from drake_synergy.experiments.ficuciello import (
     placement,
     scenarios,
 )
+from drake_synergy.experiments.ficuciello.grasp_setup import grasp_setup
 from drake_synergy.grasp import grasp_matrix
 from drake_synergy.hands import models
 from drake_synergy.hands.object_definitions import object_def
@@ -289,7 +290,7 @@ def test_gradient_steps_lower_the_model_quality(kinematics):
     the object model's V (tripod grasp of a 15.8 mm ball)."""
     scenario = scenarios.load_grasp_scenario("tripodal", "centroid_quality")
     start = grasp_plant.grasp_start(scenario)
-    obj = placement.object_model(scenario, start.p_PO)
+    obj = placement.object_model(grasp_setup(scenario).object, start.p_PO)
     model = object_quality.ObjectQualityModel(
         kinematics, start.S_s, start.employed, obj, GraspQualityModel()
     )
@@ -325,7 +326,7 @@ LIBRARY_TASKS = {
 @pytest.mark.parametrize("name", list(LIBRARY_TASKS))
 def test_scenario_object_size_is_its_library_grasp_size(name):
     scenario = scenarios.load_grasp_scenario(name)
-    entry = placement.preshape_for(scenario)
+    entry = placement.preshape_for(grasp_setup(scenario))
     assert entry.task == LIBRARY_TASKS[name]
     spec = object_def(scenario.object.name)
     size = min(spec.size) / 2 if spec.shape == "box" else spec.size[0]
@@ -342,7 +343,7 @@ def test_preshape_fingertips_reach_the_object(name):
     (preshape_fit.employed_tip_gaps: the spheres' signed gaps)."""
     scenario = scenarios.load_grasp_scenario(name)
     start = grasp_plant.grasp_start(scenario)
-    obj = placement.object_model(scenario, start.p_PO, start.R_PO)
+    obj = placement.object_model(grasp_setup(scenario).object, start.p_PO, start.R_PO)
     gaps = fit.employed_tip_gaps(start.entry, obj)
     assert set(gaps) == set(start.entry.fingers)
     low, high = scenario.object.preshape_depth_range
@@ -357,10 +358,12 @@ def test_tripod_preshape_fit_brings_the_middle_finger_to_the_ball():
     (within the placement rule's depths, the thumb and index as well)."""
     scenario = scenarios.load_grasp_scenario("tripodal")
     start = grasp_plant.grasp_start(scenario)
-    obj = placement.object_model(scenario, start.p_PO, start.R_PO)
+    obj = placement.object_model(grasp_setup(scenario).object, start.p_PO, start.R_PO)
     fitted = fit.employed_tip_gaps(start.entry, obj)
     scenario.preshape_fit = "projection"
-    projected = fit.employed_tip_gaps(placement.preshape_for(scenario), obj)
+    projected = fit.employed_tip_gaps(
+        placement.preshape_for(grasp_setup(scenario)), obj
+    )
     assert projected["middle"] > 0.015, projected
     assert -0.006 <= fitted["middle"] <= -0.0015, fitted
 
@@ -383,7 +386,7 @@ def _approach_sigma(feedback):
     scenario.duration = 0.65
     run = grasp_run.run_grasp(scenario)
     times, sigma = run.logs["sigma"]
-    preshape = placement.preshape_for(scenario).sigma
+    preshape = placement.preshape_for(grasp_setup(scenario)).sigma
     return sigma[times <= 0.6], np.asarray(preshape)
 
 

@@ -21,6 +21,7 @@ from drake_synergy.experiments.ficuciello import (
     placement,
     scenarios,
 )
+from drake_synergy.experiments.ficuciello.grasp_setup import grasp_object, grasp_setup
 from drake_synergy.hands import models
 from drake_synergy.hands.object_definitions import object_def
 from drake_synergy.s5fh import grasp_library, grasp_quality, motor_model, synergy_clik
@@ -61,7 +62,9 @@ def test_object_signed_distance_closed_forms():
     p = np.array([0.01, 0.02, 0.03])
     points = p + np.array([[0.04, 0, 0], [0, 0.01, 0]])
     np.testing.assert_allclose(
-        placement.object_signed_distance(sphere, p, points), [0.015, -0.015], atol=1e-15
+        placement.object_signed_distance(grasp_object(sphere), p, points),
+        [0.015, -0.015],
+        atol=1e-15,
     )
     # Cylinder R = 30 mm, L = 120 mm, axis along palm x (rotated about y).
     cylinder = scenarios.S5fhObject(name="cylinder", rpy_deg=[0.0, 90.0, 0.0])
@@ -74,7 +77,7 @@ def test_object_signed_distance_closed_forms():
         ]
     )
     np.testing.assert_allclose(
-        placement.object_signed_distance(cylinder, np.zeros(3), points),
+        placement.object_signed_distance(grasp_object(cylinder), np.zeros(3), points),
         [0.02, 0.01, np.hypot(0.01, 0.01), -0.01],
         atol=1e-12,
     )
@@ -82,7 +85,7 @@ def test_object_signed_distance_closed_forms():
     plate = scenarios.S5fhObject(name="plate")
     points = np.array([[0.0, 0.0, 0.003], [0.0, 0.0, 0.0], [0.031, 0.041, 0.0]])
     np.testing.assert_allclose(
-        placement.object_signed_distance(plate, np.zeros(3), points),
+        placement.object_signed_distance(grasp_object(plate), np.zeros(3), points),
         [0.001, -0.002, np.hypot(0.001, 0.001)],
         atol=1e-12,
     )
@@ -290,7 +293,9 @@ def test_contact_quality_agrees_with_the_controllers_model():
     """Fingertip contacts with normals towards their centroid give the
     controller's V* (grasp_quality.synergy_quality), computed independently."""
     S_s, m_bar, _ = grasp_library.load_s5fh_synergies()
-    entry = placement.preshape_for(scenarios.load_grasp_scenario("tripodal"))
+    entry = placement.preshape_for(
+        grasp_setup(scenarios.load_grasp_scenario("tripodal"))
+    )
     employed = np.array([f in entry.fingers for f in SPEC.fingers])
     sigma = np.asarray(entry.sigma) + [0.05, -0.02, 0.03]
     weight = np.array([0.0, 0.0, 0.3])
@@ -431,7 +436,7 @@ def test_lateral_pinch_offset_at_the_stand_and_without_the_plate():
 
     scenario = scenarios.load_grasp_scenario("lateral", "centroid_quality")
     start = grasp_plant.grasp_start(scenario)
-    obj = placement.object_model(scenario, start.p_PO)
+    obj = placement.object_model(grasp_setup(scenario).object, start.p_PO)
     m = placement.preshape_motors(start.entry, start.S_s, start.m_bar)
     kinematics = synergy_clik.S5fhKinematics()
     row = syngrasp_measure.syngrasp_measure(
@@ -457,7 +462,9 @@ def test_lateral_pinch_offset_at_the_stand_and_without_the_plate():
     assert row["pinch_offset_mm"] > 1e3 * obj.size[2]
     assert row["area_mm2"] is None and row["line_distance_mm"] is None
     # A plate out of the hand has no pinch.
-    away = placement.object_model(scenario, start.p_PO + [0.0, 0.0, 0.1])
+    away = placement.object_model(
+        grasp_setup(scenario).object, start.p_PO + [0.0, 0.0, 0.1]
+    )
     row = syngrasp_measure.syngrasp_measure(
         m, away, start.employed, start.S_s, "lateral", kinematics=kinematics
     )

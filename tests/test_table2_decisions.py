@@ -17,6 +17,7 @@ from drake_synergy.experiments.ficuciello import (
     scenarios,
     trials,
 )
+from drake_synergy.experiments.ficuciello.grasp_setup import grasp_object, grasp_setup
 from drake_synergy.experiments.ficuciello.syngrasp_measure import (
     TOUCH_GAP,
     syngrasp_measure,
@@ -46,7 +47,7 @@ def test_every_shipped_grasp_meets_the_placement_rule(name):
     low, high = scenario.object.preshape_depth_range
     tips = np.asarray(start.entry.x_d).reshape(5, 3)
     rows = [SPEC.finger_index(f) for f in start.entry.fingers]
-    obj = placement.object_model(scenario, start.p_PO, start.R_PO)
+    obj = placement.object_model(grasp_setup(scenario).object, start.p_PO, start.R_PO)
     from drake_synergy.s5fh.object_geometry import object_signed_distances
 
     depths = placement.TIP_RADIUS - object_signed_distances(obj, tips[rows])
@@ -54,13 +55,11 @@ def test_every_shipped_grasp_meets_the_placement_rule(name):
     np.testing.assert_allclose(list(start.preshape_depths.values()), depths, atol=1e-9)
     assert np.all(depths >= low - placement.RULE_TOLERANCE), depths
     assert np.all(depths <= high + placement.RULE_TOLERANCE), depths
-    gaps = placement.HandObjectGeometry(scenario.object).distances(
+    gaps = placement.HandObjectGeometry(grasp_object(scenario.object)).distances(
         start.m_start, start.p_PO, R_PO=start.R_PO
     )
     assert min(gaps.values()) >= placement.START_CLEARANCE - placement.RULE_TOLERANCE
-    np.testing.assert_allclose(
-        start.R_PO, placement.object_rotation(scenario.object).matrix(), atol=1e-12
-    )
+    np.testing.assert_allclose(start.R_PO, grasp_object(scenario.object).R0, atol=1e-12)
 
 
 def test_bipodal_placement_by_hand():
@@ -69,7 +68,7 @@ def test_bipodal_placement_by_hand():
     towards their centroid, which is the same point), both tips at the depth
     R + r - D/2 (closed form)."""
     scenario = scenarios.load_grasp_scenario("bipodal")
-    entry = placement.preshape_for(scenario)
+    entry = placement.preshape_for(grasp_setup(scenario))
     tips = np.asarray(entry.x_d).reshape(5, 3)
     thumb, index = tips[0], tips[1]
     R = object_def("small_sphere").size[0] * scenario.object.scale
@@ -77,7 +76,7 @@ def test_bipodal_placement_by_hand():
     low, high = scenario.object.preshape_depth_range
     depth = R + scenarios.TIP_RADIUS - D / 2
     assert low <= depth < (low + high) / 2  # the case this test is about
-    pose = placement.stand_pose(scenario, entry)
+    pose = placement.stand_pose(grasp_setup(scenario), entry)
     np.testing.assert_allclose(pose.p_PO, (thumb + index) / 2, atol=1e-7)
     for value in pose.depths.values():
         assert value == pytest.approx(depth, abs=1e-7)
@@ -87,7 +86,7 @@ def test_an_unmeetable_depth_range_is_refused_with_the_depths():
     scenario = scenarios.load_grasp_scenario("sphere_five_finger")
     scenario.object.preshape_depth_range = [0.0058, 0.006]
     with pytest.raises(ValueError, match=r"object.preshape_depth_range: no stand"):
-        placement.stand_pose(scenario)
+        placement.stand_pose(grasp_setup(scenario))
     scenario.object.preshape_depth_range = [0.006, 0.002]
     with pytest.raises(ValueError, match="object.preshape_depth_range must be"):
         scenarios.validate(scenario)
@@ -97,10 +96,10 @@ def test_perturbed_trials_keep_the_nominal_stand_and_pre_shape():
     """§V: the objects stand "always ... in the same position": a trial
     moves and resizes the object from the nominal stand pose."""
     nominal = scenarios.load_grasp_scenario("tripodal")
-    pose = placement.stand_pose(nominal)
+    pose = placement.stand_pose(grasp_setup(nominal))
     perturbation = trials.draw_perturbation(1, 3)
     scenario = trials.perturbed_scenario("tripodal", "centroid", perturbation)
-    assert scenario.preshape_task == placement.preshape_for(nominal).task
+    assert scenario.preshape_task == placement.preshape_for(grasp_setup(nominal)).task
     np.testing.assert_allclose(scenario.object.position_in_palm, pose.p_PO)
     start = grasp_plant.grasp_start(scenario)
     np.testing.assert_allclose(start.p_PO, pose.p_PO + perturbation.offset, atol=1e-12)
@@ -152,7 +151,7 @@ def test_the_object_controllers_v_is_table_iis_measure(frozen_motor):
     with a motor frozen (the freeze enters J_hms, not E_s)."""
     scenario = scenarios.load_grasp_scenario("tripodal", "centroid_quality")
     start = grasp_plant.grasp_start(scenario)
-    obj = placement.object_model(scenario, start.p_PO, start.R_PO)
+    obj = placement.object_model(grasp_setup(scenario).object, start.p_PO, start.R_PO)
     m = placement.preshape_motors(start.entry, start.S_s, start.m_bar)
     currents = np.zeros(9)
     if frozen_motor is not None:
@@ -193,7 +192,9 @@ def test_v_star_touching_keeps_the_fingers_within_half_a_millimetre():
     # Move the ball until some, not all, of the three fingers touch it.
     for step in np.linspace(0.0, 0.008, 33):
         for axis in np.eye(3):
-            obj = placement.object_model(scenario, start.p_PO + step * axis, start.R_PO)
+            obj = placement.object_model(
+                grasp_setup(scenario).object, start.p_PO + step * axis, start.R_PO
+            )
             contacts = object_quality.ObjectContactModel(kinematics).contacts(
                 m, obj, fingers
             )
@@ -213,7 +214,9 @@ def test_v_star_touching_keeps_the_fingers_within_half_a_millimetre():
     assert measured["v_star"] == pytest.approx(everyone.v_star, rel=1e-9)
     assert measured["v_star_touching"] != pytest.approx(measured["v_star"], rel=1e-3)
     # Fewer than two touching: no V*.
-    far = placement.object_model(scenario, start.p_PO + [0.1, 0.1, 0.1], start.R_PO)
+    far = placement.object_model(
+        grasp_setup(scenario).object, start.p_PO + [0.1, 0.1, 0.1], start.R_PO
+    )
     assert (
         syngrasp_measure(m, far, start.employed, start.S_s, "tripodal")[
             "v_star_touching"

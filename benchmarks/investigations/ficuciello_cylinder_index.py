@@ -32,6 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 from benchmarks.investigations.trial_arguments import trial_arguments  # noqa: E402
 from drake_synergy.experiments import parallel  # noqa: E402
 from drake_synergy.experiments.ficuciello import grasp_plant, grasp_run, trials  # noqa: E402
+from drake_synergy.experiments.ficuciello.grasp_setup import grasp_setup  # noqa: E402
 from drake_synergy.experiments.ficuciello.placement import (  # noqa: E402
     FINGER_MOTORS,
     object_model,
@@ -54,7 +55,9 @@ def run(law: str, trial: int, seed: int = 1) -> dict:
     _, motors = logs["motor_positions"]
     k = max(int(np.searchsorted(t, metrics["release_time_s"])) - 1, 0)
     start = grasp_plant.grasp_start(scenario)
-    obj = object_model(scenario, np.asarray(metrics["stand_position_in_palm_m"]))
+    obj = object_model(
+        grasp_setup(scenario).object, np.asarray(metrics["stand_position_in_palm_m"])
+    )
     spec = models.hand_spec("schunk_s5fh")
     kinematics = synergy_clik.S5fhKinematics(spec)
     kinematics.set_motors(motors[k])

@@ -41,6 +41,7 @@ from drake_synergy.experiments.ficuciello import (
     scenarios,
 )
 from drake_synergy.experiments.ficuciello import trials as table2_trials
+from drake_synergy.experiments.ficuciello.grasp_setup import grasp_setup  # noqa: E402
 from drake_synergy.grasp import shape_measures
 from drake_synergy.s5fh import object_quality
 from drake_synergy.s5fh.object_geometry import ObjectModel
@@ -133,7 +134,9 @@ def _release_job(law, trial):
     state = states[k]
     X_WO = RigidTransform(Quaternion(state[:4] / np.linalg.norm(state[:4])), state[4:7])
     X_PO = scenario.X_WP.GetDeterministicValue().inverse() @ X_WO
-    obj = placement.object_model(scenario, X_PO.translation(), X_PO.rotation().matrix())
+    obj = placement.object_model(
+        grasp_setup(scenario).object, X_PO.translation(), X_PO.rotation().matrix()
+    )
     model = object_quality.ObjectContactModel(S5fhKinematics())
     offset, *_ = pinch(model, motors[k], obj)
     return {
@@ -157,7 +160,7 @@ def main() -> None:
     rng = np.random.default_rng(0)
     scenario = scenarios.load_grasp_scenario(GRASP, "centroid_quality")
     start = grasp_plant.grasp_start(scenario)
-    obj = placement.object_model(scenario, start.p_PO)
+    obj = placement.object_model(grasp_setup(scenario).object, start.p_PO)
     kinematics = S5fhKinematics()
     model = object_quality.ObjectContactModel(kinematics)
     lower, upper = kinematics.lower, kinematics.upper

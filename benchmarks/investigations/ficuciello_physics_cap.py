@@ -26,6 +26,7 @@ from drake_synergy.experiments.ficuciello import (
     placement,
     scenarios,
 )
+from drake_synergy.experiments.ficuciello.grasp_setup import grasp_setup  # noqa: E402
 from drake_synergy.grasp import grasp_matrix
 from drake_synergy.s5fh import object_quality
 from drake_synergy.s5fh.grasp_quality import (
@@ -51,7 +52,7 @@ def main(names=GRASPS) -> None:
         )
         X_PO = scenario.X_WP.GetDeterministicValue().inverse() @ X_WO
         obj = placement.object_model(
-            scenario, X_PO.translation(), X_PO.rotation().matrix()
+            grasp_setup(scenario).object, X_PO.translation(), X_PO.rotation().matrix()
         )
         fingers = np.flatnonzero(start.employed)
         contacts = object_quality.ObjectContactModel(kinematics).contacts(

@@ -45,6 +45,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from drake_synergy.experiments.ficuciello import grasp_plant, placement, scenarios
+from drake_synergy.experiments.ficuciello.grasp_setup import grasp_setup  # noqa: E402
 from drake_synergy.experiments.ficuciello.syngrasp_measure import syngrasp_measure
 from drake_synergy.s5fh import object_quality
 from drake_synergy.s5fh.grasp_quality import GraspQualityModel
@@ -70,7 +71,9 @@ class Grasp:
     def __init__(self, name, kinematics, contact_model, model):
         self.scenario = scenarios.load_grasp_scenario(name)
         self.start = s = grasp_plant.grasp_start(self.scenario)
-        self.obj = obj = placement.object_model(self.scenario, s.p_PO)
+        self.obj = obj = placement.object_model(
+            grasp_setup(self.scenario).object, s.p_PO
+        )
         self.fingers = np.flatnonzero(np.asarray(s.employed, dtype=bool))
         self.S = kinematics.S_m @ np.asarray(s.S_s, dtype=float)
         self.k, self.contact_model, self.model = kinematics, contact_model, model

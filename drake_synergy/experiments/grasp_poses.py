@@ -93,10 +93,9 @@ def _poses() -> tuple[GraspPose, ...]:
     """The poses, read from the shipped scenarios (so they cannot drift from
     the experiments): the Salvietti et al. grasp's start, and each Table II
     grasp's start by the placement rule of experiments.ficuciello."""
-    from drake_synergy.experiments.ficuciello import placement
+    from drake_synergy.experiments.ficuciello import grasp_plant
     from drake_synergy.experiments.ficuciello import scenarios as s5fh
     from drake_synergy.experiments.salvietti import scenarios as salvietti
-    from drake_synergy.s5fh import grasp_library
 
     dlr = salvietti.load_scenario("sipc_ball_grasp")
     poses = [
@@ -114,19 +113,18 @@ def _poses() -> tuple[GraspPose, ...]:
     ]
     spec = models.hand_spec("schunk_s5fh")
     independent = [spec.joint_names.index(n) for n in spec.independent_joint_names]
-    S_s, m_bar, _ = grasp_library.load_s5fh_synergies()
     for grasp in s5fh.scenario_names():
         scenario = s5fh.load_grasp_scenario(grasp)
-        q = spec.S_m @ placement.start_motors(scenario, S_s, m_bar)
-        pose = placement.object_start_pose(scenario)
-        rpy = RollPitchYaw(RotationMatrix(pose.R_PO)).vector()
+        start = grasp_plant.grasp_start(scenario)
+        q = spec.S_m @ start.m_start
+        rpy = RollPitchYaw(RotationMatrix(start.R_PO)).vector()
         poses.append(
             GraspPose(
                 hand="schunk_s5fh",
                 grasp=grasp,
                 object=scenario.object.name,
                 scale=scenario.object.scale,
-                p_PO=tuple(float(v) for v in pose.p_PO),
+                p_PO=tuple(float(v) for v in start.p_PO),
                 rpy_PO_deg=tuple(float(v) for v in np.degrees(rpy)),
                 q_independent=tuple(float(v) for v in q[independent]),
                 source=f"diagrams/s5fh.scenarios.yaml ({grasp}): the start "

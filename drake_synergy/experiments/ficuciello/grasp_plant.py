@@ -16,6 +16,7 @@ from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.framework import EventStatus
 
+from drake_synergy.experiments.ficuciello.grasp_setup import GraspSetup, grasp_setup
 from drake_synergy.experiments.ficuciello.placement import (
     FINGER_MOTORS,
     HandObjectGeometry,
@@ -51,18 +52,23 @@ class GraspStart:
     # The placed object (shape, scaled size, pose): the model the CLIK and
     # the measure use, moved to the object's pose where it is measured.
     object: ObjectModel
+    # What the start was computed from (the scenario's grasp fields).
+    setup: GraspSetup
 
 
 def grasp_start(scenario: S5fhGraspScenario) -> GraspStart:
     """The start of a validated scenario (the pre-shape, the start motors,
-    the stand position; raises ValueError for an object inside the hand)."""
-    entry = preshape_for(scenario)
+    the stand position; raises ValueError for an object inside the hand):
+    the scenario is read once (grasp_setup), and the placement works on
+    that."""
+    setup = grasp_setup(scenario)
+    entry = preshape_for(setup)
     S_s, m_bar, _ = grasp_library.load_s5fh_synergies()
     spec = models.hand_spec(HAND_NAME)
     employed = [finger in entry.fingers for finger in spec.fingers]
-    m_start = start_motors(scenario, S_s, m_bar)
-    pose = object_start_pose(scenario, entry)
-    _check_start_clearance(scenario, m_start, pose.p_PO, pose.R_PO)
+    m_start = start_motors(setup.hand_start, S_s, m_bar)
+    pose = object_start_pose(setup, entry)
+    _check_start_clearance(setup, m_start, pose.p_PO, pose.R_PO)
     return GraspStart(
         entry,
         S_s,
@@ -72,7 +78,8 @@ def grasp_start(scenario: S5fhGraspScenario) -> GraspStart:
         pose.p_PO,
         pose.R_PO,
         pose.depths,
-        object_model(scenario, pose.p_PO, pose.R_PO),
+        object_model(setup.object, pose.p_PO, pose.R_PO),
+        setup,
     )
 
 
@@ -358,13 +365,13 @@ def replay_scenario(scenario: S5fhGraspScenario, metrics: dict) -> S5fhGraspScen
     return replayed
 
 
-def _check_start_clearance(scenario, m_start, p_PO, R_PO):
-    distances = HandObjectGeometry(scenario.object).distances(m_start, p_PO, R_PO=R_PO)
+def _check_start_clearance(setup, m_start, p_PO, R_PO):
+    distances = HandObjectGeometry(setup.object).distances(m_start, p_PO, R_PO=R_PO)
     inside = {name: d for name, d in distances.items() if d < 0.0}
     if inside:
         name, depth = min(inside.items(), key=lambda item: item[1])
         raise ValueError(
             f"object.position_in_palm {np.round(1e3 * p_PO, 1).tolist()} mm puts "
-            f"the {scenario.object.name} {-1e3 * depth:.1f} mm inside the hand's "
+            f"the {setup.object.name} {-1e3 * depth:.1f} mm inside the hand's "
             f"{name} at the start posture; move it out of the hand"
         )

@@ -3,7 +3,8 @@
 The stand pose follows one rule for every grasp (``stand_pose``): every
 employed fingertip of the pre-shape lies a few millimetres inside the object
 (a stated range), the open hand clear of it; the hand starts open (m = 0,
-§IV-A).
+§IV-A). Every function takes the grasp's GraspSetup (or its GraspObject),
+read once from the scenario (grasp_setup.grasp_setup).
 """
 
 import functools
@@ -19,14 +20,9 @@ from pydrake.multibody.plant import (
 )
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_synergy.experiments.ficuciello.scenarios import (
-    HAND_NAME,
-    TIP_RADIUS,
-    S5fhGraspScenario,
-    S5fhObject,
-)
+from drake_synergy.experiments.ficuciello.grasp_setup import GraspObject, GraspSetup
+from drake_synergy.experiments.ficuciello.scenarios import HAND_NAME, TIP_RADIUS
 from drake_synergy.hands import models
-from drake_synergy.hands.object_definitions import object_def
 from drake_synergy.s5fh import grasp_library, motor_model, preshape_fit, synergy_clik
 from drake_synergy.s5fh.object_geometry import ObjectModel
 
@@ -55,33 +51,31 @@ PLACEMENT_START_STEP = 0.01
 RULE_TOLERANCE = 1e-5
 
 
-def preshape_for(scenario: S5fhGraspScenario) -> grasp_library.PreshapeEntry:
-    """The library entry closest to the scenario's grasp and object: same
-    grasp type, same shape, nearest centre-to-surface distance (a sphere's or
+def preshape_for(setup: GraspSetup) -> grasp_library.PreshapeEntry:
+    """The library entry closest to the grasp and its object: same grasp
+    type, same shape, nearest centre-to-surface distance (a sphere's or
     cylinder's radius, a box's half smallest edge: a plate's half
-    thickness)."""
-    if scenario.preshape_task:
+    thickness); the setup's preshape_task when it names one."""
+    if setup.preshape_task:
         entries = {e.task: e for e in grasp_library.load_library()}
-        entry = entries.get(scenario.preshape_task)
-        if entry is None or entry.grasp_type != scenario.grasp_type:
+        entry = entries.get(setup.preshape_task)
+        if entry is None or entry.grasp_type != setup.grasp_type:
             raise ValueError(
                 f"scenario field preshape_task must name a library grasp of type "
-                f"{scenario.grasp_type!r}, got {scenario.preshape_task!r}"
+                f"{setup.grasp_type!r}, got {setup.preshape_task!r}"
             )
-        if scenario.preshape_fit == "fingertips":
+        if setup.preshape_fit == "fingertips":
             entry = _fitted_preshape(entry)
         return entry
-    spec = object_def(scenario.object.name)
-    size = min(spec.size) / 2 if spec.shape == "box" else spec.size[0]
-    if spec.shape == "cylinder":
-        along_normal = abs(_symmetry_axis(scenario.object)[2]) > np.sqrt(0.5)
+    obj = setup.object
+    size = min(obj.size) / 2 if obj.shape == "box" else obj.size[0]
+    if obj.shape == "cylinder":
+        along_normal = abs(obj.R0[2, 2]) > np.sqrt(0.5)
         shape = "cylinder_normal" if along_normal else "cylinder_across"
     else:
-        shape = _LIBRARY_SHAPES[spec.shape]
-    entry = grasp_library.select_preshape(
-        scenario.grasp_type, shape, size * scenario.object.scale
-    )
-    if scenario.preshape_fit == "fingertips":
+        shape = _LIBRARY_SHAPES[obj.shape]
+    entry = grasp_library.select_preshape(setup.grasp_type, shape, size)
+    if setup.preshape_fit == "fingertips":
         entry = _fitted_preshape(entry)
     return entry
 
@@ -105,23 +99,17 @@ def _fitted(task: str) -> grasp_library.PreshapeEntry:
 FINGER_MOTORS = ((0, 1), (2, 3), (4, 5), (6,), (7,))
 
 
-def object_model(scenario: S5fhGraspScenario, p_PO, R_PO=None) -> ObjectModel:
-    """The scenario's known object (shape, scaled size, orientation) with its
-    centre at p_PO, palm frame: the model the CLIK and the measure use."""
-    spec = object_def(scenario.object.name)
-    size = np.asarray(spec.size) * scenario.object.scale
-    R = object_rotation(scenario.object).matrix() if R_PO is None else R_PO
-    return ObjectModel(spec.shape, tuple(size), R, np.asarray(p_PO, dtype=float))
+def object_model(obj: GraspObject, p_PO, R_PO=None) -> ObjectModel:
+    """The known object (shape, scaled size; orientation R_PO, default the
+    scenario's) with its centre at p_PO, palm frame: the model the CLIK and
+    the measure use."""
+    R = obj.R0 if R_PO is None else R_PO
+    return ObjectModel(obj.shape, obj.size, R, np.asarray(p_PO, dtype=float))
 
 
 def rpy_deg(R_PO) -> list[float]:
     """The roll-pitch-yaw angles (deg) of a rotation matrix, as rpy_deg."""
     return [float(a) for a in np.degrees(RollPitchYaw(RotationMatrix(R_PO)).vector())]
-
-
-def _symmetry_axis(obj: S5fhObject) -> np.ndarray:
-    """A cylinder's axis (its frame's z) in the palm frame."""
-    return object_rotation(obj).col(2)
 
 
 def _motor_range():
@@ -142,20 +130,12 @@ def preshape_motors(entry: grasp_library.PreshapeEntry, S_s, m_bar) -> np.ndarra
     return np.clip(S_s @ np.asarray(entry.sigma) + m_bar, lower, upper)
 
 
-def start_motors(scenario: S5fhGraspScenario, S_s, m_bar) -> np.ndarray:
-    """The hand's motors at t = 0 (9,), rad."""
-    return _start_motors(scenario.hand_start, S_s, m_bar)
-
-
-def _start_motors(hand_start: str, S_s, m_bar) -> np.ndarray:
+def start_motors(hand_start: str, S_s, m_bar) -> np.ndarray:
+    """The hand's motors at t = 0 (9,), rad, for the scenario's hand_start:
+    "open" (m = 0, §IV-A) or "synergy_home" (home_motors)."""
     if hand_start == "synergy_home":
         return home_motors(S_s, m_bar)
     return np.zeros(S_s.shape[0])
-
-
-def object_rotation(obj: S5fhObject) -> RotationMatrix:
-    """R_PO of the scenario's orientation (rpy_deg)."""
-    return RotationMatrix(RollPitchYaw(np.radians(obj.rpy_deg)))
 
 
 class HandObjectGeometry:
@@ -168,7 +148,7 @@ class HandObjectGeometry:
         obj: The object (name, scale, orientation).
     """
 
-    def __init__(self, obj: S5fhObject):
+    def __init__(self, obj: GraspObject):
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlant(
             MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap"),
@@ -183,7 +163,7 @@ class HandObjectGeometry:
         self._plant = plant
         self._scene_graph = scene_graph
         self._body = plant.GetBodyByName(obj.name, instance)
-        self._R_PO = object_rotation(obj).matrix()
+        self._R_PO = obj.R0
         self._diagram = builder.Build()
         self._context = self._diagram.CreateDefaultContext()
         self._plant_context = plant.GetMyMutableContextFromRoot(self._context)
@@ -221,17 +201,16 @@ class HandObjectGeometry:
         return distances
 
 
-def object_signed_distance(obj: S5fhObject, p_PO, points, R_PO=None) -> np.ndarray:
+def object_signed_distance(obj: GraspObject, p_PO, points, R_PO=None) -> np.ndarray:
     """Signed distances (m) from points (n, 3) to the surface of the object
     with its centre at p_PO, turned R_PO (default the scenario's
     orientation; palm frame): > 0 outside, < 0 inside."""
-    spec = object_def(obj.name)
-    size = np.asarray(spec.size) * obj.scale
-    R = object_rotation(obj).matrix() if R_PO is None else np.asarray(R_PO)
+    size = np.asarray(obj.size)
+    R = obj.R0 if R_PO is None else np.asarray(R_PO)
     q = (np.asarray(points, dtype=float) - p_PO) @ R
-    if spec.shape == "sphere":
+    if obj.shape == "sphere":
         return np.linalg.norm(q, axis=1) - size[0]
-    if spec.shape == "cylinder":
+    if obj.shape == "cylinder":
         excess = np.stack(
             [np.linalg.norm(q[:, :2], axis=1) - size[0], np.abs(q[:, 2]) - size[1] / 2],
             axis=1,
@@ -253,18 +232,18 @@ class StandPose(NamedTuple):
     depths: dict
 
 
-def preshape_depths(scenario, entry, p_PO, R_PO) -> dict:
+def preshape_depths(obj: GraspObject, entry, p_PO, R_PO) -> dict:
     """{employed finger: how deep (m) its fingertip sphere at the pre-shape
     x_d (radius TIP_RADIUS about the tip point) lies inside the object posed
     at (p_PO, R_PO)}: TIP_RADIUS minus the tip point's signed distance."""
     spec = models.hand_spec(HAND_NAME)
     rows = [spec.finger_index(f) for f in entry.fingers]
     tips = np.asarray(entry.x_d).reshape(-1, 3)[rows]
-    gaps = object_signed_distance(scenario.object, p_PO, tips, R_PO)
+    gaps = object_signed_distance(obj, p_PO, tips, R_PO)
     return {f: float(TIP_RADIUS - g) for f, g in zip(entry.fingers, gaps, strict=True)}
 
 
-def stand_pose(scenario: S5fhGraspScenario, entry=None) -> StandPose:
+def stand_pose(setup: GraspSetup, entry=None) -> StandPose:
     """Where the stand holds the object (palm frame): the placement rule.
 
     The rule (fixed before any V* was looked at; V* never enters it): the
@@ -289,8 +268,9 @@ def stand_pose(scenario: S5fhGraspScenario, entry=None) -> StandPose:
     start is the fingertips' centroid (the tips' own geometry, not a scan).
 
     Args:
-        scenario: The grasp (the object's shape, size, orientation).
-        entry: Its pre-shape (default preshape_for(scenario)).
+        setup: The grasp (the object's shape, size, orientation, depth
+            range; the hand's start).
+        entry: Its pre-shape (default preshape_for(setup)).
 
     Returns:
         The StandPose.
@@ -298,30 +278,26 @@ def stand_pose(scenario: S5fhGraspScenario, entry=None) -> StandPose:
     Raises:
         ValueError: when no pose meets the rule (naming the depths).
     """
-    entry = entry if entry is not None else preshape_for(scenario)
-    return _stand_pose(_placement_key(scenario, entry))
-
-
-def _placement_key(scenario, entry):
-    obj = scenario.object
-    return (
-        obj.name, float(obj.scale), tuple(float(a) for a in obj.rpy_deg),
-        tuple(float(d) for d in obj.preshape_depth_range), scenario.hand_start,
-        entry.task, entry.fingers, tuple(float(v) for v in entry.x_d),
-    )  # fmt: skip
+    entry = entry if entry is not None else preshape_for(setup)
+    return _stand_pose(
+        setup.object.unplaced(),
+        setup.hand_start,
+        (entry.task, tuple(entry.fingers), tuple(float(v) for v in entry.x_d)),
+    )
 
 
 @functools.lru_cache(maxsize=64)
-def _stand_pose(key) -> StandPose:
-    name, scale, rpy_deg, (low, high), hand_start, task, fingers, x_d = key
-    obj = S5fhObject(name=name, scale=scale, rpy_deg=list(rpy_deg))
+def _stand_pose(obj: GraspObject, hand_start: str, preshape) -> StandPose:
+    task, fingers, x_d = preshape
+    name, scale = obj.name, obj.scale
+    low, high = obj.depth_range
     spec = models.hand_spec(HAND_NAME)
     tips = np.asarray(x_d).reshape(-1, 3)[[spec.finger_index(f) for f in fingers]]
     centroid = tips.mean(axis=0)
-    R0 = object_rotation(obj).matrix()
+    R0 = obj.R0
     middle = 0.5 * (low + high)
     S_s, m_bar, _ = grasp_library.load_s5fh_synergies()
-    m_start = _start_motors(hand_start, S_s, m_bar)
+    m_start = start_motors(hand_start, S_s, m_bar)
     geometry = HandObjectGeometry(obj)
 
     def pose(x):
@@ -368,8 +344,7 @@ def _stand_pose(key) -> StandPose:
     # axis and by the object's half extent along each of its own axes, both
     # ways (so that a face, not only the middle, may meet the fingertips: a
     # lid grasp closes on a can's rim).
-    spec_size = np.asarray(object_def(name).size) * scale
-    half = _half_extents(object_def(name).shape, spec_size)
+    half = _half_extents(obj.shape, np.asarray(obj.size))
     shifts = [np.zeros(3)]
     for k in range(3):
         for sign in (1.0, -1.0):
@@ -417,17 +392,17 @@ def _turned(theta, R0) -> np.ndarray:
     return AngleAxis(angle, np.asarray(theta) / angle).rotation() @ R0
 
 
-def object_start_pose(scenario, entry=None) -> StandPose:
+def object_start_pose(setup: GraspSetup, entry=None) -> StandPose:
     """The object's start pose in the palm frame: the scenario's
     position_in_palm with its rpy_deg, else stand_pose's rule; then moved by
     position_offset (a perturbed trial), the depths those of that pose."""
-    entry = entry if entry is not None else preshape_for(scenario)
-    obj = scenario.object
+    entry = entry if entry is not None else preshape_for(setup)
+    obj = setup.object
     if obj.position_in_palm:
         p = np.asarray(obj.position_in_palm, dtype=float)
-        R = object_rotation(obj).matrix()
+        R = obj.R0
     else:
-        placed = stand_pose(scenario, entry)
+        placed = stand_pose(setup, entry)
         p, R = placed.p_PO, placed.R_PO
     p = p + np.asarray(obj.position_offset, dtype=float)
-    return StandPose(p, R, preshape_depths(scenario, entry, p, R))
+    return StandPose(p, R, preshape_depths(obj, entry, p, R))

@@ -18,6 +18,7 @@ from drake_synergy import replay
 from drake_synergy.experiments import parallel
 from drake_synergy.experiments.ficuciello import (
     grasp_run,
+    grasp_setup,
     placement,
     scenarios,
     v_trace,
@@ -75,11 +76,12 @@ def perturbed_scenario(
     pose are those of the unperturbed object, and the perturbation moves
     and resizes the object from there."""
     scenario = scenarios.load_grasp_scenario(name, law, path=path, overrides=overrides)
-    entry = placement.preshape_for(scenario)
+    setup = grasp_setup.grasp_setup(scenario)
+    entry = placement.preshape_for(setup)
     scenario.preshape_task = scenario.preshape_task or entry.task
     obj = scenario.object
     if not obj.position_in_palm:
-        pose = placement.stand_pose(scenario, entry)
+        pose = placement.stand_pose(setup, entry)
         obj.position_in_palm = [float(v) for v in pose.p_PO]
         obj.rpy_deg = placement.rpy_deg(pose.R_PO)
     scenario.object.position_offset = list(perturbation.offset)
@@ -288,7 +290,7 @@ def run_one_preshape_job(label, name, scale, law, overrides=()):
     scenario = scenarios.load_grasp_scenario(
         ONE_PRESHAPE_SCENARIO, law, overrides=overrides
     )
-    task = placement.preshape_for(scenario).task
+    task = placement.preshape_for(grasp_setup.grasp_setup(scenario)).task
     scenario.preshape_task = task
     scenario.object.name, scenario.object.scale = name, scale
     scenarios.validate(scenario)
