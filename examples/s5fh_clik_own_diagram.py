@@ -31,6 +31,7 @@ from drake_synergy.hands.object_definitions import object_def
 from drake_synergy.s5fh import grasp_library
 from drake_synergy.systems import (
     ObjectSupport,
+    ObjectSupportConfig,
     ReferenceRamp,
     S5fhClikConfig,
     S5fhLinearMotorServo,
@@ -60,10 +61,9 @@ def build(*, release_time: float = 1.5, meshcat=None):
     stand = builder.AddNamedSystem(
         "stand",
         ObjectSupport(
+            ObjectSupportConfig(release_time=release_time, hold_stiffness=300.0),
             plant=plant,
             body_index=ball.index(),
-            release_time=release_time,
-            hold_stiffness=300.0,
             p_WO=X_WO.translation(),
         ),
     )

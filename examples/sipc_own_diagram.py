@@ -30,7 +30,7 @@ from drake_synergy.experiments import grasp_poses
 from drake_synergy.hands import kinematics, models
 from drake_synergy.object_mapping.sipc_params import SipcParams
 from drake_synergy.object_mapping.sipc_references import references_from_tips
-from drake_synergy.systems import ObjectSupport, SipcController
+from drake_synergy.systems import ObjectSupport, ObjectSupportConfig, SipcController
 
 # The palm faces down, 0.3 m above the world origin: a ball that is not
 # held falls away from the hand.
@@ -77,7 +77,11 @@ def build(*, meshcat=None, release_time: float = 0.3):
     # The ball floats (its gravity cancelled) until release_time.
     support = builder.AddNamedSystem(
         "ball_support",
-        ObjectSupport(plant=plant, body_index=ball.index(), release_time=release_time),
+        ObjectSupport(
+            ObjectSupportConfig(release_time=release_time),
+            plant=plant,
+            body_index=ball.index(),
+        ),
     )
     builder.Connect(
         support.GetOutputPort("spatial_forces"),

@@ -30,6 +30,7 @@ from drake_synergy.synergies import basis
 from drake_synergy.synergies.profiles import Ramp
 from drake_synergy.systems import (
     ObjectSupport,
+    ObjectSupportConfig,
     SipcController,
     SphereToSipcReference,
     SynergySource,
@@ -107,7 +108,11 @@ def build(*, ramp_start=0.05, ramp_duration=0.3, release_time=0.4, meshcat=None)
 
     support = builder.AddNamedSystem(
         "ball_support",
-        ObjectSupport(plant=plant, body_index=ball.index(), release_time=release_time),
+        ObjectSupport(
+            ObjectSupportConfig(release_time=release_time),
+            plant=plant,
+            body_index=ball.index(),
+        ),
     )
     builder.Connect(
         support.GetOutputPort("spatial_forces"),

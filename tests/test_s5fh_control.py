@@ -28,6 +28,7 @@ from drake_synergy.systems.s5fh_motor_servo import (
     S5fhLinearMotorServo,
     S5fhMotorServo,
 )
+from drake_synergy.systems.s5fh_servo_config import S5fhServoConfig
 from drake_synergy.systems.s5fh_synergy_clik import S5fhSynergyClik
 
 SPEC = models.hand_spec("schunk_s5fh")
@@ -330,7 +331,7 @@ def test_quality_gradient_matches_fully_solved_central_differences(calculator):
 def test_servo_law_saturation_and_actuation_order(servo_class):
     # A permuted actuation order: every motor must land at its leader's entry.
     order = tuple(reversed(SPEC.actuated_joint_names))
-    dut = servo_class(kp=2.0, kd=0.01, actuation_joint_names=order)
+    dut = servo_class(S5fhServoConfig(kp=[2.0], kd=[0.01]), actuation_joint_names=order)
     context = dut.CreateDefaultContext()
     m = 0.3 * UPPER
     m_dot = np.linspace(-1, 1, 9)
@@ -373,11 +374,41 @@ def test_linear_servo_matches_the_python_servo_and_has_no_integral():
         for a, b in zip(*outputs, strict=True):
             np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12)
     with pytest.raises(ValueError, match="no integral term"):
-        S5fhLinearMotorServo(ki=1.0)
+        S5fhLinearMotorServo(S5fhServoConfig(ki=[1.0]))
+
+
+def test_servo_config_loads_from_yaml_one_value_or_one_per_motor():
+    from pydrake.common.yaml import yaml_load_typed
+
+    default = S5fhMotorServo()
+    default_kp, default_kd = motor_model.default_servo_gains(SPEC)
+    np.testing.assert_array_equal(default.kp, np.asarray(default_kp) * np.ones(9))
+    np.testing.assert_array_equal(default.kd, np.asarray(default_kd) * np.ones(9))
+    config = yaml_load_typed(
+        schema=S5fhServoConfig,
+        data="kp: [0.5]\ncurrent_limits: [1, 2, 3, 4, 5, 6, 7, 8, 9]\n",
+    )
+    dut = S5fhLinearMotorServo(config)
+    np.testing.assert_array_equal(dut.kp, np.full(9, 0.5))
+    np.testing.assert_array_equal(dut.kd, default.kd)  # empty: the default
+    np.testing.assert_allclose(
+        dut.torque_limits, dut.torque_constants * np.arange(1.0, 10.0), rtol=1e-15
+    )
+    # The servo keeps a copy: the caller's config changes no built system.
+    config.kp = [9.0]
+    assert dut.config.kp == [0.5]
+    with pytest.raises(ValueError, match=r"kp must be a scalar or shape \(9,\)"):
+        S5fhMotorServo(S5fhServoConfig(kp=[1.0, 2.0]))
+    with pytest.raises(ValueError, match="current_limits must be .* > 0"):
+        S5fhMotorServo(S5fhServoConfig(current_limits=[0.0]))
+    with pytest.raises(TypeError, match="config must be an S5fhServoConfig"):
+        S5fhMotorServo({"kp": [1.0]})
 
 
 def test_servo_integral_term_with_conditional_integration():
-    dut = S5fhMotorServo(kp=1.0, kd=0.0, ki=20.0, integral_period=2e-3)
+    dut = S5fhMotorServo(
+        S5fhServoConfig(kp=[1.0], kd=[0.0], ki=[20.0], integral_period=2e-3)
+    )
     context = dut.CreateDefaultContext()
     m = 0.3 * UPPER
     error = np.full(9, 0.01)

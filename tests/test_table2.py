@@ -7,7 +7,11 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    MultibodyPlant,
+    MultibodyPlantConfig,
+)
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
@@ -27,6 +31,10 @@ from drake_synergy.hands.object_definitions import object_def
 from drake_synergy.s5fh import grasp_library, grasp_quality, motor_model, synergy_clik
 from drake_synergy.synergies.grasp_tasks import GRASP_TYPES
 from drake_synergy.systems.object_support import ObjectSupport
+from drake_synergy.systems.object_support_config import (
+    Disturbance,
+    ObjectSupportConfig,
+)
 from drake_synergy.systems.reference_ramp import ReferenceRamp
 
 SPEC = models.hand_spec("schunk_s5fh")
@@ -162,12 +170,12 @@ def test_object_support_stand_holds_until_the_release():
     p_WO = np.array([0.0, 0.0, 0.1])
     stand = builder.AddSystem(
         ObjectSupport(
+            ObjectSupportConfig(
+                release_time=1.0, hold_stiffness=300.0, rotation_time_constant=0.02
+            ),
             plant=plant,
             body_index=body.index(),
-            release_time=1.0,
-            hold_stiffness=300.0,
             p_WO=p_WO,
-            rotation_time_constant=0.02,
         )
     )
     builder.Connect(plant.get_state_output_port(instance), stand.get_input_port())
@@ -196,6 +204,47 @@ def test_object_support_stand_holds_until_the_release():
     )
     context.SetTime(1.0)
     assert stand.get_output_port().Eval(stand_context) == []  # released
+
+
+def test_object_support_config_loads_from_yaml_and_names_a_bad_field():
+    from pydrake.common.yaml import yaml_load_typed
+
+    config = yaml_load_typed(
+        schema=ObjectSupportConfig,
+        data="release_time: 0.5\nhold_stiffness: 300.0\n"
+        "disturbances: [{force: [0.0, 1.0, 0.0], start: 0.1, end: 0.2}]\n",
+    )
+    assert (config.release_time, config.hold_stiffness) == (0.5, 300.0)
+    assert config.disturbances[0].force == [0.0, 1.0, 0.0]
+    plant = MultibodyPlant(1e-3)
+    instance = models.add_object(plant, "small_sphere")
+    plant.Finalize()
+    body = plant.GetBodyByName("small_sphere", instance)
+    stand = ObjectSupport(config, plant=plant, body_index=body.index())
+    mass = body.default_mass()
+    np.testing.assert_allclose(stand.force_at(0.15), [0.0, 1.0, 9.81 * mass])
+    np.testing.assert_allclose(stand.force_at(0.3), [0.0, 0.0, 9.81 * mass])
+    np.testing.assert_allclose(stand.force_at(0.6), [0.0, 0.0, 0.0])
+    # The system keeps a copy: the caller's config changes no built system.
+    config.release_time = 0.0
+    assert stand.config.release_time == 0.5
+    for field, value, words in [
+        ("hold_stiffness", -1.0, r"hold_stiffness must be >= 0 \(N/m\), got -1.0"),
+        ("rotation_time_constant", 0.0, "rotation_time_constant must be > 0"),
+        ("release_period", float("nan"), "release_period must be > 0"),
+        ("release_time", float("nan"), "release_time must be a time"),
+    ]:
+        bad = ObjectSupportConfig(**{field: value})
+        with pytest.raises(ValueError, match=words):
+            ObjectSupport(bad, plant=plant, body_index=body.index())
+    with pytest.raises(ValueError, match=r"disturbances\[0\].force"):
+        ObjectSupport(
+            ObjectSupportConfig(disturbances=[Disturbance(force=[1.0, 2.0])]),
+            plant=plant,
+            body_index=body.index(),
+        )
+    with pytest.raises(TypeError, match="config must be an ObjectSupportConfig"):
+        ObjectSupport(plant=plant, body_index=body.index(), config=None)
 
 
 # The lateral plate is not held at the placement rule's stand: there no

@@ -5,9 +5,10 @@ Salvietti et al.: SynergySource (or SynergySliders) → VirtualSphereMapper →
 SphereToSipcReference → SipcController; the eq. (5) baseline
 JointReferenceIntegrator → JointImpedanceController. Ficuciello et al.:
 S5fhSynergyClik (configured by S5fhClikConfig) → ReferenceRamp →
-S5fhMotorServo / S5fhLinearMotorServo.
+S5fhMotorServo / S5fhLinearMotorServo (configured by S5fhServoConfig).
 Shared: ActuationCut, ContactNormalPower, FingertipPull, JointSensorNoise,
-ObjectSupport, SignalRecorder, PoseToVector, ReplayOverlay.
+ObjectSupport (configured by ObjectSupportConfig), SignalRecorder,
+PoseToVector, ReplayOverlay.
 """
 
 from pydrake.systems.framework import LeafSystem
@@ -25,6 +26,10 @@ from drake_synergy.systems.monitors import (
     PoseToVector,
 )
 from drake_synergy.systems.object_support import ObjectSupport
+from drake_synergy.systems.object_support_config import (
+    Disturbance,
+    ObjectSupportConfig,
+)
 from drake_synergy.systems.recorder import SignalRecorder
 from drake_synergy.systems.reference_ramp import ReferenceRamp
 from drake_synergy.systems.replay_overlay import ReplayOverlay
@@ -33,6 +38,7 @@ from drake_synergy.systems.s5fh_motor_servo import (
     S5fhLinearMotorServo,
     S5fhMotorServo,
 )
+from drake_synergy.systems.s5fh_servo_config import S5fhServoConfig
 from drake_synergy.systems.s5fh_synergy_clik import S5fhSynergyClik
 from drake_synergy.systems.sipc_controller import SipcController
 from drake_synergy.systems.sphere_to_sipc_reference import SphereToSipcReference
@@ -43,18 +49,21 @@ from drake_synergy.systems.virtual_sphere_mapper import VirtualSphereMapper
 __all__ = [
     "ActuationCut",
     "ContactNormalPower",
+    "Disturbance",
     "FingerForces",
     "FingertipPull",
     "JointImpedanceController",
     "JointReferenceIntegrator",
     "JointSensorNoise",
     "ObjectSupport",
+    "ObjectSupportConfig",
     "PoseToVector",
     "ReferenceRamp",
     "ReplayOverlay",
     "S5fhClikConfig",
     "S5fhLinearMotorServo",
     "S5fhMotorServo",
+    "S5fhServoConfig",
     "S5fhSynergyClik",
     "SignalRecorder",
     "SipcController",

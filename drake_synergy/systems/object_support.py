@@ -3,6 +3,7 @@ until it is released, and disturbance forces."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -10,6 +11,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
+
+from drake_synergy.systems.object_support_config import ObjectSupportConfig
 
 
 class ReleaseRule:
@@ -49,52 +52,54 @@ class ObjectSupport(LeafSystem):
         - release_time (with release_groups)
 
     The support is the force −m g at the body's centre of mass while
-    t < ``release_time`` (the object floats until released); with
-    ``hold_stiffness`` > 0 it also holds the body's start position with a
+    t < ``config.release_time`` (the object floats until released); with
+    ``config.hold_stiffness`` > 0 it also holds the body's start position with a
     critically damped spring (a stand the fingers can push against, for hands
     that close one finger at a time), which needs the ``object_state`` input
     (the body's free-body state [quaternion; p_WO; ω; v]); the stand also
     damps the body's rotation with the torque −I ω / τ (I its rotational
-    inertia about the centre of mass, τ = ``rotation_time_constant``: scaled
-    by the inertia, so it stays stable on a light object). Each disturbance
-    (force_W, start, end) adds force_W (N, world) at the centre of mass for
-    start <= t < end. Connect ``spatial_forces`` to
+    inertia about the centre of mass, τ = ``config.rotation_time_constant``:
+    scaled by the inertia, so it stays stable on a light object). Each of
+    ``config.disturbances`` adds its force (N, world) at the centre of mass
+    for start <= t < end. Connect ``spatial_forces`` to
     ``plant.get_applied_spatial_force_input_port()``.
 
     With ``release_groups`` (lists of motor indices, one per employed finger)
     the release comes earlier, once every group has a frozen motor (the
-    ``frozen`` input, 0/1 per motor, sampled every ``release_period``), or
-    at ``release_time`` if some group never freezes; the release's time is
+    ``frozen`` input, 0/1 per motor, sampled every
+    ``config.release_period``), or at ``config.release_time`` if some group
+    never freezes; the release's time is
     latched in the Context and reported on ``release_time`` (inf before).
 
     Args:
+        config: The stand's parameters (ObjectSupportConfig), validated.
         plant: the finalized simulation plant.
         body_index: the object's body.
-        release_time: end of the support (s); < 0: never supported.
-        disturbances: list of (force_W (3,), start, end).
-        hold_stiffness: stand stiffness (N/m), 0 for none.
         p_WO: the position the stand holds (default: the body's default pose).
-        rotation_time_constant: τ of the stand's rotational damping (s).
         release_groups: motor indices per employed finger (see above).
         num_motors: size of the ``frozen`` input.
-        release_period: sampling period of the release rule (s).
     """
 
     def __init__(
         self,
+        config: ObjectSupportConfig,
         *,
         plant,
         body_index,
-        release_time,
-        disturbances=(),
-        hold_stiffness=0.0,
         p_WO=None,
-        rotation_time_constant=0.02,
         release_groups=None,
         num_motors=9,
-        release_period=1e-3,
     ):
         super().__init__()
+        if not isinstance(config, ObjectSupportConfig):
+            raise TypeError(
+                f"config must be an ObjectSupportConfig, got {type(config).__name__}"
+            )
+        config = dataclasses.replace(config)
+        config.validate()
+        self.config = config
+        release_time, hold_stiffness = config.release_time, config.hold_stiffness
+        rotation_time_constant = config.rotation_time_constant
         body = plant.get_body(body_index)
         mass = body.default_mass()
         inertia = body.default_spatial_inertia()
@@ -120,7 +125,7 @@ class ObjectSupport(LeafSystem):
             self._frozen = self.DeclareVectorInputPort("frozen", num_motors)
             self._released_at = self.DeclareDiscreteState(np.array([np.inf]))
             self.DeclarePeriodicDiscreteUpdateEvent(
-                release_period, 0.0, self._latch_release
+                config.release_period, 0.0, self._latch_release
             )
             self.DeclareStateOutputPort("release_time", self._released_at)
         self._body_index = body_index
@@ -128,8 +133,8 @@ class ObjectSupport(LeafSystem):
         self._support = -body.default_mass() * plant.gravity_field().gravity_vector()
         self._release_time = release_time
         self._disturbances = [
-            (np.asarray(f, dtype=float), float(start), float(end))
-            for f, start, end in disturbances
+            (np.asarray(d.force, dtype=float), float(d.start), float(d.end))
+            for d in config.disturbances
         ]
         # The one applied force, refilled at every evaluation.
         self._applied = ExternallyAppliedSpatialForce()

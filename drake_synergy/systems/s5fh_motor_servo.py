@@ -4,6 +4,7 @@ Hands", Ficuciello et al., §II and §IV-C)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 
@@ -17,15 +18,18 @@ from pydrake.systems.primitives import MatrixGain, Multiplexer, Saturation
 from drake_synergy.hands import models
 from drake_synergy.s5fh import motor_model
 from drake_synergy.systems.finite_guard import check_finite
+from drake_synergy.systems.s5fh_servo_config import S5fhServoConfig
 
 # Rows of the servo's cached evaluation.
 _POSITIONS, _VELOCITIES, _TORQUES, _CURRENTS, _ACTUATION = range(5)
 
 
 def _per_motor(value, name, size, positive=False):
+    """The config field ``name`` as (size,): one value for every motor, or
+    one per motor."""
     value = np.asarray(value, dtype=float)
-    if value.shape == ():
-        value = np.full(size, float(value))
+    if value.shape in ((), (1,)):
+        value = np.full(size, float(value.reshape(-1)[0]))
     valid = value > 0 if positive else value >= 0
     if value.shape != (size,) or not np.all(np.isfinite(value) & valid):
         raise ValueError(
@@ -60,35 +64,42 @@ def state_joint_order(
     )
 
 
+def _given(value) -> bool:
+    """A per-motor config field holds a value (an empty list: the default)."""
+    return np.size(value) > 0
+
+
 class ServoLaw:
     """The validated parameters and index maps of the S5FH servo law (see
     S5fhMotorServo for the arguments), shared by its two implementations."""
 
     def __init__(
         self,
+        config: S5fhServoConfig | None = None,
         *,
         hand=None,
-        kp=None,
-        kd=None,
-        ki=0.0,
-        current_limits=None,
-        torque_constants=None,
         state_joint_names=None,
         actuation_joint_names=None,
     ):
+        config = S5fhServoConfig() if config is None else config
+        if not isinstance(config, S5fhServoConfig):
+            raise TypeError(
+                f"config must be an S5fhServoConfig, got {type(config).__name__}"
+            )
+        self.config = dataclasses.replace(config)
         hand = hand if hand is not None else models.hand_spec("schunk_s5fh")
         n_m = len(hand.motor_names)
         default_kp, default_kd = motor_model.default_servo_gains(hand)
-        self.kp = _per_motor(default_kp if kp is None else kp, "kp", n_m)
-        self.kd = _per_motor(default_kd if kd is None else kd, "kd", n_m)
-        self.ki = _per_motor(ki, "ki", n_m)
-        limits = (
-            motor_model.S5FH_CURRENT_LIMITS
-            if current_limits is None
-            else current_limits
-        )
+        kp, kd = config.kp, config.kd
+        self.kp = _per_motor(kp if _given(kp) else default_kp, "kp", n_m)
+        self.kd = _per_motor(kd if _given(kd) else default_kd, "kd", n_m)
+        self.ki = _per_motor(config.ki if _given(config.ki) else 0.0, "ki", n_m)
+        limits = config.current_limits
+        if not _given(limits):
+            limits = motor_model.S5FH_CURRENT_LIMITS
         current_limits = _per_motor(limits, "current_limits", n_m, positive=True)
-        if torque_constants is None:
+        torque_constants = config.torque_constants
+        if not _given(torque_constants):
             torque_constants = motor_model.torque_constants(hand, current_limits)
         self.k_t = _per_motor(torque_constants, "torque_constants", n_m, positive=True)
         self.torque_limits = self.k_t * current_limits
@@ -157,30 +168,35 @@ class _ServoAccessors:
         """k_t c_max (N m per motor radian)."""
         return self.law.torque_limits.copy()
 
+    @property
+    def config(self) -> S5fhServoConfig:
+        """A copy of the servo's configuration."""
+        return dataclasses.replace(self.law.config)
+
     @classmethod
     def AddToBuilder(
         cls,
+        config: S5fhServoConfig | None = None,
         *,
         builder,
         plant: MultibodyPlant,
         instance: ModelInstanceIndex,
         hand: models.HandSpec | None = None,
         name: str = "s5fh_motor_servo",
-        **kwargs,
     ):
-        """Adds a servo for the hand ``instance`` of ``plant`` and wires it:
-        plant state of the instance -> hand_state, actuation -> the
-        instance's actuation input. The state and actuation orders are read
-        from the plant by joint name. Other keyword arguments go to the
-        constructor."""
+        """Adds a servo of ``config`` (default S5fhServoConfig()) for the
+        hand ``instance`` of ``plant`` and wires it: plant state of the
+        instance -> hand_state, actuation -> the instance's actuation input.
+        The state and actuation orders are read from the plant by joint
+        name."""
         hand = hand if hand is not None else models.hand_spec("schunk_s5fh")
         servo = builder.AddNamedSystem(
             name,
             cls(
+                config,
                 hand=hand,
                 state_joint_names=state_joint_order(plant, instance, hand),
                 actuation_joint_names=actuation_joint_order(plant, instance),
-                **kwargs,
             ),
         )
         builder.Connect(
@@ -226,17 +242,11 @@ class S5fhMotorServo(_ServoAccessors, LeafSystem):
     motor saturates) against wind-up.
 
     Args:
+        config: The gains and limits (S5fhServoConfig: kp, kd, ki,
+            current_limits, torque_constants, integral_period); default
+            S5fhServoConfig(), the real hand's limits and critically damped
+            5 N m/rad joints.
         hand: The S5FH HandSpec.
-        kp: Proportional gains, scalar or (9,), N m/rad (motor units);
-            default motor_model.default_servo_gains (a 5 N m/rad joint
-            stiffness reflected into each motor).
-        kd: Derivative gains, scalar or (9,), N m s/rad; default
-            motor_model.default_servo_gains (critically damped motors).
-        ki: Integral gains, scalar or (9,), N m/(rad s); 0 disables.
-        current_limits: c_max (9,), A; default the real hand's.
-        torque_constants: k_t (9,), N m/A; default
-            motor_model.torque_constants(hand, current_limits).
-        integral_period: Update period of the integral state, s.
         state_joint_names: Joint of each position of ``hand_state`` (default
             ``hand.joint_names``, the model's order).
         actuation_joint_names: Joint of each entry of ``actuation`` (default
@@ -246,28 +256,20 @@ class S5fhMotorServo(_ServoAccessors, LeafSystem):
 
     def __init__(
         self,
+        config: S5fhServoConfig | None = None,
         *,
         hand: models.HandSpec | None = None,
-        kp=None,
-        kd=None,
-        ki=0.0,
-        current_limits=None,
-        torque_constants=None,
-        integral_period: float = 1e-3,
         state_joint_names: Sequence[str] | None = None,
         actuation_joint_names: Sequence[str] | None = None,
     ):
         super().__init__()
         law = ServoLaw(
+            config,
             hand=hand,
-            kp=kp,
-            kd=kd,
-            ki=ki,
-            current_limits=current_limits,
-            torque_constants=torque_constants,
             state_joint_names=state_joint_names,
             actuation_joint_names=actuation_joint_names,
         )
+        integral_period = law.config.integral_period
         self.law = law
         self._kp, self._kd, self._ki = law.kp, law.kd, law.ki
         self._k_t, self._torque_limits = law.k_t, law.torque_limits
@@ -392,7 +394,7 @@ class S5fhLinearMotorServo(_ServoAccessors, Diagram):
         - motor_velocities
         - motor_currents
 
-    The same ports, arguments (without ki and integral_period) and law as
+    The same ports, arguments (its config's ki must be 0) and law as
     S5fhMotorServo: tau_m = kp (m_d - m) - kd ṁ saturated at k_t c_max, the
     leader torques tau_m / S_m[l_k, k] as actuation, c = tau_m / k_t. Without
     an integral term the law is a linear map of [hand_state;
@@ -403,9 +405,21 @@ class S5fhLinearMotorServo(_ServoAccessors, Diagram):
     the references come from systems that refuse non-finite commands.
     """
 
-    def __init__(self, **kwargs):
+    def __init__(
+        self,
+        config: S5fhServoConfig | None = None,
+        *,
+        hand: models.HandSpec | None = None,
+        state_joint_names: Sequence[str] | None = None,
+        actuation_joint_names: Sequence[str] | None = None,
+    ):
         super().__init__()
-        law = ServoLaw(**kwargs)
+        law = ServoLaw(
+            config,
+            hand=hand,
+            state_joint_names=state_joint_names,
+            actuation_joint_names=actuation_joint_names,
+        )
         if np.any(law.ki > 0):
             raise ValueError(
                 "S5fhLinearMotorServo has no integral term (ki must be 0); use "

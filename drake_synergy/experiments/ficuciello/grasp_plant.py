@@ -33,6 +33,7 @@ from drake_synergy.hands import models
 from drake_synergy.s5fh import grasp_library
 from drake_synergy.s5fh.object_geometry import ObjectModel
 from drake_synergy.systems.object_support import ObjectSupport, ReleaseRule
+from drake_synergy.systems.object_support_config import ObjectSupportConfig
 
 
 @dataclasses.dataclass
@@ -189,15 +190,17 @@ def add_grasp_plant(builder, scenario: S5fhGraspScenario, start: GraspStart):
     stand = builder.AddNamedSystem(
         "stand",
         ObjectSupport(
+            ObjectSupportConfig(
+                release_time=scenario.support_release_time,
+                hold_stiffness=scenario.support_stiffness
+                if scenario.support_kind == "spring"
+                else 0.0,
+                release_period=scenario.plant_config.time_step,
+            ),
             plant=plant,
             body_index=body.index(),
-            release_time=scenario.support_release_time,
-            hold_stiffness=scenario.support_stiffness
-            if scenario.support_kind == "spring"
-            else 0.0,
             p_WO=X_WO.translation(),
             release_groups=groups,
-            release_period=scenario.plant_config.time_step,
         ),
     )
     if stand.HasInputPort("object_state"):

@@ -21,6 +21,7 @@ from drake_synergy.hands.object_definitions import OBJECTS
 from drake_synergy.systems.fingertip_pull import FingertipPull, Pull
 from drake_synergy.systems.monitors import finger_of_body
 from drake_synergy.systems.object_support import ObjectSupport
+from drake_synergy.systems.object_support_config import ObjectSupportConfig
 
 
 def object_start_pose(scenario: Scenario) -> RigidTransform:
@@ -75,10 +76,12 @@ def add_scenario_physics(builder, scenario: Scenario) -> ScenarioPhysics:
     support = builder.AddNamedSystem(
         "object_support",
         ObjectSupport(
+            ObjectSupportConfig(
+                release_time=scenario.support_release_time,
+                disturbances=list(scenario.disturbances),
+            ),
             plant=plant,
             body_index=object_body.index(),
-            release_time=scenario.support_release_time,
-            disturbances=[(d.force, d.start, d.end) for d in scenario.disturbances],
         ),
     )
     forces = support.GetOutputPort("spatial_forces")

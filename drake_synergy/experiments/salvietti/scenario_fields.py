@@ -14,6 +14,10 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 from drake_synergy.object_mapping.sipc_params import SipcParams
 from drake_synergy.synergies.profiles import Knots, Ramp, Sinusoid
 
+# A constant force on the object's centre during a time window (force in
+# world, N; window [start, end), s): the stand's own (systems.ObjectSupport).
+from drake_synergy.systems.object_support_config import Disturbance
+
 
 @dataclasses.dataclass
 class Sipc:
@@ -133,17 +137,6 @@ class FingertipPull:
     # Window [start, end) in simulated time (s).
     start: float = 2.0
     end: float = 2.5
-
-
-@dataclasses.dataclass
-class Disturbance:
-    """A constant force on the object's centre during a time window."""
-
-    # Force in world (N).
-    force: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
-    # Window [start, end) in simulated time (s).
-    start: float = 0.0
-    end: float = 0.0
 
 
 @dataclasses.dataclass
