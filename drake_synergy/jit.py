@@ -1,9 +1,9 @@
 """The one place the package compiles its per-tick maths (numba).
 
 Every kernel is decorated with `kernel`: ``numba.njit(cache=True)``, so the
-first run after install compiles what it calls (``drake-synergy run
-sipc_ball_grasp`` took 49 s from an empty cache against 6 s warm, 2-core
-Xeon at load ~2; numba's cost per specialisation, benchmarks/README.md) and
+first run after install compiles what it calls, each kernel once
+(``drake-synergy run sipc_ball_grasp``: 21-25 s from an empty cache against
+3 s warm, the README; numba's cost is per kernel, benchmarks/README.md) and
 later runs load the machine code from the cache (~0.35 s).
 ``NUMBA_DISABLE_JIT=1`` runs the very same functions as plain Python (for
 debugging and coverage).

@@ -41,7 +41,7 @@ from drake_synergy.experiments.ficuciello import (
     scenarios,
 )
 from drake_synergy.experiments.ficuciello import trials as table2_trials
-from drake_synergy.experiments.ficuciello.grasp_setup import grasp_setup  # noqa: E402
+from drake_synergy.experiments.ficuciello.grasp_setup import grasp_setup
 from drake_synergy.grasp import shape_measures
 from drake_synergy.s5fh import object_quality
 from drake_synergy.s5fh.object_geometry import ObjectModel

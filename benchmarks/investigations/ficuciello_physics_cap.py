@@ -26,7 +26,7 @@ from drake_synergy.experiments.ficuciello import (
     placement,
     scenarios,
 )
-from drake_synergy.experiments.ficuciello.grasp_setup import grasp_setup  # noqa: E402
+from drake_synergy.experiments.ficuciello.grasp_setup import grasp_setup
 from drake_synergy.grasp import grasp_matrix
 from drake_synergy.s5fh import object_quality
 from drake_synergy.s5fh.grasp_quality import (

@@ -45,7 +45,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from drake_synergy.experiments.ficuciello import grasp_plant, placement, scenarios
-from drake_synergy.experiments.ficuciello.grasp_setup import grasp_setup  # noqa: E402
+from drake_synergy.experiments.ficuciello.grasp_setup import grasp_setup
 from drake_synergy.experiments.ficuciello.syngrasp_measure import syngrasp_measure
 from drake_synergy.s5fh import object_quality
 from drake_synergy.s5fh.grasp_quality import GraspQualityModel
