@@ -3,7 +3,6 @@ until it is released, and disturbance forces."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -13,6 +12,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
 from drake_synergy.systems.object_support_config import ObjectSupportConfig
+from drake_synergy.systems.system_config import validated_copy
 
 
 class ReleaseRule:
@@ -91,13 +91,7 @@ class ObjectSupport(LeafSystem):
         num_motors=9,
     ):
         super().__init__()
-        if not isinstance(config, ObjectSupportConfig):
-            raise TypeError(
-                f"config must be an ObjectSupportConfig, got {type(config).__name__}"
-            )
-        config = dataclasses.replace(config)
-        config.validate()
-        self.config = config
+        self.config = config = validated_copy(config, ObjectSupportConfig)
         release_time, hold_stiffness = config.release_time, config.hold_stiffness
         rotation_time_constant = config.rotation_time_constant
         body = plant.get_body(body_index)

@@ -19,6 +19,7 @@ from drake_synergy.hands import models
 from drake_synergy.s5fh import motor_model
 from drake_synergy.systems.finite_guard import check_finite
 from drake_synergy.systems.s5fh_servo_config import S5fhServoConfig
+from drake_synergy.systems.system_config import validated_copy
 
 # Rows of the servo's cached evaluation.
 _POSITIONS, _VELOCITIES, _TORQUES, _CURRENTS, _ACTUATION = range(5)
@@ -82,11 +83,7 @@ class ServoLaw:
         actuation_joint_names=None,
     ):
         config = S5fhServoConfig() if config is None else config
-        if not isinstance(config, S5fhServoConfig):
-            raise TypeError(
-                f"config must be an S5fhServoConfig, got {type(config).__name__}"
-            )
-        self.config = dataclasses.replace(config)
+        self.config = config = validated_copy(config, S5fhServoConfig)
         hand = hand if hand is not None else models.hand_spec("schunk_s5fh")
         n_m = len(hand.motor_names)
         default_kp, default_kd = motor_model.default_servo_gains(hand)
@@ -405,21 +402,9 @@ class S5fhLinearMotorServo(_ServoAccessors, Diagram):
     the references come from systems that refuse non-finite commands.
     """
 
-    def __init__(
-        self,
-        config: S5fhServoConfig | None = None,
-        *,
-        hand: models.HandSpec | None = None,
-        state_joint_names: Sequence[str] | None = None,
-        actuation_joint_names: Sequence[str] | None = None,
-    ):
+    def __init__(self, config: S5fhServoConfig | None = None, **wiring):
         super().__init__()
-        law = ServoLaw(
-            config,
-            hand=hand,
-            state_joint_names=state_joint_names,
-            actuation_joint_names=actuation_joint_names,
-        )
+        law = ServoLaw(config, **wiring)
         if np.any(law.ki > 0):
             raise ValueError(
                 "S5fhLinearMotorServo has no integral term (ki must be 0); use "

@@ -24,6 +24,7 @@ from drake_synergy.s5fh.object_geometry import ObjectModel
 from drake_synergy.systems.finite_guard import check_finite
 from drake_synergy.systems.s5fh_clik_config import S5fhClikConfig
 from drake_synergy.systems.s5fh_quality_refresh import QualityRefreshes
+from drake_synergy.systems.system_config import validated_copy
 
 
 class S5fhSynergyClik(QualityRefreshes, LeafSystem):
@@ -174,13 +175,7 @@ class S5fhSynergyClik(QualityRefreshes, LeafSystem):
         gradient_deadband: object_quality.GradientDeadband | None = None,
     ):
         super().__init__()
-        if not isinstance(config, S5fhClikConfig):
-            raise TypeError(
-                f"config must be an S5fhClikConfig, got {type(config).__name__}"
-            )
-        config = dataclasses.replace(config)
-        config.validate()
-        self._config = config
+        self._config = config = validated_copy(config, S5fhClikConfig)
         hand = hand if hand is not None else models.hand_spec("schunk_s5fh")
         self._set_synergies(hand, synergies_S_s, motor_mean, x_d, employed)
         if config.alpha_q != 0 and self._employed.sum() < 2:
