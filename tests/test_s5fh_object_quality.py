@@ -45,34 +45,29 @@ def test_sphere_closest_point_and_normal():
     assert d[0] == pytest.approx(0.03)
 
 
-@pytest.mark.parametrize(
-    "q, c_expected, n_expected, d_expected",
-    [
-        ((0.05, 0.0, 0.01), (0.02, 0.0, 0.01), (1, 0, 0), 0.03),  # side
-        ((0.0, 0.01, 0.07), (0.0, 0.01, 0.04), (0, 0, 1), 0.03),  # end face
-        ((0.05, 0.0, 0.08), (0.02, 0.0, 0.04), (0.6, 0, 0.8), 0.05),  # rim
-        ((0.015, 0.0, 0.0), (0.02, 0.0, 0.0), (1, 0, 0), -0.005),  # inside
-        ((0.0, 0.0, -0.038), (0.0, 0.0, -0.04), (0, 0, -1), -0.002),  # inside
-    ],
-)
-def test_cylinder_closest_point_and_normal(q, c_expected, n_expected, d_expected):
-    obj = object_geometry.ObjectModel("cylinder", (0.02, 0.08), R0, P0)
-    c, n, d = object_geometry.object_closest_points(obj, [_local(obj, q)])
-    np.testing.assert_allclose(c[0], _local(obj, c_expected), atol=1e-12)
-    np.testing.assert_allclose(n[0], obj.R_PO @ np.array(n_expected), atol=1e-12)
-    assert d[0] == pytest.approx(d_expected)
+# (shape, size, object-frame point q, expected closest point, outward
+# normal and signed distance): a can of R 20 mm, L 80 mm and a 40 x 50 x 3
+# mm plate.
+CAN, PLATE = ("cylinder", (0.02, 0.08)), ("box", (0.04, 0.05, 0.003))
 
 
 @pytest.mark.parametrize(
-    "q, c_expected, n_expected, d_expected",
+    "shape, q, c_expected, n_expected, d_expected",
     [
-        ((0.0, 0.0, 0.01), (0.0, 0.0, 0.0015), (0, 0, 1), 0.0085),  # plate face
-        ((0.03, 0.0, 0.0), (0.02, 0.0, 0.0), (1, 0, 0), 0.01),  # plate rim
-        ((0.0, 0.01, -0.001), (0.0, 0.01, -0.0015), (0, 0, -1), -0.0005),  # inside
+        (CAN, (0.05, 0.0, 0.01), (0.02, 0.0, 0.01), (1, 0, 0), 0.03),  # side
+        (CAN, (0.0, 0.01, 0.07), (0.0, 0.01, 0.04), (0, 0, 1), 0.03),  # end face
+        (CAN, (0.05, 0.0, 0.08), (0.02, 0.0, 0.04), (0.6, 0, 0.8), 0.05),  # rim
+        (CAN, (0.015, 0.0, 0.0), (0.02, 0.0, 0.0), (1, 0, 0), -0.005),  # inside
+        (CAN, (0.0, 0.0, -0.038), (0.0, 0.0, -0.04), (0, 0, -1), -0.002),  # inside
+        (PLATE, (0.0, 0.0, 0.01), (0.0, 0.0, 0.0015), (0, 0, 1), 0.0085),  # face
+        (PLATE, (0.03, 0.0, 0.0), (0.02, 0.0, 0.0), (1, 0, 0), 0.01),  # rim
+        (PLATE, (0.0, 0.01, -0.001), (0.0, 0.01, -0.0015), (0, 0, -1), -0.0005),
     ],
 )
-def test_box_closest_point_and_normal(q, c_expected, n_expected, d_expected):
-    obj = object_geometry.ObjectModel("box", (0.04, 0.05, 0.003), R0, P0)
+def test_cylinder_and_box_closest_point_and_normal(
+    shape, q, c_expected, n_expected, d_expected
+):
+    obj = object_geometry.ObjectModel(*shape, R0, P0)
     c, n, d = object_geometry.object_closest_points(obj, [_local(obj, q)])
     np.testing.assert_allclose(c[0], _local(obj, c_expected), atol=1e-12)
     np.testing.assert_allclose(n[0], obj.R_PO @ np.array(n_expected), atol=1e-12)

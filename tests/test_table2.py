@@ -434,26 +434,24 @@ def test_bad_inputs_fail_before_any_simulation(monkeypatch, capsys):
         ]
 
 
-def test_invalid_scenario_fields_are_named():
+@pytest.mark.parametrize(
+    "field, value, words",
+    [
+        ("clik.alpha_q", 0.01, "clik.alpha_q must be <= 0"),
+        ("object.name", "teapot", "object.name must be one of"),
+        ("support_release_time", "duration", "support_release_time must be in"),
+        ("clik.quality_contacts", "model", "clik.quality_contacts must be one of"),
+        ("hold", "posture", "hold must be one of"),
+    ],
+)
+def test_invalid_scenario_fields_are_named(field, value, words):
     scenario = scenarios.load_grasp_scenario("bipodal")
-    scenario.clik.alpha_q = 0.01
-    with pytest.raises(ValueError, match="clik.alpha_q must be <= 0"):
-        scenarios.validate(scenario)
-    scenario = scenarios.load_grasp_scenario("bipodal")
-    scenario.object.name = "teapot"
-    with pytest.raises(ValueError, match="object.name must be one of"):
-        scenarios.validate(scenario)
-    scenario = scenarios.load_grasp_scenario("bipodal")
-    scenario.support_release_time = scenario.duration
-    with pytest.raises(ValueError, match="support_release_time must be in"):
-        scenarios.validate(scenario)
-    scenario = scenarios.load_grasp_scenario("bipodal")
-    scenario.clik.quality_contacts = "model"
-    with pytest.raises(ValueError, match="clik.quality_contacts must be one of"):
-        scenarios.validate(scenario)
-    scenario = scenarios.load_grasp_scenario("bipodal")
-    scenario.hold = "posture"
-    with pytest.raises(ValueError, match="hold must be one of"):
+    *parents, name = field.split(".")
+    owner = scenario
+    for parent in parents:
+        owner = getattr(owner, parent)
+    setattr(owner, name, scenario.duration if value == "duration" else value)
+    with pytest.raises(ValueError, match=words):
         scenarios.validate(scenario)
 
 

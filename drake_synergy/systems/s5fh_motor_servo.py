@@ -142,28 +142,21 @@ class ServoLaw:
         return A
 
 
+def _law_array(name: str, doc: str) -> property:
+    """A read-only copy of the ServoLaw's array ``name``."""
+    return property(lambda self: getattr(self.law, name).copy(), doc=doc)
+
+
 class _ServoAccessors:
     """The gains and limits of a servo that keeps its ServoLaw as ``law``,
     and its wiring into a diagram (shared by both implementations)."""
 
     law: ServoLaw
 
-    @property
-    def kp(self) -> np.ndarray:
-        return self.law.kp.copy()
-
-    @property
-    def kd(self) -> np.ndarray:
-        return self.law.kd.copy()
-
-    @property
-    def torque_constants(self) -> np.ndarray:
-        return self.law.k_t.copy()
-
-    @property
-    def torque_limits(self) -> np.ndarray:
-        """k_t c_max (N m per motor radian)."""
-        return self.law.torque_limits.copy()
+    kp = _law_array("kp", "Proportional gains (9,), N m/rad (motor units).")
+    kd = _law_array("kd", "Derivative gains (9,), N m s/rad.")
+    torque_constants = _law_array("k_t", "k_t (9,), N m/A.")
+    torque_limits = _law_array("torque_limits", "k_t c_max (N m per motor radian).")
 
     @property
     def config(self) -> S5fhServoConfig:
