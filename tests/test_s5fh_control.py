@@ -401,6 +401,8 @@ def test_servo_config_loads_from_yaml_one_value_or_one_per_motor():
         S5fhMotorServo(S5fhServoConfig(kp=[1.0, 2.0]))
     with pytest.raises(ValueError, match="current_limits must be .* > 0"):
         S5fhMotorServo(S5fhServoConfig(current_limits=[0.0]))
+    with pytest.raises(ValueError, match="integral_period must be > 0 s, got 0.0"):
+        S5fhMotorServo(S5fhServoConfig(ki=[1.0], integral_period=0.0))
     with pytest.raises(TypeError, match="config must be an S5fhServoConfig"):
         S5fhMotorServo({"kp": [1.0]})
 

@@ -91,6 +91,10 @@ class ServoLaw:
         self.kp = _per_motor(kp if _given(kp) else default_kp, "kp", n_m)
         self.kd = _per_motor(kd if _given(kd) else default_kd, "kd", n_m)
         self.ki = _per_motor(config.ki if _given(config.ki) else 0.0, "ki", n_m)
+        if np.any(self.ki > 0) and not config.integral_period > 0:
+            raise ValueError(
+                f"integral_period must be > 0 s, got {config.integral_period}"
+            )
         limits = config.current_limits
         if not _given(limits):
             limits = motor_model.S5FH_CURRENT_LIMITS
@@ -273,10 +277,6 @@ class S5fhMotorServo(_ServoAccessors, LeafSystem):
         prerequisites = {self._state_port.ticket(), self._reference_port.ticket()}
         self._integral_index = None
         if np.any(self._ki > 0):
-            if not integral_period > 0:
-                raise ValueError(
-                    f"integral_period must be > 0 s, got {integral_period}"
-                )
             self._integral_index = self.DeclareDiscreteState(n_m)
             self.DeclarePeriodicDiscreteUpdateEvent(
                 integral_period, 0.0, self._integrate
