@@ -144,21 +144,12 @@ def _connection_kernel(tips, x, rest_lengths, K_hc, forces, pulls):
 
 @kernel
 def _sipc_gradient_kernel(
-    tips,
-    R,
-    x,
-    W_omega,
-    R_des,
-    x_des,
-    rest_lengths,
-    K_t,
-    K_r,
-    K_hc,
-    dV_dtips,
-    wrench,
-    forces,
+    tips, R, x, W_omega, references, gains, dV_dtips, wrench, forces
 ):
-    """V_s, V_hc and dV_d/dtips (n, 3) of `sipc_potential_and_gradient`."""
+    """V_s, V_hc and dV_d/dtips (n, 3) of `sipc_potential_and_gradient`, with
+    references = (R_des, x_des, rest_lengths) and gains = (K_t, K_r, K_hc)."""
+    R_des, x_des, rest_lengths = references
+    K_t, K_r, K_hc = gains
     n = tips.shape[0]
     V_s = _spatial_spring_kernel(R, x, R_des, x_des, K_t, K_r, wrench)
     pulls = np.empty((n, 3))
@@ -190,28 +181,14 @@ def _sipc_gradient_kernel(
 
 @kernel
 def sipc_spring_kernel(
-    tips,
-    first,
-    second,
-    J,
-    R_des,
-    x_des,
-    rest_lengths,
-    K_t,
-    K_r,
-    K_hc,
-    R,
-    x,
-    W_omega,
-    wrench,
-    forces,
-    spring,
+    tips, first, second, J, references, gains, R, x, W_omega, wrench, forces, spring
 ):
     """The s-IPC's spring term of eq. (8) in one call.
 
     The virtual object frame of the tips (eqs. (6)-(7), `object_frame`; pairs
     `frame_pair_indices`) into R, x, W_omega; V_d = V_s + V_hc and its tip
-    gradient (`sipc_potential_and_gradient`) into wrench and forces; and
+    gradient (`sipc_potential_and_gradient`, references = (R_des, x_des,
+    rest_lengths) and gains = (K_t, K_r, K_hc)) into wrench and forces; and
     spring = -(dV_d/dtheta)^T = -J^T vec(dV_d/dtips) for the stacked
     fingertip Jacobian J (3n, n_theta). Returns (singular, V_d).
     """
@@ -219,19 +196,7 @@ def sipc_spring_kernel(
     singular = _object_frame_kernel(tips, first, second, R, x, W_omega)
     dV_dtips = np.empty((n, 3))
     V_s, V_hc = _sipc_gradient_kernel(
-        tips,
-        R,
-        x,
-        W_omega,
-        R_des,
-        x_des,
-        rest_lengths,
-        K_t,
-        K_r,
-        K_hc,
-        dV_dtips,
-        wrench,
-        forces,
+        tips, R, x, W_omega, references, gains, dV_dtips, wrench, forces
     )
     for j in range(J.shape[1]):
         total = 0.0
@@ -367,17 +332,14 @@ def sipc_potential_and_gradient(tips, X_des, rest_lengths, K_t, K_r, K_hc):
     rest_lengths = _as_vector(rest_lengths, "rest_lengths", n)
     K_hc = _as_vector(K_hc, "K_hc", n)
     dV_dtips, wrench, forces = np.empty((n, 3)), np.empty(6), np.empty(n)
+    references, gains = (R_des, x_des, rest_lengths), (K_t, K_r, K_hc)
     V_s, V_hc = _sipc_gradient_kernel(
         tips,
         frame.R,
         frame.x,
         frame.W_omega,
-        R_des,
-        x_des,
-        rest_lengths,
-        K_t,
-        K_r,
-        K_hc,
+        references,
+        gains,
         dV_dtips,
         wrench,
         forces,

@@ -155,6 +155,7 @@ class SipcController(SipcDampingUpdates, LeafSystem):
         self._K_t = params.K_t_matrix()
         self._K_r = params.K_r_matrix()
         self._K_hc = params.K_hc_vector(self._n)
+        self._gains = (self._K_t, self._K_r, self._K_hc)
         # K_x = blkdiag(R_des K_t R_des^T, R_des K_r R_des^T, diag K_hc) does
         # not depend on R_des when K_t and K_r are isotropic: build it once.
         isotropic = len(set(params.K_t)) == 1 and len(set(params.K_r)) == 1
@@ -285,7 +286,7 @@ class SipcController(SipcDampingUpdates, LeafSystem):
         state = self._state_port.Eval(context)
         if not all_finite(state):
             check_finite(state, system=self, port="hand_state", context=context)
-        R_des, p_des, rest_lengths = self._references.Eval(context)
+        references = self._references.Eval(context)  # (R_des, p_des, rest lengths)
         ev.q[:] = state[: self._n_q]
         ev.v_ind[:] = state[self._v_ind_of_state]
         # Fingertips, their Jacobians and gravity: compiled closed forms,
@@ -296,12 +297,8 @@ class SipcController(SipcDampingUpdates, LeafSystem):
             ev.tips,
             *self._pairs,
             ev.J_ind,
-            R_des,
-            p_des,
-            rest_lengths,
-            self._K_t,
-            self._K_r,
-            self._K_hc,
+            references,
+            self._gains,
             ev.R,
             ev.x,
             ev.W_omega,
@@ -310,7 +307,7 @@ class SipcController(SipcDampingUpdates, LeafSystem):
             ev.spring_ind,
         )
         ev.singular = singular
-        ev.R_des = R_des
+        ev.R_des = references[0]
         ev.potential_energy = V_d
 
     def _compute_actuation(self, context):

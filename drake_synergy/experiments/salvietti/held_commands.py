@@ -97,7 +97,7 @@ class SipcCommandModel:
         state and references (R_des, x_des, rest lengths); arrays copied."""
         tips, J_ind, gravity = self.hand.hand_terms(state)
         _, V_d = sipc_spring_kernel(
-            tips, *self.pairs, J_ind, *reference, *self.gains, *self.buffers,
+            tips, *self.pairs, J_ind, reference, self.gains, *self.buffers,
             self.spring,
         )  # fmt: skip
         return V_d, self.spring.copy(), gravity.copy()
