@@ -139,6 +139,18 @@ def cholesky_into(A, L):
 
 
 @kernel
+def back_substitute(U, x):
+    """U^-1 x into x, for an upper triangular U with a non-zero diagonal
+    and a 1-D x (back substitution, last row first)."""
+    n = U.shape[0]
+    for i in range(n - 1, -1, -1):
+        total = x[i]
+        for k in range(i + 1, n):
+            total -= U[i, k] * x[k]
+        x[i] = total / U[i, i]
+
+
+@kernel
 def cholesky_solve(L, b):
     """x with L L^T x = b for a lower Cholesky factor L and a 1-D b."""
     n = L.shape[0]
@@ -148,13 +160,8 @@ def cholesky_solve(L, b):
         for k in range(i):
             total -= L[i, k] * y[k]
         y[i] = total / L[i, i]
-    x = np.empty(n)
-    for i in range(n - 1, -1, -1):
-        total = y[i]
-        for k in range(i + 1, n):
-            total -= L[k, i] * x[k]
-        x[i] = total / L[i, i]
-    return x
+    back_substitute(L.T, y)
+    return y
 
 
 @kernel

@@ -19,7 +19,7 @@ from drake_synergy.grasp.force_closure import (
 )
 from drake_synergy.grasp.grasp_matrix import _GRASP_RANK_RTOL
 from drake_synergy.jit import kernel
-from drake_synergy.linalg_kernels import jacobi_svd
+from drake_synergy.linalg_kernels import back_substitute, jacobi_svd
 
 # Relative tolerance of G E = 0.
 _INTERNAL_TOLERANCE = 1e-6
@@ -84,11 +84,7 @@ def _lu_solve_kernel(A, b, x):
             for q in range(j + 1, n):
                 A[i, q] -= factor * A[j, q]
             x[i] -= factor * x[j]
-    for i in range(n - 1, -1, -1):
-        total = x[i]
-        for q in range(i + 1, n):
-            total -= A[i, q] * x[q]
-        x[i] = total / A[i, i]
+    back_substitute(A, x)
     return True
 
 
