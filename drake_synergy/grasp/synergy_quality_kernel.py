@@ -20,7 +20,12 @@ from drake_synergy.grasp.quality_index import (
     newton_kernel,
 )
 from drake_synergy.jit import kernel
-from drake_synergy.linalg_kernels import cholesky_into, cholesky_solve, jacobi_svd
+from drake_synergy.linalg_kernels import (
+    cholesky_into,
+    cholesky_solve,
+    jacobi_svd,
+    matvec,
+)
 
 
 @kernel
@@ -148,13 +153,9 @@ def synergy_quality_kernel(
         )
     else:
         value = cost_value_kernel(lambda_0, E, y, normals, c, f_min, f_max, k, sigma)
-    internal = np.zeros(m)
+    internal = matvec(E, y)
     for i in range(m):
-        total = 0.0
-        for j in range(h):
-            total += E[i, j] * y[j]
-        internal[i] = total
-        forces[i] = lambda_0[i] + total
+        forces[i] = lambda_0[i] + internal[i]
     feasible = balanced
     for i in range(n):
         for j in range(3):
