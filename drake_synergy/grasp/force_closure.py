@@ -303,12 +303,7 @@ def force_closure_cost_derivatives(
     at lambda_i = 0. The Hessian is block diagonal (one 3 x 3 block a contact).
 
     Args:
-        forces: Contact forces, shape (n_c, 3) or stacked (3 n_c,), N.
-        normals: Inward unit normals, shape (n_c, 3).
-        mu: Friction coefficient, > 0.
-        f_min: Minimum normal force, >= 0 (N).
-        f_max: Maximum force magnitude, > f_min (N).
-        k: Constraint margin, > 0 (N).
+        forces, normals, mu, f_min, f_max, k: see force_closure_cost.
 
     Returns:
         Tuple (V, gradient of shape (3 n_c,), Hessian of shape (3 n_c, 3 n_c)),
