@@ -198,14 +198,7 @@ def deployed_scenario(
 
 
 def check_deployed_passivity(
-    name_or_scenario="sipc_ball_grasp",
-    *,
-    seed: int = 0,
-    with_object: bool = True,
-    overrides=(),
-    duration: float = 0.5,
-    speed: float = 0.5,
-    initialize_hold: bool = True,
+    name_or_scenario="sipc_ball_grasp", *, initialize_hold: bool = True, **setup
 ) -> DeployedPassivityResult:
     """The energy balance of the loop the scenario runs (make_diagram, as
     deployed_scenario sets it up), at every plant step.
@@ -218,16 +211,10 @@ def check_deployed_passivity(
 
     ``initialize_hold``: start the control loop's holds from the
     controller's output at t = 0 (runs.initialize_holds, as every run does);
-    False leaves Drake's zero start.
+    False leaves Drake's zero start. ``setup``: deployed_scenario's keywords
+    (seed, with_object, overrides, duration, speed).
     """
-    scenario, v0 = deployed_scenario(
-        name_or_scenario,
-        seed=seed,
-        with_object=with_object,
-        overrides=overrides,
-        duration=duration,
-        speed=speed,
-    )
+    scenario, v0 = deployed_scenario(name_or_scenario, **setup)
     built = make_diagram(scenario, record_energy=True)
     plant, hand = built.plant, built.hand_instance
     simulator = Simulator(built.diagram)
