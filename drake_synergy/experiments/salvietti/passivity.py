@@ -36,11 +36,7 @@ from drake_synergy.experiments.salvietti.diagram import make_diagram
 from drake_synergy.experiments.salvietti.runs import initialize_holds
 from drake_synergy.experiments.salvietti.scenarios import Sipc, scenario_hand
 from drake_synergy.hands import kinematics, models
-from drake_synergy.object_mapping.sipc_damping import (
-    joint_damping_matrix,
-    stiffness_block,
-    task_jacobian_from_tips,
-)
+from drake_synergy.object_mapping import sipc_damping
 from drake_synergy.object_mapping.sipc_frame import object_frame
 from drake_synergy.object_mapping.sipc_params import SipcParams
 from drake_synergy.synergies.profiles import Ramp, make_evaluator
@@ -278,8 +274,9 @@ def colgate_numbers(name_or_scenario="sipc_ball_grasp", q_independent=None) -> d
     tips = tips_kinematics.positions(context)
     C = kinematics.coupling_matrix(spec)
     frame = object_frame(tips)
-    J_tot = task_jacobian_from_tips(frame, tips) @ tips_kinematics.jacobian(context) @ C
-    K_x = stiffness_block(
+    J_tip = tips_kinematics.jacobian(context)
+    J_tot = sipc_damping.task_jacobian_from_tips(frame, tips) @ J_tip @ C
+    K_x = sipc_damping.stiffness_block(
         params.K_t_matrix(),
         params.K_r_matrix(),
         params.K_hc_vector(spec.num_fingers),
@@ -287,7 +284,9 @@ def colgate_numbers(name_or_scenario="sipc_ball_grasp", q_independent=None) -> d
     )
     K = float(np.linalg.eigvalsh(J_tot.T @ K_x @ J_tot).max())
     M = C.T @ plant.CalcMassMatrix(context) @ C
-    D = joint_damping_matrix(J_tot, M, K_x, params.xi, params.joint_damping)
+    D = sipc_damping.joint_damping_matrix(
+        J_tot, M, K_x, params.xi, params.joint_damping
+    )
     b = min(
         plant.GetJointByName(n, instance).default_damping()
         for n in spec.independent_joint_names
