@@ -301,6 +301,23 @@ def add_object(
 _PENETRATION_TOLERANCE = 1e-4
 
 
+def default_penetrations(diagram, plant, scene_graph) -> list:
+    """[(pair, [body_A, body_B])]: every point-pair penetration of
+    ``scene_graph`` at the default context of ``diagram``, with the bodies of
+    ``plant`` that its two geometries belong to."""
+    context = diagram.CreateDefaultContext()
+    query = scene_graph.get_query_output_port().Eval(
+        scene_graph.GetMyContextFromRoot(context)
+    )
+    inspector = query.inspector()
+    penetrations = []
+    for pair in query.ComputePointPairPenetration():
+        geometries = (pair.id_A, pair.id_B)
+        bodies = [plant.GetBodyFromFrameId(inspector.GetFrameId(g)) for g in geometries]
+        penetrations.append((pair, bodies))
+    return penetrations
+
+
 def _check_clear_of_hands(plant, name: str, X_WO: RigidTransform, scale: float):
     """Raises ValueError when object ``name`` at ``X_WO`` penetrates a hand of
     ``plant`` at its default positions (checked on a private calculator
@@ -324,16 +341,7 @@ def _check_clear_of_hands(plant, name: str, X_WO: RigidTransform, scale: float):
         add_object(calc, name, X_WO, scale=scale, check_clear=False)
         calc.Finalize()
         diagram = builder.Build()
-        context = diagram.CreateDefaultContext()
-        query = scene_graph.get_query_output_port().Eval(
-            scene_graph.GetMyContextFromRoot(context)
-        )
-        inspector = query.inspector()
-        for pair in query.ComputePointPairPenetration():
-            bodies = [
-                calc.GetBodyFromFrameId(inspector.GetFrameId(g))
-                for g in (pair.id_A, pair.id_B)
-            ]
+        for pair, bodies in default_penetrations(diagram, calc, scene_graph):
             if pair.depth <= _PENETRATION_TOLERANCE:
                 continue
             links = [b.name() for b in bodies if b.model_instance() == calc_hand]

@@ -129,16 +129,8 @@ def lock_finger(plant, spec, hand, finger: str, root_context) -> None:
 
 def check_object_clear_of_hand(diagram, plant, scene_graph, scenario) -> None:
     """Raises before any simulation if the object starts inside the hand."""
-    context = diagram.CreateDefaultContext()
-    query = scene_graph.get_query_output_port().Eval(
-        scene_graph.GetMyContextFromRoot(context)
-    )
-    inspector = query.inspector()
-    for pair in query.ComputePointPairPenetration():
-        names = [
-            plant.GetBodyFromFrameId(inspector.GetFrameId(g)).name()
-            for g in (pair.id_A, pair.id_B)
-        ]
+    for pair, bodies in models.default_penetrations(diagram, plant, scene_graph):
+        names = [body.name() for body in bodies]
         if scenario.object.name in names and pair.depth > 1e-4:
             raise ValueError(
                 f"scenario field object.position_in_palm: the {scenario.object.name} "
