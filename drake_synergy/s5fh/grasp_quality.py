@@ -194,6 +194,12 @@ def synergy_quality(
     Returns:
         SynergyQuality(v_star, internal_forces, feasible).
     """
+    evaluate = _quality_evaluator(kinematics, S_s, motor_mean, employed, model)
+    return evaluate(sigma, internal_forces0, max_iter)
+
+
+def _quality_evaluator(kinematics, S_s, motor_mean, employed, model):
+    """The _QualityEvaluator of synergy_quality's constant arguments, checked."""
     model = model if model is not None else GraspQualityModel()
     employed = np.asarray(employed, dtype=bool)
     if employed.shape != (kinematics.n_fingers,) or employed.sum() < 2:
@@ -202,8 +208,7 @@ def synergy_quality(
             "with at least two fingers employed (the contacts of the grasp)"
         )
     S_s = np.asarray(S_s, dtype=float)
-    evaluate = _QualityEvaluator(kinematics, S_s, motor_mean, employed, model)
-    return evaluate(sigma, internal_forces0, max_iter)
+    return _QualityEvaluator(kinematics, S_s, motor_mean, employed, model)
 
 
 class _QualityEvaluator:
@@ -252,8 +257,8 @@ def quality_gradient(
     newton_steps: int | None = PERTURBED_NEWTON_STEPS,
 ) -> tuple[np.ndarray, SynergyQuality]:
     """∇_sigma V* by central differences: V* at sigma, then at sigma ± h e_i
-    (2 n_s evaluations of synergy_quality, each warm-started from the
-    optimal internal forces at sigma).
+    (2 n_s evaluations by synergy_quality's one evaluator, each
+    warm-started from the optimal internal forces at sigma).
 
     Warm-started there, a perturbed evaluation need not be solved again: by
     the envelope theorem the derivative of V* = min_y V(sigma, y) is the
@@ -282,25 +287,16 @@ def quality_gradient(
     if newton_steps is not None and not (int(newton_steps) == newton_steps >= 0):
         raise ValueError(f"newton_steps must be >= 0 or None, got {newton_steps}")
     sigma = np.asarray(sigma, dtype=float)
-    arguments = dict(
-        kinematics=kinematics,
-        S_s=S_s,
-        motor_mean=motor_mean,
-        employed=employed,
-        model=model,
-    )
-    center = synergy_quality(sigma, internal_forces0=internal_forces0, **arguments)
-    perturbed = dict(
-        arguments,
-        internal_forces0=center.internal_forces,
-        max_iter=50 if newton_steps is None else newton_steps,
-    )
+    evaluate = _quality_evaluator(kinematics, S_s, motor_mean, employed, model)
+    center = evaluate(sigma, internal_forces0)
+    warm = center.internal_forces
+    steps = 50 if newton_steps is None else newton_steps
     gradient = np.empty(sigma.shape[0])
     step = np.zeros(sigma.shape[0])
     for i in range(sigma.shape[0]):
         step[i] = h
-        plus = synergy_quality(sigma + step, **perturbed).v_star
-        minus = synergy_quality(sigma - step, **perturbed).v_star
+        plus = evaluate(sigma + step, warm, steps).v_star
+        minus = evaluate(sigma - step, warm, steps).v_star
         gradient[i] = (plus - minus) / (2.0 * h)
         step[i] = 0.0
     return gradient, center
