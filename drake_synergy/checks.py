@@ -41,3 +41,15 @@ def matrix(value, name, rows=None, cols=None) -> np.ndarray:
     if not np.all(np.isfinite(value)):
         raise ValueError(f"{name} must be finite")
     return value
+
+
+def nonempty_matrix(value, name, shape, min_rows=1) -> np.ndarray:
+    """``value`` as a finite 2-D array of at least ``min_rows`` rows and one
+    column; ``shape`` words that rule for the error, e.g. "(m, n) with
+    m >= 2"."""
+    value = np.asarray(value, dtype=float)
+    if value.ndim != 2 or value.shape[0] < min_rows or value.shape[1] < 1:
+        raise ValueError(f"{name} must have shape {shape}, got {value.shape}")
+    if not np.all(np.isfinite(value)):
+        raise ValueError(f"{name} must be finite")
+    return value

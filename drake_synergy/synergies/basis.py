@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_synergy import checks
+
 # Joint order q1..q20 of the paradigmatic hand: thumb 1-4, then index,
 # middle, ring, little with MCP abduction, MCP flexion, PIP, DIP.
 PARADIGMATIC_JOINT_NAMES = (
@@ -76,19 +78,11 @@ class SynergyBasis:
     source: str = ""
 
     def __post_init__(self):
-        S = _read_only(self.S)
-        if S.ndim != 2 or S.shape[0] < 1 or S.shape[1] < 1:
-            raise ValueError(
-                f"S must have shape (n_q, n_z) with n_q, n_z >= 1, got {S.shape}"
-            )
-        if not np.all(np.isfinite(S)):
-            raise ValueError("S must be finite")
+        S = checks.nonempty_matrix(
+            _read_only(self.S), "S", "(n_q, n_z) with n_q, n_z >= 1"
+        )
         n_q, n_z = S.shape
-        mean = _read_only(self.mean)
-        if mean.shape != (n_q,):
-            raise ValueError(f"mean must have shape ({n_q},), got {mean.shape}")
-        if not np.all(np.isfinite(mean)):
-            raise ValueError("mean must be finite")
+        mean = checks.vector(_read_only(self.mean), "mean", n_q)
         joint_names = tuple(self.joint_names)
         if len(joint_names) != n_q or not all(
             isinstance(name, str) for name in joint_names
@@ -280,13 +274,9 @@ def pca(postures, n, joint_names=None, source="", flexion_weights=None):
         The SynergyBasis with the postures' mean and the explained-variance
         fraction of each column.
     """
-    postures = np.asarray(postures, dtype=float)
-    if postures.ndim != 2 or postures.shape[0] < 2 or postures.shape[1] < 1:
-        raise ValueError(
-            f"postures must have shape (m, n_q) with m >= 2, got {postures.shape}"
-        )
-    if not np.all(np.isfinite(postures)):
-        raise ValueError("postures must be finite")
+    postures = checks.nonempty_matrix(
+        postures, "postures", "(m, n_q) with m >= 2", min_rows=2
+    )
     m, n_q = postures.shape
     _check_count(n, "n", min(m - 1, n_q))
     if joint_names is None:
