@@ -272,13 +272,9 @@ def test_synergy_quality_equals_the_general_soft_synergy_model(calculator):
     model = grasp_quality.GraspQualityModel(object_weight=(0.0, 0.0, 0.5))
     sigma = np.array([0.05, -0.02, 0.01])
     expected, G, J = _reference_quality(calculator, sigma, S_s, m_bar, employed, model)
+    arguments = dict(kinematics=calculator, S_s=S_s, motor_mean=m_bar)
     result = grasp_quality.synergy_quality(
-        sigma,
-        kinematics=calculator,
-        S_s=S_s,
-        motor_mean=m_bar,
-        employed=employed,
-        model=model,
+        sigma, employed=employed, model=model, **arguments
     )
     assert result.v_star == pytest.approx(expected, rel=1e-9)
     # The basis spans range(P) for any synergy stiffness K_z.
@@ -292,11 +288,7 @@ def test_synergy_quality_equals_the_general_soft_synergy_model(calculator):
         np.testing.assert_allclose(np.linalg.svd(E.T @ E_ref)[1], 1.0, atol=1e-9)
     with pytest.raises(ValueError, match="at least two fingers"):
         grasp_quality.synergy_quality(
-            sigma,
-            kinematics=calculator,
-            S_s=S_s,
-            motor_mean=m_bar,
-            employed=[True, False, False, False, False],
+            sigma, employed=[True, False, False, False, False], **arguments
         )
 
 
@@ -442,21 +434,27 @@ def _hand_diagram(gravity=True):
     return builder, plant, instance
 
 
+def _simulate_motors(builder, plant, instance, servo, m0, period, duration):
+    """Builds the diagram, starts the hand at motor positions m0 and
+    simulates it for ``duration`` (s); returns the simulator and the log of
+    the servo's motor positions (a sample every ``period``)."""
+    log = LogVectorOutput(servo.GetOutputPort("motor_positions"), builder, period)
+    simulator = Simulator(builder.Build())
+    plant_context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    kinematics.set_hand_positions(
+        plant, plant_context, SPEC, instance, _independent_positions(m0)
+    )
+    simulator.AdvanceTo(duration)
+    return simulator, log.FindLog(simulator.get_context())
+
+
 def test_servo_tracks_a_step_without_overshoot():
     builder, plant, instance = _hand_diagram(gravity=False)
     servo = S5fhMotorServo.AddToBuilder(builder=builder, plant=plant, instance=instance)
     m0, m1 = 0.3 * UPPER, 0.6 * UPPER
     source = builder.AddSystem(ConstantVectorSource(m1))
     builder.Connect(source.get_output_port(), servo.GetInputPort("motor_references"))
-    log = LogVectorOutput(servo.GetOutputPort("motor_positions"), builder, 1e-3)
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
-    plant_context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
-    kinematics.set_hand_positions(
-        plant, plant_context, SPEC, instance, _independent_positions(m0)
-    )
-    simulator.AdvanceTo(0.3)
-    data = log.FindLog(simulator.get_context())
+    _, data = _simulate_motors(builder, plant, instance, servo, m0, 1e-3, 0.3)
     progress = (data.data() - m0[:, None]) / (m1 - m0)[:, None]
     after = data.sample_times() >= 0.2
     assert np.all(np.abs(progress[:, after] - 1.0) < 0.02)
@@ -671,11 +669,20 @@ def test_quality_refresh_spreads_the_central_differences(calculator):
     np.testing.assert_allclose(reference.Eval(context) - x_d, dx_q, rtol=1e-6)
 
 
-def _clik_closed_loop(builder, plant, instance, **clik_arguments):
+def _clik_closed_loop(builder, plant, instance, S_s, m_bar, x_d, **clik_arguments):
+    """A servo on the hand and a CLIK towards the tips x_d in the synergy
+    subspace (S_s, m_bar); ``clik_arguments``: config fields and the other
+    constructor keywords."""
     servo = S5fhMotorServo.AddToBuilder(builder=builder, plant=plant, instance=instance)
     config, arguments = _split(dict(clik_arguments))
     clik = S5fhSynergyClik.AddToBuilder(
-        builder=builder, servo=servo, config=config, **arguments
+        builder=builder,
+        servo=servo,
+        config=config,
+        synergies_S_s=S_s,
+        motor_mean=m_bar,
+        x_d=x_d,
+        **arguments,
     )
     return servo, clik
 
@@ -689,25 +696,11 @@ def test_clik_converges_in_free_space(calculator):
     x_d = _tips(calculator, m_star)
     builder, plant, instance = _hand_diagram(gravity=True)
     servo, clik = _clik_closed_loop(
-        builder,
-        plant,
-        instance,
-        synergies_S_s=S_s,
-        motor_mean=m_bar,
-        x_d=x_d,
-        k=1e4,
-        sigma0=sigma0,
+        builder, plant, instance, S_s, m_bar, x_d, k=1e4, sigma0=sigma0
     )
     assert 1e4 < clik.gain_bound
-    log = LogVectorOutput(servo.GetOutputPort("motor_positions"), builder, 0.05)
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
-    plant_context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
-    kinematics.set_hand_positions(
-        plant, plant_context, SPEC, instance, _independent_positions(m0)
-    )
-    simulator.AdvanceTo(1.0)
-    m = log.FindLog(simulator.get_context()).data()
+    simulator, log = _simulate_motors(builder, plant, instance, servo, m0, 0.05, 1.0)
+    m = log.data()
 
     def rms(m):
         return np.sqrt(
@@ -789,9 +782,9 @@ def test_clik_grasps_and_holds_a_cylinder(calculator):
         builder,
         plant,
         instance,
-        synergies_S_s=S_s,
-        motor_mean=m_bar,
-        x_d=x_d,
+        S_s,
+        m_bar,
+        x_d,
         employed=[True, True, True, False, False],
         k=3000.0,
         alpha_c=0.01,
