@@ -124,6 +124,14 @@ def fix_references(dut, context, X_WO_desired, rest_lengths):
     dut.GetInputPort("rest_lengths").FixValue(context, rest_lengths)
 
 
+def connect_references(builder, dut, X_WO_desired, rest_lengths):
+    """Feeds the controller's two references from constant sources."""
+    source = builder.AddSystem(ConstantValueSource(AbstractValue.Make(X_WO_desired)))
+    builder.Connect(source.get_output_port(), dut.GetInputPort("X_WO_desired"))
+    lengths = builder.AddSystem(ConstantVectorSource(rest_lengths))
+    builder.Connect(lengths.get_output_port(), dut.GetInputPort("rest_lengths"))
+
+
 def offset_pose(X, rng, angle=0.09, distance=0.01):
     """X turned by `angle` (rad) about a random axis and shifted by
     `distance` (m) in a random direction."""
@@ -383,10 +391,7 @@ def test_damping_is_held_between_refreshes():
     )
     state = random_hand_state(plant, hand, DLR, np.random.default_rng(5), speed=1.0)
     X_WO, distances = dut.CalcVirtualObject(state)
-    source = builder.AddSystem(ConstantValueSource(AbstractValue.Make(X_WO)))
-    builder.Connect(source.get_output_port(), dut.GetInputPort("X_WO_desired"))
-    lengths = builder.AddSystem(ConstantVectorSource(distances))
-    builder.Connect(lengths.get_output_port(), dut.GetInputPort("rest_lengths"))
+    connect_references(builder, dut, X_WO, distances)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     root = simulator.get_mutable_context()
@@ -459,14 +464,12 @@ def test_closed_loop_energy_never_increases_and_decays():
         )
         state = random_hand_state(plant, hand, DLR, rng, speed=0.5)
         X_WO, distances = dut.CalcVirtualObject(state)
-        source = builder.AddSystem(
-            ConstantValueSource(AbstractValue.Make(offset_pose(X_WO, rng)))
+        connect_references(
+            builder,
+            dut,
+            offset_pose(X_WO, rng),
+            distances + rng.uniform(-0.005, 0.005, 4),
         )
-        builder.Connect(source.get_output_port(), dut.GetInputPort("X_WO_desired"))
-        lengths = builder.AddSystem(
-            ConstantVectorSource(distances + rng.uniform(-0.005, 0.005, 4))
-        )
-        builder.Connect(lengths.get_output_port(), dut.GetInputPort("rest_lengths"))
         V_log = LogVectorOutput(dut.GetOutputPort("potential_energy"), builder)
         x_log = LogVectorOutput(sim_plant.get_state_output_port(sim_hand), builder)
         diagram = builder.Build()
@@ -552,10 +555,7 @@ def simulate_grasp(*, params, cut_finger=None, cut_time=1.0, duration=2.5):
     )
     initial = plant.GetPositions(plant.CreateDefaultContext(), hand)
     X_WO, distances = dut.CalcVirtualObject(initial)
-    source = builder.AddSystem(ConstantValueSource(AbstractValue.Make(X_WO)))
-    builder.Connect(source.get_output_port(), dut.GetInputPort("X_WO_desired"))
-    lengths = builder.AddSystem(ConstantVectorSource(distances - PRELOAD))
-    builder.Connect(lengths.get_output_port(), dut.GetInputPort("rest_lengths"))
+    connect_references(builder, dut, X_WO, distances - PRELOAD)
     ball_log = LogVectorOutput(
         plant.get_state_output_port(plant.GetModelInstanceByName("ball")), builder
     )
@@ -651,10 +651,7 @@ def test_controller_wired_by_hand_in_a_rotated_scene_keeps_the_hand_still():
     )
     initial = plant.GetPositions(plant.CreateDefaultContext(), hand)
     X_WO, distances = dut.CalcVirtualObject(initial)
-    source = builder.AddSystem(ConstantValueSource(AbstractValue.Make(X_WO)))
-    builder.Connect(source.get_output_port(), dut.GetInputPort("X_WO_desired"))
-    lengths = builder.AddSystem(ConstantVectorSource(distances))
-    builder.Connect(lengths.get_output_port(), dut.GetInputPort("rest_lengths"))
+    connect_references(builder, dut, X_WO, distances)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     simulator.AdvanceTo(0.3)
@@ -686,22 +683,15 @@ def test_add_to_builder_infers_and_checks_the_palm_pose():
     assert dut.actuator_joint_names == DLR.actuated_joint_names
 
     wrong = RigidTransform([0.0, 0.0, 0.2])
-    with pytest.raises(ValueError, match="X_WP must be the pose of the hand's palm"):
-        SipcController.AddToBuilder(
-            builder=DiagramBuilder(),
-            plant=plant,
-            hand_instance=hand,
-            hand=DLR,
-            X_WP=wrong,
-        )
     unfinished = MultibodyPlant(time_step=1e-3)
-    with pytest.raises(ValueError, match="plant must be finalized"):
-        SipcController.AddToBuilder(
-            builder=DiagramBuilder(),
-            plant=unfinished,
-            hand_instance=hand,
-            hand=DLR,
-        )
+    for arguments, message in (
+        (dict(plant=plant, X_WP=wrong), "X_WP must be the pose of the hand's palm"),
+        (dict(plant=unfinished), "plant must be finalized"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            SipcController.AddToBuilder(
+                builder=DiagramBuilder(), hand_instance=hand, hand=DLR, **arguments
+            )
 
 
 # ------------------------------------------------------------ validation
