@@ -1,13 +1,11 @@
 """The shipped default synergies of the paradigmatic hand and their grasps."""
 
 import argparse
-import csv
 import dataclasses
-import importlib.resources
-from pathlib import Path
 
 import numpy as np
 import pytest
+import shipped_data
 
 from drake_synergy.apps import synergies_app
 from drake_synergy.hands import models
@@ -18,7 +16,6 @@ from drake_synergy.synergies.basis import (
     pca,
 )
 
-DATA = Path(str(importlib.resources.files("drake_synergy"))) / "data"
 FILES = (
     default_synergies.POSTURES_FILE,
     default_synergies.SYNERGIES_FILE,
@@ -30,8 +27,7 @@ PALM_CENTRE = np.array([-0.005, 0.035, 0.0])  # the palm box's centre (URDF)
 
 
 def shipped_postures():
-    with open(DATA / default_synergies.POSTURES_FILE) as text:
-        rows = [row for row in csv.reader(text) if not row[0].startswith("#")]
+    rows = shipped_data.csv_rows(default_synergies.POSTURES_FILE)
     names = [row[0] for row in rows]
     grasp_types = [row[1] for row in rows]
     return names, grasp_types, np.array([[float(v) for v in row[2:]] for row in rows])
@@ -51,35 +47,34 @@ def solved(hand):
     ]
 
 
-def palm_positions(hand, q, frames):
-    """Forward kinematics: origins of the named frames in the palm frame."""
+def _origins_in_palm(hand, q, frames):
+    """Forward kinematics: origins of the frames in the palm frame."""
     plant, context, _, instance = hand
     plant.SetPositions(context, instance, q)
     palm = plant.GetFrameByName("palm", instance)
     return np.array(
         [
-            plant.CalcPointsPositions(
-                context, plant.GetFrameByName(name, instance), np.zeros(3), palm
-            ).ravel()
-            for name in frames
+            plant.CalcPointsPositions(context, frame, np.zeros(3), palm).ravel()
+            for frame in frames
         ]
     )
 
 
+def palm_positions(hand, q, frames):
+    """The origins of the frames named ``frames``, in the palm frame."""
+    plant, _, _, instance = hand
+    return _origins_in_palm(
+        hand, q, [plant.GetFrameByName(name, instance) for name in frames]
+    )
+
+
 def joint_origins(hand, q, joints):
-    plant, context, _, instance = hand
-    plant.SetPositions(context, instance, q)
-    palm = plant.GetFrameByName("palm", instance)
-    return np.array(
-        [
-            plant.CalcPointsPositions(
-                context,
-                plant.GetJointByName(name, instance).frame_on_child(),
-                np.zeros(3),
-                palm,
-            ).ravel()
-            for name in joints
-        ]
+    """The origins of the joints' child frames, in the palm frame."""
+    plant, _, _, instance = hand
+    return _origins_in_palm(
+        hand,
+        q,
+        [plant.GetJointByName(name, instance).frame_on_child() for name in joints],
     )
 
 
@@ -152,13 +147,11 @@ def test_regenerating_gives_the_shipped_files(tmp_path, capsys):
     args = argparse.Namespace(which="paradigmatic", output_dir=str(folder))
     assert synergies_app.run(args) == 0
     out = capsys.readouterr().out
-    for name in FILES:
-        assert (folder / name).read_bytes() == (DATA / name).read_bytes(), name
+    shipped_data.assert_regenerated(folder, FILES)
     variance = default_paradigmatic(3).explained_variance
     assert f"1-2 {100 * variance[:2].sum():.1f} %" in out
     assert f"1-3 {100 * variance.sum():.1f} %" in out
     assert "max contact residual" in out
-    assert sorted(p.name for p in folder.iterdir()) == sorted(FILES)  # no temp
 
 
 def test_app_rejects_an_output_dir_it_cannot_make(tmp_path):

@@ -2,13 +2,11 @@
 
 import argparse
 import contextlib
-import csv
-import importlib.resources
 import io
-from pathlib import Path
 
 import numpy as np
 import pytest
+import shipped_data
 from pydrake.multibody.plant import MultibodyPlant
 
 from drake_synergy.apps import synergies_app
@@ -16,7 +14,6 @@ from drake_synergy.hands import models
 from drake_synergy.s5fh import grasp_library, grasp_mapping
 from drake_synergy.synergies import default_synergies, grasp_postures, grasp_tasks
 
-DATA = Path(str(importlib.resources.files("drake_synergy"))) / "data"
 FILES = (
     grasp_library.MOTOR_GRASPS_FILE,
     grasp_library.SYNERGIES_FILE,
@@ -89,9 +86,7 @@ def employed_rows(entry):
 
 def test_regenerating_gives_the_shipped_files(regenerated):
     folder, out = regenerated
-    for name in FILES:
-        assert (folder / name).read_bytes() == (DATA / name).read_bytes(), name
-    assert sorted(p.name for p in folder.iterdir()) == sorted(FILES)  # no temp
+    shipped_data.assert_regenerated(folder, FILES)
     _, _, variance = grasp_library.load_s5fh_synergies()
     assert f"1-3 {100 * variance.sum():.1f} %" in out
     for grasp_type in grasp_tasks.GRASP_TYPES:
@@ -136,8 +131,7 @@ def test_similarity_transform_from_the_models():
 
 
 def test_mapped_fingertips_are_the_images_of_the_shipped_human_postures():
-    with open(DATA / default_synergies.POSTURES_FILE) as text:
-        rows = [row for row in csv.reader(text) if not row[0].startswith("#")]
+    rows = shipped_data.csv_rows(default_synergies.POSTURES_FILE)
     plant, context, spec, instance = grasp_postures.make_hand_plant()
     palm = plant.GetFrameByName("palm", instance)
     library = grasp_library.load_library()
@@ -182,7 +176,9 @@ def test_library_covers_the_catalogue():
 
 def test_motor_grasps_file_holds_the_library_motors():
     table = np.loadtxt(
-        DATA / grasp_library.MOTOR_GRASPS_FILE, delimiter=",", usecols=range(2, 11)
+        shipped_data.DATA / grasp_library.MOTOR_GRASPS_FILE,
+        delimiter=",",
+        usecols=range(2, 11),
     )
     library = grasp_library.load_library()
     np.testing.assert_array_equal(table, [e.motor_vector for e in library])
