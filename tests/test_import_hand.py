@@ -6,6 +6,8 @@ loads, and bad input refused in one line before anything is written."""
 from __future__ import annotations
 
 import logging
+import logging.handlers
+import math
 import sys
 from pathlib import Path
 
@@ -45,15 +47,6 @@ def allegro(tmp_path_factory):
     return _imported(tmp_path_factory, _allegro_model(), "allegro_hand")
 
 
-class _Warnings(logging.Handler):
-    def __init__(self):
-        super().__init__(logging.WARNING)
-        self.messages: list[str] = []
-
-    def emit(self, record):
-        self.messages.append(record.getMessage())
-
-
 def _load(yaml_path: Path):
     """The converted model as a user loads it: plain Parser, palm welded,
     discrete SAP plant; returns (description, diagram, plant, Drake warnings)."""
@@ -63,7 +56,8 @@ def _load(yaml_path: Path):
     from pydrake.systems.framework import DiagramBuilder
 
     description = yaml.safe_load(yaml_path.read_text())
-    handler = _Warnings()
+    handler = logging.handlers.BufferingHandler(capacity=math.inf)  # keeps all
+    handler.setLevel(logging.WARNING)
     logging.getLogger("drake").addHandler(handler)
     try:
         builder = DiagramBuilder()
@@ -81,7 +75,18 @@ def _load(yaml_path: Path):
         diagram = builder.Build()
     finally:
         logging.getLogger("drake").removeHandler(handler)
-    return description, diagram, plant, handler.messages
+    return description, diagram, plant, [r.getMessage() for r in handler.buffer]
+
+
+def _load_imported(imported):
+    """(import result, its log lines, description, plant) of a hand imported
+    by a fixture, loaded as a user does: Drake warns of nothing and the
+    description has every field."""
+    result, lines = imported
+    description, _, plant, warnings = _load(result.yaml_path)
+    assert warnings == []
+    assert all(field in description for field in FIELDS)
+    return result, lines, description, plant
 
 
 def _efforts(plant) -> dict[str, float]:
@@ -94,10 +99,7 @@ def _efforts(plant) -> dict[str, float]:
 
 
 def test_shadow_hand_imports_with_tendon_couplings(shadow):
-    result, lines = shadow
-    description, _, plant, warnings = _load(result.yaml_path)
-    assert warnings == []
-    assert all(field in description for field in FIELDS)
+    result, lines, description, plant = _load_imported(shadow)
     assert description["palm"] == "robot0:palm"
     fingers = [f["name"] for f in description["fingers"]]
     assert fingers == ["thumb", "index", "middle", "ring", "little"]
@@ -144,10 +146,7 @@ def test_shadow_hand_simulates_without_nan(shadow):
 
 
 def test_allegro_hand_imports_with_transmissions(allegro):
-    result, lines = allegro
-    description, _, plant, warnings = _load(result.yaml_path)
-    assert warnings == []
-    assert all(field in description for field in FIELDS)
+    result, lines, description, plant = _load_imported(allegro)
     assert description["palm"] == "palm_link"
     assert len(description["fingers"]) == 4
     assert description["fingers"][0]["tip_body"] == "link_15.0_tip"  # the thumb
