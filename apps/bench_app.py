@@ -8,6 +8,7 @@ import argparse
 import json
 
 from drake_synergy import outputs, progress
+from drake_synergy.apps import options
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -15,11 +16,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--quick", action="store_true", help="short runs (a smoke check, noisy figures)"
     )
-    parser.add_argument(
-        "--quiet",
-        action="store_true",
-        help="no progress bar (there is none either when stderr is no terminal)",
-    )
+    options.add_quiet_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -14,6 +14,7 @@ import math
 # Light imports only: the experiments (pydrake, scipy) are imported by run
 # itself, so that --help, list and a mistyped option answer at once.
 from drake_synergy import outputs, progress
+from drake_synergy.apps import options
 
 DEFAULT_SCENARIO = "sipc_ball_manipulation"
 # Longest interactive session without --duration (s of simulated time).
@@ -77,11 +78,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="draw the object opaque in the replay (default: translucent, "
         "showing the s-IPC frame and springs inside it)",
     )
-    parser.add_argument(
-        "--quiet",
-        action="store_true",
-        help="no progress bar (there is none either when stderr is no terminal)",
-    )
+    options.add_quiet_argument(parser)
     parser.add_argument(
         "--verbose",
         action="store_true",

@@ -27,6 +27,7 @@ from pathlib import Path
 
 from drake_synergy import outputs as output_files
 from drake_synergy import progress
+from drake_synergy.apps import options
 from drake_synergy.apps.table2_tables import (  # noqa: F401 (the app's API)
     LINE_WIDTH,
     format_legend,
@@ -106,11 +107,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "drake_synergy/experiments/ficuciello/scenarios.py; default "
         "diagrams/s5fh.scenarios.yaml)",
     )
-    parser.add_argument(
-        "--quiet",
-        action="store_true",
-        help="no progress bar (there is none either when stderr is no terminal)",
-    )
+    options.add_quiet_argument(parser)
     parser.add_argument(
         "--trials",
         default="1",

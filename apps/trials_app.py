@@ -11,6 +11,7 @@ import json
 # Light imports only (numpy and the experiments come with run): --help and a
 # mistyped option answer at once.
 from drake_synergy import outputs
+from drake_synergy.apps import options
 from drake_synergy.experiments import trial_runner
 
 
@@ -31,11 +32,7 @@ def add_runner_arguments(parser: argparse.ArgumentParser, unit: str) -> None:
         help=f"append one JSON line per finished {unit} to this .jsonl file; a "
         f"rerun with the same arguments skips the {unit}s already in it",
     )
-    parser.add_argument(
-        "--quiet",
-        action="store_true",
-        help="no progress bar (there is none either when stderr is no terminal)",
-    )
+    options.add_quiet_argument(parser)
 
 
 def check_runner_arguments(args: argparse.Namespace) -> None:
