@@ -98,17 +98,11 @@ def overhead(
     if duration is not None:
         scenario.duration = duration
 
-    def closed():
+    def closed(scenario):
         wall, times, u, x = closed_loop(scenario)
         return wall, (times, u), x
 
-    return alternate(
-        closed,
-        lambda record: replay(scenario, *record),
-        scenario.duration,
-        repeats,
-        details,
-    )
+    return alternate(scenario, closed, replay, repeats, details)
 
 
 if __name__ == "__main__":

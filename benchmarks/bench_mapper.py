@@ -6,10 +6,9 @@ per step, the context's inputs changed between calls so no cache hides work.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
+from drake_synergy.benchmarks.eval_timing import eval_cost_us
 from drake_synergy.hands import models
 from drake_synergy.synergies import basis as synergies
 from drake_synergy.systems.virtual_sphere_mapper import VirtualSphereMapper
@@ -42,18 +41,10 @@ def step_cost_us(n_calls: int = 2000, robot: str | None = None) -> float:
     z_value = z_port.FixValue(context, np.zeros(2))
     zdot_value = zdot_port.FixValue(context, np.ones(2))
     dut.ExecuteInitializationEvents(context)
-    times = np.empty(n_calls)
-    for i in range(n_calls):
-        t = 1e-3 * i
-        z = np.array([0.5 * np.sin(2 * t), 0.3 * np.sin(3 * t)])
-        zdot = np.array([np.cos(2 * t), 0.9 * np.cos(3 * t)])
-        start = time.perf_counter()
-        z_value.GetMutableData().set_value(z)
-        zdot_value.GetMutableData().set_value(zdot)
-        for port in outputs:
-            port.Eval(context)
-        times[i] = time.perf_counter() - start
-    return float(np.median(times) * 1e6)
+    t_steps = [1e-3 * i for i in range(n_calls)]
+    z = [np.array([0.5 * np.sin(2 * t), 0.3 * np.sin(3 * t)]) for t in t_steps]
+    zdot = [np.array([np.cos(2 * t), 0.9 * np.cos(3 * t)]) for t in t_steps]
+    return eval_cost_us(context, outputs, [(z_value, z), (zdot_value, zdot)])
 
 
 def main() -> None:

@@ -13,6 +13,7 @@ import time
 
 import numpy as np
 
+from drake_synergy.benchmarks.eval_timing import eval_cost_us
 from drake_synergy.hands import models
 from drake_synergy.s5fh import motor_model, synergy_clik
 from drake_synergy.systems.s5fh_clik_config import S5fhClikConfig
@@ -105,15 +106,8 @@ def servo_step_cost_us(n: int = 5000, linear: bool = False) -> float:
         dut.GetOutputPort(name)
         for name in ("actuation", "motor_positions", "motor_currents")
     ]
-    times = np.empty(n)
-    for i in range(n):
-        x = np.full(40, 1e-4 * i)
-        start = time.perf_counter()
-        state_value.GetMutableData().set_value(x)
-        for port in ports:
-            port.Eval(context)
-        times[i] = time.perf_counter() - start
-    return float(np.median(times) * 1e6)
+    states = [np.full(40, 1e-4 * i) for i in range(n)]
+    return eval_cost_us(context, ports, [(state_value, states)])
 
 
 def main() -> None:

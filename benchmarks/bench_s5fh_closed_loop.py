@@ -28,8 +28,9 @@ from drake_synergy.experiments.ficuciello import grasp_plant, grasp_run, scenari
 
 
 def _closed_loop(scenario):
-    """(wall time of AdvanceTo, actuation times, actuation (9, k), final
-    object state (13,), the run's metrics)."""
+    """(wall time of AdvanceTo, the record that ``replay`` takes after the
+    scenario: (actuation times, actuation (9, k), the run's metrics), final
+    object state (13,))."""
     run = grasp_run.run_grasp(scenario, record_actuation=True)
     times, u = run.logs["actuation"]
     t_object, object_state = run.logs["object_state"]
@@ -39,7 +40,7 @@ def _closed_loop(scenario):
     final = object_state[-1].copy()
     if not np.isclose(t_object[-1], run.metrics["simulated_s"]):
         final = np.full_like(final, np.nan)
-    return run.wall_time_s, times, u.T.copy(), final, run.metrics
+    return run.wall_time_s, (times, u.T.copy(), run.metrics), final
 
 
 def replay(scenario, times, u, metrics):
@@ -100,15 +101,10 @@ def overhead(
         scenario.duration = duration
         if scenario.support_release_time >= duration:
             scenario.support_release_time = 0.5 * duration
-
-    def closed():
-        wall, times, u, x, metrics = _closed_loop(scenario)
-        return wall, (times, u, metrics), x
-
     return alternate(
-        closed,
-        lambda record: replay(scenario, *record),
-        scenario.duration,
+        scenario,
+        _closed_loop,
+        replay,
         repeats,
         details,
         error_name="object_state_error",

@@ -117,7 +117,7 @@ def s5fh(law):
     scenario = scenarios.load_grasp_scenario("tripodal", law)
 
     def closed():
-        wall, times, u, _, metrics = bench_s5fh_closed_loop._closed_loop(scenario)
+        wall, (times, u, metrics), _ = bench_s5fh_closed_loop._closed_loop(scenario)
         return wall, (times, u, metrics), metrics["simulated_s"]
 
     return _measure(closed, lambda r: bench_s5fh_closed_loop.replay(scenario, *r)[0])
