@@ -58,18 +58,13 @@ def build(*, release_time: float = 1.5, meshcat=None):
     plant.Finalize()
     ball = plant.GetBodyByName(pose.object, ball_instance)
     # The stand: a spring holding the ball's start position until release.
-    stand = builder.AddNamedSystem(
-        "stand",
-        ObjectSupport(
-            ObjectSupportConfig(release_time=release_time, hold_stiffness=300.0),
-            plant=plant,
-            body_index=ball.index(),
-            p_WO=X_WO.translation(),
-        ),
-    )
-    builder.Connect(plant.get_state_output_port(ball_instance), stand.get_input_port())
-    builder.Connect(
-        stand.get_output_port(), plant.get_applied_spatial_force_input_port()
+    ObjectSupport.AddToBuilder(
+        ObjectSupportConfig(release_time=release_time, hold_stiffness=300.0),
+        builder=builder,
+        plant=plant,
+        body_index=ball.index(),
+        name="stand",
+        p_WO=X_WO.translation(),
     )
 
     # The low level: per-motor PD servos, effort limited by the current

@@ -75,17 +75,12 @@ def build(*, meshcat=None, release_time: float = 0.3):
     builder.Connect(lengths.get_output_port(), sipc.GetInputPort("rest_lengths"))
 
     # The ball floats (its gravity cancelled) until release_time.
-    support = builder.AddNamedSystem(
-        "ball_support",
-        ObjectSupport(
-            ObjectSupportConfig(release_time=release_time),
-            plant=plant,
-            body_index=ball.index(),
-        ),
-    )
-    builder.Connect(
-        support.GetOutputPort("spatial_forces"),
-        plant.get_applied_spatial_force_input_port(),
+    ObjectSupport.AddToBuilder(
+        ObjectSupportConfig(release_time=release_time),
+        builder=builder,
+        plant=plant,
+        body_index=ball.index(),
+        name="ball_support",
     )
     visualizer = None
     if meshcat is not None:

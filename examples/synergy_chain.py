@@ -106,17 +106,13 @@ def build(*, ramp_start=0.05, ramp_duration=0.3, release_time=0.4, meshcat=None)
     for port in ("X_WO_desired", "rest_lengths"):
         builder.Connect(reference.GetOutputPort(port), sipc.GetInputPort(port))
 
-    support = builder.AddNamedSystem(
-        "ball_support",
-        ObjectSupport(
-            ObjectSupportConfig(release_time=release_time),
-            plant=plant,
-            body_index=ball.index(),
-        ),
-    )
-    builder.Connect(
-        support.GetOutputPort("spatial_forces"),
-        plant.get_applied_spatial_force_input_port(),
+    # The ball floats (its gravity cancelled) until release_time.
+    ObjectSupport.AddToBuilder(
+        ObjectSupportConfig(release_time=release_time),
+        builder=builder,
+        plant=plant,
+        body_index=ball.index(),
+        name="ball_support",
     )
     visualizer = None
     if meshcat is not None:

@@ -14,19 +14,14 @@ motors and object pose) with the internal forces allowed by the 3 synergies
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform
 
-from drake_synergy.experiments.ficuciello import (
-    grasp_plant,
-    grasp_run,
-    placement,
-    scenarios,
-)
-from drake_synergy.experiments.ficuciello.grasp_setup import grasp_setup
+from drake_synergy.experiments.ficuciello import grasp_plant, grasp_run, scenarios
 from drake_synergy.grasp import grasp_matrix
 from drake_synergy.s5fh import object_quality
 from drake_synergy.s5fh.grasp_quality import (
@@ -51,8 +46,9 @@ def main(names=GRASPS) -> None:
             Quaternion(state[:4] / np.linalg.norm(state[:4])), state[4:7]
         )
         X_PO = scenario.X_WP.GetDeterministicValue().inverse() @ X_WO
-        obj = placement.object_model(
-            grasp_setup(scenario).object, X_PO.translation(), X_PO.rotation().matrix()
+        # The placed object model, moved to where the run left the object.
+        obj = dataclasses.replace(
+            start.object, R_PO=X_PO.rotation().matrix(), p_PO=X_PO.translation()
         )
         fingers = np.flatnonzero(start.employed)
         contacts = object_quality.ObjectContactModel(kinematics).contacts(

@@ -105,14 +105,14 @@ def _dh_model(name, palm, fingers, comment, damping, color) -> dict:
         links += finger_links
         joints += finger_joints
         frames.append(tip)
-    return dict(
-        name=name,
-        links=links,
-        joints=joints,
-        frames=frames,
-        comment=comment,
-        color=color,
-    )
+    return {
+        "name": name,
+        "links": links,
+        "joints": joints,
+        "frames": frames,
+        "comment": comment,
+        "color": color,
+    }
 
 
 def _dh_hand(name, palm, fingers, comment, damping, color) -> str:

@@ -141,6 +141,38 @@ class ObjectSupport(LeafSystem):
             {self.all_sources_ticket()},
         )
 
+    @classmethod
+    def AddToBuilder(
+        cls,
+        config: ObjectSupportConfig,
+        *,
+        builder,
+        plant,
+        body_index,
+        name: str = "object_support",
+        **wiring,
+    ):
+        """Adds a stand of ``config`` for the body ``body_index`` of
+        ``plant`` and wires it: spatial_forces -> the plant's applied
+        spatial force input and, with a hold spring, the body's instance
+        state -> object_state. A ``frozen`` input (with release_groups) is
+        left for the caller. Other keywords (p_WO, release_groups,
+        num_motors) go to the constructor."""
+        support = builder.AddNamedSystem(
+            name, cls(config, plant=plant, body_index=body_index, **wiring)
+        )
+        if support.HasInputPort("object_state"):
+            instance = plant.get_body(body_index).model_instance()
+            builder.Connect(
+                plant.get_state_output_port(instance),
+                support.GetInputPort("object_state"),
+            )
+        builder.Connect(
+            support.GetOutputPort("spatial_forces"),
+            plant.get_applied_spatial_force_input_port(),
+        )
+        return support
+
     def force_at(self, t: float) -> np.ndarray:
         """The total force (N, world) on the object's centre of mass at t."""
         force = self._support.copy() if t < self._release_time else np.zeros(3)
