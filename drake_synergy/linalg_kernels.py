@@ -71,8 +71,17 @@ def matmul(A, B):
 
 @kernel
 def matmul_transposed(A, B):
-    """A^T B for 2-D arrays (on the transposed view, without forming A^T)."""
-    return matmul(A.T, B)
+    """A^T B for 2-D arrays (without forming A^T)."""
+    k, m = A.shape
+    n = B.shape[1]
+    out = np.zeros((m, n))
+    for p in range(k):
+        for i in range(m):
+            a = A[p, i]
+            if a != 0.0:
+                for j in range(n):
+                    out[i, j] += a * B[p, j]
+    return out
 
 
 @kernel
