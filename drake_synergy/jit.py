@@ -2,8 +2,8 @@
 
 Every kernel is decorated with `kernel`: ``numba.njit(cache=True)``, so the
 first run after install compiles what it calls, each kernel once
-(``drake-synergy run sipc_ball_grasp``: 21-25 s from an empty cache against
-3 s warm, the README; numba's cost is per kernel, benchmarks/README.md) and
+(``drake-synergy run sipc_ball_grasp``: 21-50 s from an empty cache against
+3-6 s warm, the README; numba's cost is per kernel, benchmarks/README.md) and
 later runs load the machine code from the cache (~0.35 s).
 ``NUMBA_DISABLE_JIT=1`` runs the very same functions as plain Python (for
 debugging and coverage).
