@@ -289,7 +289,6 @@ def stand_pose(setup: GraspSetup, entry=None) -> StandPose:
 @functools.lru_cache(maxsize=64)
 def _stand_pose(obj: GraspObject, hand_start: str, preshape) -> StandPose:
     task, fingers, x_d = preshape
-    name, scale = obj.name, obj.scale
     low, high = obj.depth_range
     spec = models.hand_spec(HAND_NAME)
     tips = np.asarray(x_d).reshape(-1, 3)[[spec.finger_index(f) for f in fingers]]
@@ -361,8 +360,8 @@ def _stand_pose(obj: GraspObject, hand_start: str, preshape) -> StandPose:
             f"{f} {1e3 * d:.2f}" for f, d in zip(fingers, depths, strict=True)
         )
         raise ValueError(
-            f"object.preshape_depth_range: no stand pose of the {name} (scale "
-            f"{scale:g}) puts every fingertip of the pre-shape {task} "
+            f"object.preshape_depth_range: no stand pose of the {obj.name} (scale "
+            f"{obj.scale:g}) puts every fingertip of the pre-shape {task} "
             f"{1e3 * low:g}-{1e3 * high:g} mm inside it and the open hand "
             f"{1e3 * START_CLEARANCE:g} mm clear; the best: depths {shown} mm, "
             f"start gap {1e3 * gap:.2f} mm"
